@@ -1,0 +1,130 @@
+"""The ``beliefscene`` command line (DESIGN.md section 4). Each command's work lives in its stage's
+module; this file only parses arguments and turns errors into one clear line and a non-zero exit."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from collections.abc import Sequence
+
+from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
+
+# command -> "module:function"; the function takes the parsed arguments and returns an exit code
+HANDLERS = {
+    "generate": "beliefscene.dataset:cli_generate",
+    "convert": "beliefscene.sources:cli_convert",
+    "info": "beliefscene.dataset:cli_info",
+    "train": "beliefscene.train:cli_train",
+    "evaluate": "beliefscene.evaluate:cli_evaluate",
+    "predict": "beliefscene.predict:cli_predict",
+    "ontology build": "beliefscene.ontology.cli:cli_build",
+    "ontology export": "beliefscene.ontology.cli:cli_export",
+    "demo": "beliefscene.demo:cli_demo",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="beliefscene",
+        description="Commonsense scene composition on Belief Scene Graphs: heatmaps and blind-node placement.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    gen = sub.add_parser("generate", help="build a heatmap dataset from a source of scene graphs")
+    gen.add_argument("source", choices=["procedural", "mp3d", "gibson", "scenes"])
+    gen.add_argument("inputs", nargs="*", help="input files or folders (not for procedural)")
+    gen.add_argument("--out", required=True, help="dataset folder to write")
+    gen.add_argument("--buildings", type=int, default=200, help="procedural: number of buildings")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--grid", type=int, default=16, help="heatmap cells per side (S)")
+    gen.add_argument("--samples-per-building", type=int, default=4, help="BSG samples drawn per building")
+    gen.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    gen.add_argument("--strict", action="store_true", help="stop at the first bad object instead of skipping")
+
+    conv = sub.add_parser("convert", help="convert a .house / .npz / scene JSON to scene JSON")
+    conv.add_argument("input")
+    conv.add_argument("--out", required=True)
+    conv.add_argument("--strict", action="store_true")
+
+    info = sub.add_parser("info", help="summarise a dataset")
+    info.add_argument("data")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+
+    train = sub.add_parser("train", help="train a CECI model")
+    train.add_argument("--data", required=True)
+    train.add_argument("--out", required=True, help="run folder")
+    train.add_argument("--model", default="base", help="model name in the registry (base, ont, ...)")
+    train.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    train.add_argument("--epochs", type=int, default=None)
+    train.add_argument("--batch-size", type=int, default=None)
+    train.add_argument("--lr", type=float, default=None)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--ontology", default=None, help="ontology JSON for --model ont (default: shipped)")
+    train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
+    train.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:N")
+
+    ev = sub.add_parser("evaluate", help="evaluate a run against the prior and uniform baselines")
+    ev.add_argument("--run", required=True)
+    ev.add_argument("--data", required=True)
+    ev.add_argument("--split", default="test", choices=["test", "val", "train", "all"])
+    ev.add_argument("--out", required=True, help="report JSON")
+
+    pred = sub.add_parser("predict", help="complete a scene graph: heatmaps and blind-node positions")
+    pred.add_argument("--run", default=None, help="run folder (default: the shipped model)")
+    pred.add_argument("scene")
+    pred.add_argument("--out", required=True, help="completed scene JSON")
+    pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
+    pred.add_argument("--threshold", type=float, default=None, help="layout 'empty' threshold")
+    pred.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
+                      help="propose blind nodes when the scene has none")  # fmt: skip
+
+    onto = sub.add_parser("ontology", help="spatial ontology (room type x class matrix)")
+    onto_sub = onto.add_subparsers(dest="ontology_command", required=True, metavar="ACTION")
+    ob = onto_sub.add_parser("build", help="build an ontology with an LLM or embedding provider")
+    ob.add_argument("--provider", required=True, help="llama-cpp, ollama, openai, embedding")
+    ob.add_argument("--model", default=None, help="model name or GGUF path (provider default if omitted)")
+    ob.add_argument("--out", required=True)
+    ob.add_argument("--base-url", default=None, help="server URL for ollama / openai providers")
+    ob.add_argument("--cache", default=None, help="query cache file (default: user cache folder)")
+    oe = onto_sub.add_parser("export", help="write the shipped default ontology")
+    oe.add_argument("--out", required=True)
+
+    demo = sub.add_parser("demo", help="the main job end to end: data, model, evaluation, one completed building")
+    demo.add_argument("--out", default="beliefscene-demo")
+    demo.add_argument("--retrain", action="store_true", help="train a model instead of using the shipped one")
+    return parser
+
+
+def _version() -> str:
+    from beliefscene import __version__
+
+    return __version__
+
+
+def _handler_key(args: argparse.Namespace) -> str:
+    if args.command == "ontology":
+        return f"ontology {args.ontology_command}"
+    return str(args.command)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    module_name, function_name = HANDLERS[_handler_key(args)].split(":")
+    warnings.simplefilter("default", BeliefSceneWarning)
+    warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {message}\n"  # type: ignore[assignment]
+    try:
+        handler = getattr(importlib.import_module(module_name), function_name)
+        return int(handler(args))
+    except BeliefSceneError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""The label space: 35 object classes, room types, and the synonym table that maps raw labels.
+
+Raw labels of every source (a Matterport3D raw category such as ``kitchen#cabinet``, an mpcat40
+name, a COCO name, a free-form robot label) map to a class through ``resources/synonyms.tsv``.
+Lookup normalises the label (lower case, ``#``/``_``/``-`` to spaces), tries the full phrase, then
+its head noun (last word). Labels that still do not match are *unknown*: kept in the scene graph,
+ignored by the model and counted in reports. See ``docs/classes.md`` for why each class is here.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import lru_cache
+from importlib import resources
+
+CLASSES: tuple[str, ...] = (
+    # large furniture
+    "bed", "nightstand", "chest_of_drawers", "cabinet", "shelf", "sofa", "chair", "stool", "bench",
+    "table", "dining_table", "desk", "counter",
+    # electronics and appliances
+    "tv", "refrigerator", "stove", "oven", "microwave",
+    # bathroom
+    "sink", "toilet", "bathtub", "shower", "towel", "mirror",
+    # lighting, decor and small objects
+    "lamp", "plant", "vase", "book", "clock", "picture", "curtain", "cushion", "fireplace",
+    # openings
+    "window", "door",
+)  # fmt: skip
+"""The default 35 object classes; index = channel of every heatmap tensor."""
+
+CLASS_INDEX: dict[str, int] = {name: i for i, name in enumerate(CLASSES)}
+
+ROOM_CODES: dict[str, str] = {
+    "a": "bathroom", "b": "bedroom", "c": "closet", "d": "dining_room", "e": "entryway",
+    "f": "family_room", "g": "garage", "h": "hallway", "i": "library", "j": "laundry_room",
+    "k": "kitchen", "l": "living_room", "m": "meeting_room", "n": "lounge", "o": "office",
+    "p": "porch", "r": "rec_room", "s": "stairs", "t": "toilet", "u": "utility_room", "v": "tv_room",
+    "w": "gym", "x": "outdoor", "y": "balcony", "z": "other_room", "B": "bar", "C": "classroom",
+    "D": "dining_booth", "S": "spa",
+}  # fmt: skip
+"""Matterport3D region codes -> room type names (``Z`` junk and ``-`` no label map to None)."""
+
+ROOM_TYPES: tuple[str, ...] = tuple(ROOM_CODES.values())
+
+_ROOM_SYNONYMS: dict[str, str] = {
+    "living room": "living_room", "lounge": "lounge", "dining room": "dining_room",
+    "family room": "family_room", "familyroom": "family_room", "tv": "tv_room", "tv room": "tv_room",
+    "laundry room": "laundry_room", "laundryroom": "laundry_room", "mudroom": "laundry_room",
+    "utility room": "utility_room", "utilityroom": "utility_room", "toolroom": "utility_room",
+    "meeting room": "meeting_room", "conference room": "meeting_room", "foyer": "entryway",
+    "lobby": "entryway", "entryway": "entryway", "corridor": "hallway", "hall": "hallway",
+    "staircase": "stairs", "game room": "rec_room", "rec room": "rec_room", "workout room": "gym",
+    "exercise room": "gym", "outdoor area": "outdoor", "terrace": "porch", "deck": "porch",
+    "other": "other_room", "other room": "other_room", "waiting room": "lounge", "study": "office",
+    "storage room": "closet", "storage": "closet", "pantry": "closet", "sauna": "spa",
+    "bedroom": "bedroom", "bathroom": "bathroom", "kitchen": "kitchen", "office": "office",
+    "toilet": "toilet", "closet": "closet", "garage": "garage", "classroom": "classroom",
+    "library": "library", "balcony": "balcony", "porch": "porch", "bar": "bar", "gym": "gym",
+}  # fmt: skip
+
+
+def _normalise(label: str) -> str:
+    return re.sub(r"\s+", " ", re.sub(r"[#_\-/]", " ", label.strip().lower())).strip()
+
+
+@lru_cache(maxsize=1)
+def synonym_table() -> dict[str, str]:
+    """The raw-label -> class table (normalised keys), read once from ``resources/synonyms.tsv``."""
+    text = resources.files("beliefscene").joinpath("resources/synonyms.tsv").read_text("utf-8")
+    table: dict[str, str] = {name.replace("_", " "): name for name in CLASSES}
+    table.update({name: name for name in CLASSES})
+    for line in text.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        raw, target = line.split("\t")[:2]
+        target = target.strip()
+        if target and target not in CLASS_INDEX and target != "-":
+            raise ValueError(f"synonyms.tsv: {raw!r} maps to unknown class {target!r}")
+        table[_normalise(raw)] = target
+    return table
+
+
+@lru_cache(maxsize=8192)
+def map_label(raw: str) -> str | None:
+    """The class of a raw label, or None when it is unknown or explicitly ignored (``-``)."""
+    key = _normalise(raw)
+    table = synonym_table()
+    target = table.get(key)
+    if target is None and " " in key:
+        target = table.get(key.rsplit(" ", 1)[1])
+    if target is None or target == "-":
+        return None
+    return target
+
+
+def map_room_type(raw: str | None) -> str | None:
+    """A room type name from a Matterport3D code, a room name or a free-form label (None if unknown)."""
+    if raw is None:
+        return None
+    if raw in ROOM_CODES:
+        return ROOM_CODES[raw]
+    key = _normalise(raw)
+    if key.replace(" ", "_") in ROOM_TYPES:
+        return key.replace(" ", "_")
+    if key in _ROOM_SYNONYMS:
+        return _ROOM_SYNONYMS[key]
+    first = key.split(" ")[0] if key else ""
+    return _ROOM_SYNONYMS.get(first)
