@@ -1,0 +1,382 @@
+"""Scene composition: room layouts from heatmaps, blind-node placement, blind-node proposals.
+
+Heatmaps of one room are ``[C, S, S]`` (of a scene ``[rooms, C, S, S]``), values in [0, 1]; the grid
+convention is the one of ``beliefscene.heatmaps`` (row = y, col = x, origin (x_min, y_min)).
+The rules and their thresholds are explained in ``docs/composition.md``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Protocol
+
+import numpy as np
+from matplotlib.path import Path as PolygonPath
+from numpy.typing import NDArray
+
+from beliefscene.errors import BeliefSceneWarning
+from beliefscene.heatmaps import cell_centres, footprint_masks
+from beliefscene.labels import CLASSES, map_label, map_room_type
+from beliefscene.scene import BlindNode, Room, SceneGraph
+
+EMPTY = -1
+"""Layout value of an "empty" cell."""
+
+RELATIVE_THRESHOLD = 0.5
+"""Default layout threshold, relative to the room's peak: a cell is empty when no class reaches half
+of the largest value of the room's heatmaps (the map's own scale; see ``resolve_threshold``)."""
+
+MIN_THRESHOLD = 0.05
+"""Floor of the default threshold: a room whose heatmaps never reach 0.1 (peak) shows nothing."""
+
+SIMILAR_FRACTION = 0.10
+"""A free cell is "similar" to the best cell when its probability is within 10 % of the best."""
+
+MIN_DISTANCE_M = 0.6
+"""Instances of one class are at least this far apart (cell centres, metres) while cells allow it."""
+
+DEFAULT_HEIGHT_M = 0.5
+CLASS_HEIGHT_M: dict[str, float] = {
+    "bed": 0.3, "nightstand": 0.3, "chest_of_drawers": 0.5, "cabinet": 0.5, "shelf": 0.9, "sofa": 0.4,
+    "chair": 0.45, "stool": 0.35, "bench": 0.25, "table": 0.38, "dining_table": 0.38, "desk": 0.38,
+    "counter": 0.45, "tv": 1.0, "refrigerator": 0.9, "stove": 0.45, "oven": 0.45, "microwave": 1.05,
+    "sink": 0.85, "toilet": 0.4, "bathtub": 0.3, "shower": 1.1, "towel": 1.0, "mirror": 1.5, "lamp": 0.8,
+    "plant": 0.45, "vase": 0.9, "book": 0.8, "clock": 1.8, "picture": 1.6, "curtain": 1.3, "cushion": 0.5,
+    "fireplace": 0.5, "window": 1.4, "door": 1.0,
+}  # fmt: skip
+"""Typical centre height above the floor (metres) of an object of each class standing where it usually
+stands (floor, counter, wall)."""
+
+TABLETOP_HALF_HEIGHT_M: dict[str, float] = {
+    "lamp": 0.25, "vase": 0.15, "book": 0.03, "microwave": 0.15, "tv": 0.3, "plant": 0.2, "clock": 0.1,
+}  # fmt: skip
+"""Classes that stand on furniture: placed on a support object's cell, their centre is the support's
+top plus this half height."""
+
+SUPPORT_CLASSES = frozenset(
+    {"table", "dining_table", "desk", "counter", "nightstand", "chest_of_drawers", "cabinet", "shelf"}
+)
+
+Layout = NDArray[np.int64]
+"""``[S, S]`` class index per cell, ``EMPTY`` (-1) where empty."""
+
+
+# --------------------------------------------------------------------------------------------- layout
+
+
+def resolve_threshold(heatmaps: NDArray[np.floating], threshold: float | None = None) -> float:
+    """The absolute threshold for one room's heatmaps ``[C, S, S]``.
+
+    An explicit ``threshold`` is used as given. ``None`` means ``max(MIN_THRESHOLD, RELATIVE_THRESHOLD *
+    peak)``: model outputs are occupancy probabilities whose scale varies with the room (a confident
+    small room peaks near 1, a large uncertain one near 0.3), so a fixed number would empty some rooms
+    and fill others; half the peak keeps each room's clear structure and drops its faint tails.
+    """
+    if threshold is not None:
+        return float(threshold)
+    peak = float(np.max(heatmaps)) if heatmaps.size else 0.0
+    return max(MIN_THRESHOLD, RELATIVE_THRESHOLD * peak)
+
+
+def argmax_layout(heatmaps: NDArray[np.floating]) -> Layout:
+    """Per-cell ArgMax over classes, ``[C, S, S]`` -> ``[S, S]`` (ties: lowest class index)."""
+    return np.asarray(np.argmax(heatmaps, axis=0), np.int64)
+
+
+def layout(heatmaps: NDArray[np.floating], threshold: float | None = None) -> Layout:
+    """The paper's room layout ``[S, S]``: ArgMax class per cell, ``EMPTY`` where the max < threshold.
+
+    ``threshold`` is absolute; ``None`` is relative to the room's peak (``resolve_threshold``).
+    """
+    level = resolve_threshold(heatmaps, threshold)
+    out = argmax_layout(heatmaps)
+    out[np.max(heatmaps, axis=0) < level] = EMPTY
+    return out
+
+
+# ------------------------------------------------------------------------------------------ placement
+
+
+def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
+    """``[S, S]`` cells whose centre lies inside the room's floor polygon (all cells without one)."""
+    if not room.polygon or len(room.polygon) < 3:
+        return np.ones((grid, grid), bool)
+    xs, ys = cell_centres(room.bounds, grid)
+    px, py = np.meshgrid(xs, ys)  # [S, S] each, row = y
+    points = np.stack([px.ravel(), py.ravel()], axis=1)
+    mask = PolygonPath(np.asarray(room.polygon, np.float64)).contains_points(points, radius=1e-9).reshape(grid, grid)
+    return mask if mask.any() else np.ones((grid, grid), bool)
+
+
+def object_masks(room: Room, grid: int) -> NDArray[np.bool_]:
+    """Footprints ``[n, S, S]`` of all the room's observed objects (known and unknown labels)."""
+    if not room.objects:
+        return np.zeros((0, grid, grid), bool)
+    centres = np.array([o.position[:2] for o in room.objects], np.float64)
+    sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for o in room.objects], np.float64)
+    yaws = np.array([o.yaw for o in room.objects], np.float64)
+    return footprint_masks(room.bounds, centres, sizes, yaws, grid)
+
+
+def placement_height(room: Room, label: str, cell: tuple[int, int], masks: NDArray[np.bool_]) -> float:
+    """z (metres) of a placed blind node: on top of a support object under it for table-top classes,
+    else the class's typical centre height above the floor; clamped to the room's z range."""
+    floor, ceiling = room.bounds.min[2], room.bounds.max[2]
+    z = floor + CLASS_HEIGHT_M.get(label, DEFAULT_HEIGHT_M)
+    if label in TABLETOP_HALF_HEIGHT_M:
+        tops = [
+            obj.position[2] + obj.size[2] / 2
+            for obj, mask in zip(room.objects, masks, strict=True)
+            if mask[cell] and map_label(obj.label) in SUPPORT_CLASSES and obj.size is not None
+        ]
+        if tops:
+            z = max(tops) + TABLETOP_HALF_HEIGHT_M[label]
+    return float(min(max(z, floor), max(floor, ceiling)))
+
+
+def _pick_cell(
+    scores: NDArray[np.floating],
+    eligible: NDArray[np.bool_],
+    occupied: NDArray[np.bool_],
+    open_space: NDArray[np.bool_],
+    similar_fraction: float,
+) -> tuple[int, int]:
+    """The cell for one instance among ``eligible`` ``[S, S]`` cells (see ``place_blind_nodes``)."""
+    grid = scores.shape[0]
+    best = float(scores[eligible].max())
+    similar = eligible & (scores >= best * (1.0 - similar_fraction) - 1e-12)
+    free = similar & ~occupied
+    # a free similar cell beats any occupied one; else the best cell, occupied or not
+    pool = free if free.any() else eligible & (scores >= best - 1e-12)
+    preferred = pool & open_space
+    pool = preferred if preferred.any() else pool
+    rows, cols = np.nonzero(pool)
+    centre = (grid - 1) / 2
+    # highest probability, then nearest the room's centre, then lowest (row, col)
+    order = np.lexsort((cols, rows, (rows - centre) ** 2 + (cols - centre) ** 2, -scores[rows, cols]))
+    return int(rows[order[0]]), int(cols[order[0]])
+
+
+def place_blind_nodes(
+    room: Room,
+    heatmaps: NDArray[np.floating],
+    grid: int | None = None,
+    threshold: float | None = None,
+    classes: Sequence[str] = CLASSES,
+    min_distance: float = MIN_DISTANCE_M,
+    similar_fraction: float = SIMILAR_FRACTION,
+) -> Room:
+    """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
+    ``count=1``, a ``position`` (x, y, z) and a ``cell`` (row, col).
+
+    ``heatmaps`` ``[C, S, S]`` are the room's predicted maps. Per instance, greedily (blind nodes in
+    order, instances one by one): the candidate cells are inside the room, not yet given to another
+    placed blind node (one instance per cell) and at least ``min_distance`` metres from the instances
+    of the same class placed before (relaxed when no cell is left). Among them the cells within
+    ``similar_fraction`` of the best probability of the class are "similar"; a free similar cell (no
+    observed object's footprint) is taken before an occupied one, and an occupied cell only when it is
+    better than every free one by more than that margin. Within the similar free cells, cells that the
+    layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
+    the highest probability. Unknown labels warn and stay unplaced; placed input nodes are kept.
+    """
+    size = heatmaps.shape[-1]
+    if grid is not None and grid != size:
+        raise ValueError(f"grid {grid} does not match heatmaps of {size} x {size} cells")
+    index = {name: i for i, name in enumerate(classes)}
+    masks = object_masks(room, size)
+    occupied: NDArray[np.bool_] = np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
+    inside = inside_mask(room, size)
+    room_layout = layout(heatmaps, threshold)
+    xs, ys = cell_centres(room.bounds, size)
+    px, py = np.meshgrid(xs, ys)
+    taken = np.zeros((size, size), bool)
+    for node in room.blind:
+        if node.cell is not None:
+            taken[node.cell] = True
+    placed_at: dict[int, list[tuple[int, int]]] = {}
+    out: list[BlindNode] = []
+    for node in room.blind:
+        label = map_label(node.label)
+        if node.position is not None:
+            out.append(node)
+            continue
+        if label is None or label not in index:
+            warnings.warn(
+                f"room {room.id}: blind node label {node.label!r} is not a known class; kept unplaced",
+                BeliefSceneWarning,
+                stacklevel=2,
+            )
+            out.append(node)
+            continue
+        c = index[label]
+        scores = np.asarray(heatmaps[c], np.float64)
+        open_space = (room_layout == c) | (room_layout == EMPTY)
+        for _ in range(max(1, node.count)):
+            near = np.zeros((size, size), bool)
+            for r, q in placed_at.get(c, []):
+                near |= np.hypot(px - px[r, q], py - py[r, q]) < min_distance - 1e-9
+            eligible = inside & ~taken & ~near
+            if not eligible.any():
+                eligible = inside & ~taken
+            if not eligible.any():
+                eligible = inside.copy()  # more instances than cells: share cells
+            cell = _pick_cell(scores, eligible, occupied, open_space, similar_fraction)
+            taken[cell] = True
+            placed_at.setdefault(c, []).append(cell)
+            z = placement_height(room, label, cell, masks)
+            position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
+            out.append(replace(node, count=1, position=position, cell=cell))
+    return replace(room, blind=tuple(out))
+
+
+def compose_scene(
+    scene: SceneGraph,
+    heatmaps: NDArray[np.floating],
+    threshold: float | None = None,
+    classes: Sequence[str] = CLASSES,
+) -> SceneGraph:
+    """The completed BSG: ``place_blind_nodes`` in every room; ``heatmaps`` ``[rooms, C, S, S]`` in
+    scene room order. The input scene is not changed."""
+    if heatmaps.shape[0] != len(scene.rooms):
+        raise ValueError(f"{heatmaps.shape[0]} heatmap rooms for {len(scene.rooms)} scene rooms")
+    if heatmaps.shape[1] != len(classes):
+        raise ValueError(f"{heatmaps.shape[1]} heatmap classes for {len(classes)} class names")
+    rooms = tuple(
+        place_blind_nodes(room, maps, threshold=threshold, classes=classes)
+        for room, maps in zip(scene.rooms, heatmaps, strict=True)
+    )
+    return replace(scene, rooms=rooms)
+
+
+# ------------------------------------------------------------------------------------------ proposals
+
+
+class OntologyLike(Protocol):
+    """What proposals need of an ontology: room types, class names and the matrix ``[R, C]``."""
+
+    rooms: tuple[str, ...]
+    classes: tuple[str, ...]
+    matrix: NDArray[np.floating]
+
+
+PROPOSAL_PROBABILITY = 0.5
+"""Propose a class when its expected presence in the room reaches this probability."""
+
+PROPOSAL_EPSILON = 0.05
+"""Added to Omega before the room-type likelihood, so one unexpected class does not veto a type."""
+
+MAX_PROPOSALS = 4
+"""At most this many proposed classes per room (the most probable)."""
+
+COMPANIONS: dict[tuple[str, str], int] = {
+    ("dining_table", "chair"): 4, ("table", "chair"): 2, ("desk", "chair"): 1, ("bed", "nightstand"): 2,
+    ("sofa", "cushion"): 2,
+}  # fmt: skip
+"""Expected count of a class per observed anchor object (e.g. 4 chairs per dining table): a class
+seen fewer times than that is proposed for the missing instances."""
+
+NOT_PROPOSED: tuple[str, ...] = ("door", "window")
+"""Structure, not objects a robot searches for: never proposed."""
+
+
+def _aligned_matrix(ontology: OntologyLike, classes: Sequence[str]) -> NDArray[np.float64]:
+    """Omega ``[R, C]`` with columns in ``classes`` order (0 for classes the ontology lacks)."""
+    source = {name: j for j, name in enumerate(ontology.classes)}
+    matrix = np.asarray(ontology.matrix, np.float64)
+    out = np.zeros((len(ontology.rooms), len(classes)), np.float64)
+    for j, name in enumerate(classes):
+        if name in source:
+            out[:, j] = matrix[:, source[name]]
+    return np.clip(out, 0.0, 1.0)
+
+
+def room_type_posterior(
+    observed: Sequence[str],
+    ontology: OntologyLike,
+    classes: Sequence[str] = CLASSES,
+    room_type: str | None = None,
+    epsilon: float = PROPOSAL_EPSILON,
+) -> NDArray[np.float64]:
+    """P(room type | observed classes) ``[R]``.
+
+    A known ``room_type`` of the ontology gives a one-hot posterior. Otherwise a uniform prior times,
+    per distinct observed class c, the likelihood ``epsilon + Omega[t, c]`` (presence only: in a
+    partial scene an unseen class is not an absent one).
+    """
+    rooms = list(ontology.rooms)
+    mapped = map_room_type(room_type) if room_type else None
+    if mapped is not None and mapped in rooms:
+        post = np.zeros(len(rooms), np.float64)
+        post[rooms.index(mapped)] = 1.0
+        return post
+    omega = _aligned_matrix(ontology, classes)
+    index = {name: j for j, name in enumerate(classes)}
+    cols = sorted({index[c] for c in observed if c in index})
+    log_post = np.log(epsilon + omega[:, cols]).sum(axis=1) if cols else np.zeros(len(rooms))
+    post = np.exp(log_post - log_post.max())
+    return np.asarray(post / post.sum(), np.float64)
+
+
+def propose_room(
+    room: Room,
+    ontology: OntologyLike,
+    classes: Sequence[str] = CLASSES,
+    min_probability: float = PROPOSAL_PROBABILITY,
+    max_per_room: int = MAX_PROPOSALS,
+    use_room_type: bool = True,
+) -> tuple[BlindNode, ...]:
+    """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``."""
+    counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
+    post = room_type_posterior(list(counts), ontology, classes, room.type if use_room_type else None)
+    expected = post @ _aligned_matrix(ontology, classes)  # [C] presence probability
+    index = {name: j for j, name in enumerate(classes)}
+    missing: dict[str, int] = {}
+    for j, name in enumerate(classes):
+        if name not in counts and name not in NOT_PROPOSED and expected[j] >= min_probability:
+            missing[name] = 1
+    for (anchor, companion), per_anchor in COMPANIONS.items():
+        if counts.get(anchor) and companion in index and companion not in NOT_PROPOSED:
+            short = per_anchor * counts[anchor] - counts.get(companion, 0)
+            if short > 0 and (companion in counts or expected[index[companion]] >= min_probability):
+                missing[companion] = max(missing.get(companion, 0), short)
+    ranked = sorted(missing, key=lambda name: (-expected[index[name]], name))[:max_per_room]
+    return tuple(
+        BlindNode(label=name, count=missing[name], probability=float(expected[index[name]])) for name in ranked
+    )
+
+
+def propose_blind_nodes(
+    scene: SceneGraph,
+    ontology: OntologyLike,
+    classes: Sequence[str] = CLASSES,
+    min_probability: float = PROPOSAL_PROBABILITY,
+    max_per_room: int = MAX_PROPOSALS,
+    use_room_type: bool = True,
+) -> SceneGraph:
+    """A BSG from a plain 3D scene graph: every room gains proposed blind nodes (appended after any it has).
+
+    Rule per room: the room-type posterior from the observed classes (``room_type_posterior``; the
+    room's ``type`` when ``use_room_type`` and the ontology knows it) gives each class an expected
+    presence ``q_c = sum_t P(t | observed) Omega[t, c]``. Proposed: every unobserved class with
+    ``q_c >= min_probability`` (count 1), and companions seen fewer times than ``COMPANIONS`` expects
+    (count = the shortfall); the ``max_per_room`` most probable, each with ``probability = q_c``.
+    Doors and windows are never proposed.
+    """
+    rooms = tuple(
+        replace(
+            room,
+            blind=room.blind + propose_room(room, ontology, classes, min_probability, max_per_room, use_room_type),
+        )
+        for room in scene.rooms
+    )
+    return replace(scene, rooms=rooms)
+
+
+def count_placed(scene: SceneGraph) -> tuple[int, int]:
+    """(placed, unplaced) blind-node instances of a scene."""
+    placed = sum(1 for room in scene.rooms for b in room.blind if b.position is not None)
+    unplaced = sum(b.count for room in scene.rooms for b in room.blind if b.position is None)
+    return placed, unplaced
