@@ -59,8 +59,32 @@ _ROOM_SYNONYMS: dict[str, str] = {
 }  # fmt: skip
 
 
+_DROP_CHARS = re.compile(r"[;'?.,!\"]")
+_QUALIFIER = re.compile(r"\s*(?:[/\\(]|\bwith\b|\bw/|\s-\s).*$")
+_TRAILING = ("behind", "inside", "outside", "side", "back")
+"""Position words that annotators append ("door behind", "shelf side"); dropped from the end."""
+
+
 def _normalise(label: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"[#_\-/]", " ", label.strip().lower())).strip()
+
+
+def _core(label: str) -> str:
+    """The label without annotator qualifiers: ``"table /w books"`` -> ``"table"``, ``"window3"`` -> ``"window"``."""
+    text = _DROP_CHARS.sub("", label.strip().lower().replace("#", " "))
+    core = _QUALIFIER.sub("", text).strip() or text
+    words = _normalise(re.sub(r"\s*\d+$", "", core) or core).split(" ")
+    while len(words) > 1 and words[-1] in _TRAILING:
+        words.pop()
+    return " ".join(words)
+
+
+def _singular(word: str) -> str:
+    if word.endswith("ies") and len(word) > 4:
+        return word[:-3] + "y"
+    if word.endswith("s") and not word.endswith("ss") and len(word) > 3:
+        return word[:-1]
+    return word
 
 
 @lru_cache(maxsize=1)
@@ -69,28 +93,60 @@ def synonym_table() -> dict[str, str]:
     text = resources.files("beliefscene").joinpath("resources/synonyms.tsv").read_text("utf-8")
     table: dict[str, str] = {name.replace("_", " "): name for name in CLASSES}
     table.update({name: name for name in CLASSES})
-    for line in text.splitlines():
+    for number, line in enumerate(text.splitlines(), 1):
         if not line.strip() or line.startswith("#"):
             continue
-        raw, target = line.split("\t")[:2]
-        target = target.strip()
-        if target and target not in CLASS_INDEX and target != "-":
-            raise ValueError(f"synonyms.tsv: {raw!r} maps to unknown class {target!r}")
+        fields = line.split("\t")
+        if len(fields) < 2:
+            raise ValueError(f"synonyms.tsv line {number}: expected 'raw<TAB>class', got {line!r}")
+        raw, target = fields[0], fields[1].strip()
+        if target not in CLASS_INDEX and target != "-":
+            raise ValueError(f"synonyms.tsv line {number}: {raw!r} maps to unknown class {target!r}")
         table[_normalise(raw)] = target
     return table
 
 
-@lru_cache(maxsize=8192)
+@lru_cache(maxsize=16384)
+def lookup_label(raw: str) -> str | None:
+    """The synonym-table entry of a raw label: a class name, ``"-"`` (known, ignored) or None (unknown).
+
+    Tries, in order: the full normalised phrase; the phrase without annotator qualifiers (text after
+    ``/``, ``\\``, ``(``, ``with``; trailing digits and position words); then ever shorter word
+    suffixes of it (``"kitchen upper cabinet"`` -> ``"upper cabinet"`` -> ``"cabinet"``), each also
+    with its last word made singular.
+    """
+    table = synonym_table()
+    key = _normalise(raw)
+    if key in table:
+        return table[key]
+    words = _core(raw).split(" ")
+    for start in range(len(words)):
+        phrase = " ".join(words[start:])
+        for candidate in (phrase, " ".join([*words[start:-1], _singular(words[-1])])):
+            if candidate in table:
+                return table[candidate]
+    return None
+
+
 def map_label(raw: str) -> str | None:
     """The class of a raw label, or None when it is unknown or explicitly ignored (``-``)."""
-    key = _normalise(raw)
-    table = synonym_table()
-    target = table.get(key)
-    if target is None and " " in key:
-        target = table.get(key.rsplit(" ", 1)[1])
-    if target is None or target == "-":
-        return None
-    return target
+    target = lookup_label(raw)
+    return None if target is None or target == "-" else target
+
+
+def map_label_first(*raws: str | None) -> str | None:
+    """The class of the first label the table knows (e.g. a raw category, then its coarse category).
+
+    A label that is known but ignored (``-``) stops the search: ``("light", "lighting")`` -> None,
+    while an unknown first label falls through to the next: ``("sofa set", "sofa")`` -> ``"sofa"``.
+    """
+    for raw in raws:
+        if raw is None:
+            continue
+        target = lookup_label(raw)
+        if target is not None:
+            return None if target == "-" else target
+    return None
 
 
 def map_room_type(raw: str | None) -> str | None:

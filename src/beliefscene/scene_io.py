@@ -15,7 +15,7 @@ from typing import Any
 import jsonschema
 
 from beliefscene.errors import BeliefSceneError, Issues
-from beliefscene.labels import map_label
+from beliefscene.labels import lookup_label
 from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 
 FORMAT = "beliefscene.scene/1"
@@ -52,7 +52,8 @@ def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = 
     """Check a scene's geometry and labels; drop what is bad with a warning (or raise when strict).
 
     Rejected: NaN/inf coordinates, zero-area rooms, objects whose centre lies outside their room.
-    Unknown labels are kept (and counted). An empty building (no usable room) is always an error.
+    Unknown labels (not in the synonym table) are kept and counted in ``issues.unknown_labels``.
+    An empty building (no usable room) is always an error.
     """
     issues = issues or Issues()
     rooms: list[Room] = []
@@ -76,7 +77,7 @@ def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = 
             if obj.size is not None and min(obj.size) < 0:
                 issues.report("negative size", "object size is negative", path, owhere)
                 continue
-            if map_label(obj.label) is None:
+            if lookup_label(obj.label) is None:  # known non-classes ("wall", "light") are not unknown
                 issues.unknown_labels[obj.label] += 1
             objects.append(obj)
         rooms.append(replace(room, objects=tuple(objects)))
