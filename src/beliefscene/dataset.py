@@ -1,0 +1,387 @@
+"""Heatmap dataset builder and loader (DESIGN.md section 3).
+
+A dataset folder holds ``meta.json`` and ``arrays.npz``. Rooms are stored once (bounds, type,
+counts ``O``, sparse ground truth ``L``, packed object footprints); a *sample* is a building with
+some objects of each room hidden (the blind nodes), stored as the list of hidden object indices.
+Inputs ``L''`` are rebuilt from the visible footprints on demand, so 100 000 room samples take a
+few tens of MB. Splits are 80/10/10 by building, seeded. "Samples" in counts are room samples.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from beliefscene.errors import BeliefSceneError, Issues
+from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
+from beliefscene.labels import CLASSES, ROOM_TYPES, map_room_type
+from beliefscene.scene import SceneGraph
+from beliefscene.scene_io import atomic_write_text
+
+FORMAT = "beliefscene.dataset/1"
+SPLITS = ("train", "val", "test")
+MAX_HIDDEN_FRACTION = 0.35
+"""A sample hides between 1 and ceil(35 %) of each room's objects (rooms of one object: half the time)."""
+
+
+@dataclass(frozen=True)
+class EncodedBuilding:
+    """One building's rooms, objects, ground truth and samples; indices are local to the building."""
+
+    building_id: str
+    room_ids: list[str]
+    room_bounds: NDArray[np.float32]  # [R, 6] xmin ymin zmin xmax ymax zmax
+    room_type: NDArray[np.int16]  # [R] index into ROOM_TYPES, -1 unknown
+    room_counts: NDArray[np.int16]  # [R, C]
+    object_room: NDArray[np.int32]  # [N]
+    object_class: NDArray[np.int8]  # [N]
+    object_footprint: NDArray[np.uint8]  # [N, ceil(S*S/8)] packed bits
+    gt_room: NDArray[np.int32]  # [P]
+    gt_class: NDArray[np.int8]  # [P]
+    gt_values: NDArray[np.uint8]  # [P, S, S] quantised to 1/255
+    edges: NDArray[np.int32]  # [E, 2]
+    samples_hidden: list[NDArray[np.int32]]  # per sample: hidden object indices
+
+
+def encode_building(
+    scene: SceneGraph, grid: int, samples: int, seed: int, fraction: float = REMOVED_FRACTION
+) -> EncodedBuilding:
+    """Rasterise a building's rooms and draw ``samples`` BSG samples (blind objects per room)."""
+    num_classes = len(CLASSES)
+    room_index = {room.id: i for i, room in enumerate(scene.rooms)}
+    bounds, types, counts = [], [], []
+    obj_room, obj_class, obj_masks = [], [], []
+    gt_room, gt_class, gt_values = [], [], []
+    for r, room in enumerate(scene.rooms):
+        bounds.append([*room.bounds.min, *room.bounds.max])
+        room_type = map_room_type(room.type)
+        types.append(ROOM_TYPES.index(room_type) if room_type in ROOM_TYPES else -1)
+        classes, masks = room_footprints(room, grid)
+        counts.append(np.bincount(classes, minlength=num_classes))
+        obj_room.append(np.full(len(classes), r, np.int32))
+        obj_class.append(classes)
+        obj_masks.append(masks)
+        truth = expected_occupancy(classes, masks, num_classes, fraction)
+        present = np.flatnonzero(truth.reshape(num_classes, -1).max(axis=1) > 0)
+        gt_room.append(np.full(len(present), r, np.int32))
+        gt_class.append(present)
+        gt_values.append(np.round(truth[present] * 255).astype(np.uint8))
+    object_room = np.concatenate(obj_room) if obj_room else np.zeros(0, np.int32)
+    rng = np.random.default_rng(seed)
+    hidden = [draw_hidden(object_room, len(scene.rooms), rng) for _ in range(samples)]
+    edges = [(room_index[a], room_index[b]) for a, b in scene.edges if a in room_index and b in room_index]
+    masks_all = np.concatenate(obj_masks) if obj_masks else np.zeros((0, grid, grid), bool)
+    return EncodedBuilding(
+        building_id=scene.id,
+        room_ids=[room.id for room in scene.rooms],
+        room_bounds=np.array(bounds, np.float32).reshape(-1, 6),
+        room_type=np.array(types, np.int16),
+        room_counts=np.array(counts, np.int16).reshape(-1, num_classes),
+        object_room=object_room,
+        object_class=np.concatenate(obj_class).astype(np.int8),
+        object_footprint=np.packbits(masks_all.reshape(len(masks_all), -1), axis=1),
+        gt_room=np.concatenate(gt_room),
+        gt_class=np.concatenate(gt_class).astype(np.int8),
+        gt_values=np.concatenate(gt_values).reshape(-1, grid, grid),
+        edges=np.array(edges, np.int32).reshape(-1, 2),
+        samples_hidden=hidden,
+    )
+
+
+def draw_hidden(object_room: NDArray[np.int32], num_rooms: int, rng: np.random.Generator) -> NDArray[np.int32]:
+    """Indices of the objects a BSG sample hides: 1..ceil(35 %) per room (p = 0.5 for 1-object rooms)."""
+    hidden: list[NDArray[np.int64]] = []
+    for r in range(num_rooms):
+        objects = np.flatnonzero(object_room == r)
+        n = len(objects)
+        if n == 0 or (n == 1 and rng.random() < 0.5):
+            continue
+        count = int(rng.integers(1, max(1, math.ceil(MAX_HIDDEN_FRACTION * n)) + 1))
+        hidden.append(np.sort(rng.choice(objects, size=count, replace=False)))
+    return np.concatenate(hidden).astype(np.int32) if hidden else np.zeros(0, np.int32)
+
+
+# ----------------------------------------------------------------------------- the stored dataset
+
+
+@dataclass(frozen=True)
+class HeatmapDataset:
+    """A loaded dataset: flat arrays over all buildings (global indices), see ``save_dataset``."""
+
+    path: Path
+    meta: dict[str, Any]
+    arrays: dict[str, NDArray[Any]]
+
+    @property
+    def grid(self) -> int:
+        return int(self.meta["grid"])
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        return tuple(self.meta["classes"])
+
+    @property
+    def num_buildings(self) -> int:
+        return len(self.arrays["building_split"])
+
+    @property
+    def num_samples(self) -> int:
+        return len(self.arrays["sample_building"])
+
+    def building_rooms(self, building: int) -> range:
+        start = self.arrays["building_room_start"]
+        return range(int(start[building]), int(start[building + 1]))
+
+    def sample_hidden(self, sample: int) -> NDArray[np.int32]:
+        start = self.arrays["sample_hidden_start"]
+        return self.arrays["sample_hidden"][start[sample] : start[sample + 1]]
+
+    def split_samples(self, split: str) -> NDArray[np.int64]:
+        """Sample indices of a split (``all`` = every sample)."""
+        if split == "all":
+            return np.arange(self.num_samples)
+        if split not in SPLITS:
+            raise BeliefSceneError(f"unknown split {split!r} (use train, val, test or all)", self.path)
+        building_split = self.arrays["building_split"][self.arrays["sample_building"]]
+        return np.flatnonzero(building_split == SPLITS.index(split))
+
+    def room_samples(self, samples: NDArray[np.int64]) -> int:
+        """Number of room samples in the given building samples."""
+        start = self.arrays["building_room_start"]
+        b = self.arrays["sample_building"][samples]
+        return int((start[b + 1] - start[b]).sum())
+
+
+def assign_splits(num_buildings: int, seed: int) -> NDArray[np.int8]:
+    """80/10/10 split by building (0 train, 1 val, 2 test), seeded; every split non-empty from 3 buildings."""
+    order = np.random.default_rng(seed).permutation(num_buildings)
+    split = np.zeros(num_buildings, np.int8)
+    n_val = max(1, round(0.1 * num_buildings)) if num_buildings >= 3 else 0
+    n_test = max(1, round(0.1 * num_buildings)) if num_buildings >= 3 else 0
+    split[order[:n_test]] = 2
+    split[order[n_test : n_test + n_val]] = 1
+    return split
+
+
+def _concat(parts: Sequence[NDArray[Any]], dtype: Any, tail: tuple[int, ...] = ()) -> NDArray[Any]:
+    return np.concatenate(parts).astype(dtype) if parts else np.zeros((0, *tail), dtype)
+
+
+def save_dataset(
+    buildings: Sequence[EncodedBuilding], out: str | Path, grid: int, seed: int, meta_extra: dict[str, Any]
+) -> HeatmapDataset:
+    """Concatenate encoded buildings into global arrays and write ``out`` atomically."""
+    out = Path(out)
+    if not buildings:
+        raise BeliefSceneError("no buildings to write: every input was empty or invalid", out)
+    room_offset = np.cumsum([0] + [len(b.room_ids) for b in buildings])
+    object_offset = np.cumsum([0] + [len(b.object_class) for b in buildings])
+    sample_building, hidden = [], []
+    for i, b in enumerate(buildings):
+        for h in b.samples_hidden:
+            sample_building.append(i)
+            hidden.append(h + object_offset[i])
+    hidden_start = np.cumsum([0] + [len(h) for h in hidden])
+    object_room = [b.object_room + room_offset[i] for i, b in enumerate(buildings)]
+    object_room_all = _concat(object_room, np.int32)
+    arrays: dict[str, NDArray[Any]] = {
+        "building_ids": np.array([b.building_id for b in buildings]),
+        "building_split": assign_splits(len(buildings), seed),
+        "building_room_start": room_offset.astype(np.int64),
+        "room_ids": np.array([r for b in buildings for r in b.room_ids]),
+        "room_bounds": _concat([b.room_bounds for b in buildings], np.float32, (6,)),
+        "room_type": _concat([b.room_type for b in buildings], np.int16),
+        "room_counts": _concat([b.room_counts for b in buildings], np.int16, (len(CLASSES),)),
+        "room_object_start": np.searchsorted(object_room_all, np.arange(room_offset[-1] + 1)).astype(np.int64),
+        "object_class": _concat([b.object_class for b in buildings], np.int8),
+        "object_footprint": _concat([b.object_footprint for b in buildings], np.uint8, ((grid * grid + 7) // 8,)),
+        "gt_room": _concat([b.gt_room + room_offset[i] for i, b in enumerate(buildings)], np.int32),
+        "gt_class": _concat([b.gt_class for b in buildings], np.int8),
+        "gt_values": _concat([b.gt_values for b in buildings], np.uint8, (grid, grid)),
+        "edges": _concat([b.edges + room_offset[i] for i, b in enumerate(buildings)], np.int32, (2,)),
+        "sample_building": np.array(sample_building, np.int32),
+        "sample_hidden_start": hidden_start.astype(np.int64),
+        "sample_hidden": _concat(hidden, np.int32),
+    }
+    meta = {
+        "format": FORMAT,
+        "grid": grid,
+        "classes": list(CLASSES),
+        "room_types": list(ROOM_TYPES),
+        "seed": seed,
+        "removed_fraction": REMOVED_FRACTION,
+        "max_hidden_fraction": MAX_HIDDEN_FRACTION,
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        **meta_extra,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / ".arrays.npz.tmp"
+    with open(tmp, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    os.replace(tmp, out / "arrays.npz")
+    dataset = HeatmapDataset(out, meta, arrays)
+    meta["summary"] = summarise(dataset)
+    atomic_write_text(out / "meta.json", json.dumps(meta, indent=1) + "\n")
+    return dataset
+
+
+def load_dataset(path: str | Path) -> HeatmapDataset:
+    """Open a dataset folder written by ``save_dataset``; one clear error if it is not one."""
+    path = Path(path)
+    if not (path / "meta.json").is_file() or not (path / "arrays.npz").is_file():
+        raise BeliefSceneError("not a beliefscene dataset (meta.json and arrays.npz expected)", path)
+    try:
+        meta = json.loads((path / "meta.json").read_text("utf-8"))
+        with np.load(path / "arrays.npz") as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, ValueError) as error:
+        raise BeliefSceneError(f"cannot read dataset: {error}", path) from None
+    if meta.get("format") != FORMAT:
+        raise BeliefSceneError(f"unsupported dataset format {meta.get('format')!r} (expected {FORMAT})", path)
+    return HeatmapDataset(path, meta, arrays)
+
+
+def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
+    """The ``info --json`` object: buildings, rooms, samples (room samples), grid, classes, splits."""
+    splits = {name: dataset.room_samples(dataset.split_samples(name)) for name in SPLITS}
+    counts = dataset.arrays["room_counts"]
+    return {
+        "path": str(dataset.path),
+        "source": dataset.meta.get("source"),
+        "buildings": dataset.num_buildings,
+        "rooms": len(dataset.arrays["room_ids"]),
+        "objects": len(dataset.arrays["object_class"]),
+        "samples": sum(splits.values()),
+        "graph_samples": dataset.num_samples,
+        "grid": dataset.grid,
+        "classes": list(dataset.classes),
+        "splits": splits,
+        "buildings_per_split": {
+            name: int((dataset.arrays["building_split"] == i).sum()) for i, name in enumerate(SPLITS)
+        },
+        "objects_per_class": {c: int(n) for c, n in zip(dataset.classes, counts.sum(axis=0))},
+        "disk_bytes": sum(f.stat().st_size for f in dataset.path.iterdir() if f.is_file()),
+    }
+
+
+# ----------------------------------------------------------------------------- building a dataset
+
+
+def _procedural_job(job: tuple[int, int, int, int]) -> EncodedBuilding:
+    from beliefscene.sources.procedural import generate_building
+
+    index, seed, grid, samples = job
+    scene = generate_building(building_seed(seed, index))
+    return encode_building(scene, grid, samples, seed=building_seed(seed, index) + 1)
+
+
+def _scene_job(job: tuple[SceneGraph, int, int, int]) -> EncodedBuilding:
+    scene, seed, grid, samples = job
+    return encode_building(scene, grid, samples, seed)
+
+
+def building_seed(seed: int, index: int) -> int:
+    """The seed of building ``index`` of a procedural dataset with master ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def _run_jobs(function: Any, jobs: Iterable[Any], total: int, workers: int, desc: str) -> list[EncodedBuilding]:
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or total < 8:
+        return [function(job) for job in tqdm(jobs, total=total, desc=desc, unit="bldg")]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        chunk = max(1, total // (workers * 8))
+        return list(tqdm(pool.map(function, jobs, chunksize=chunk), total=total, desc=desc, unit="bldg"))
+
+
+def build_procedural(
+    buildings: int, out: str | Path, seed: int = 0, grid: int = DEFAULT_GRID, samples: int = 4, workers: int = 0
+) -> HeatmapDataset:
+    """Generate ``buildings`` procedural buildings and write their heatmap dataset to ``out``."""
+    if buildings < 1:
+        raise BeliefSceneError("--buildings must be at least 1")
+    jobs = ((i, seed, grid, samples) for i in range(buildings))
+    encoded = _run_jobs(_procedural_job, jobs, buildings, workers, "generating buildings")
+    return save_dataset(encoded, out, grid, seed, {"source": "procedural", "buildings_requested": buildings})
+
+
+def build_from_scenes(
+    scenes: Iterator[SceneGraph],
+    out: str | Path,
+    source: str,
+    seed: int = 0,
+    grid: int = DEFAULT_GRID,
+    samples: int = 4,
+    workers: int = 0,
+    issues: Issues | None = None,
+) -> HeatmapDataset:
+    """Write the heatmap dataset of already loaded scene graphs (real data sources)."""
+    loaded = list(scenes)
+    jobs = [(scene, seed + i, grid, samples) for i, scene in enumerate(loaded)]
+    encoded = _run_jobs(_scene_job, jobs, len(jobs), workers, "rasterising buildings")
+    extra: dict[str, Any] = {"source": source}
+    if issues is not None:
+        extra["issues"] = {k: int(v) for k, v in issues.counts.items()}
+        extra["unknown_labels"] = dict(issues.unknown_labels.most_common(50))
+    return save_dataset(encoded, out, grid, seed, extra)
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def cli_generate(args: Any) -> int:
+    """``beliefscene generate SOURCE ...``: build and write a dataset, print its summary."""
+    if args.grid < 2:
+        raise BeliefSceneError("--grid must be at least 2")
+    if args.source == "procedural":
+        if args.inputs:
+            raise BeliefSceneError("generate procedural takes no input files (use --buildings)")
+        dataset = build_procedural(args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers)
+        issues = Issues()
+    else:
+        from beliefscene.sources import iter_source
+
+        if not args.inputs:
+            raise BeliefSceneError(f"generate {args.source} needs input files or folders")
+        issues = Issues(strict=args.strict)
+        scenes = iter_source(args.source, list(args.inputs), issues)
+        dataset = build_from_scenes(
+            scenes, args.out, args.source, args.seed, args.grid, args.samples_per_building, args.workers, issues
+        )
+    summary = dataset.meta["summary"]
+    print(
+        f"wrote {args.out}: {summary['buildings']} buildings, {summary['rooms']} rooms, "
+        f"{summary['samples']} room samples (train/val/test {summary['splits']['train']}/"
+        f"{summary['splits']['val']}/{summary['splits']['test']}), grid {summary['grid']}, "
+        f"{summary['disk_bytes'] / 1e6:.1f} MB"
+    )
+    if issues.summary():
+        print(issues.summary())
+    return 0
+
+
+def cli_info(args: Any) -> int:
+    """``beliefscene info DATA [--json]``."""
+    dataset = load_dataset(args.data)
+    summary = summarise(dataset)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{summary['path']}: {summary['source']} data, grid {summary['grid']}, {len(summary['classes'])} classes")
+    print(f"  {summary['buildings']} buildings, {summary['rooms']} rooms, {summary['objects']} objects")
+    print(f"  {summary['samples']} room samples in {summary['graph_samples']} building samples")
+    print("  splits (room samples): " + ", ".join(f"{k} {v}" for k, v in summary["splits"].items()))
+    top = sorted(summary["objects_per_class"].items(), key=lambda kv: -kv[1])[:10]
+    print("  most frequent classes: " + ", ".join(f"{c} {n}" for c, n in top))
+    return 0

@@ -1,0 +1,307 @@
+"""Training (``beliefscene train``): presets, run folder, checkpoints, early stopping, resume, DDP.
+
+A run folder holds ``config.json`` (everything needed to rebuild the model), ``best.pt`` and
+``last.pt`` (written atomically), ``history.csv`` / ``history.json`` (per-epoch losses),
+``prior.npz`` (the class-prior baseline of the training split) and ``training_curve.png``.
+Launched with ``torchrun --nproc_per_node=N``, the same command trains data-parallel (gloo on
+CPU, NCCL on GPUs); only rank 0 writes files.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+from tqdm import tqdm
+
+from beliefscene.dataset import HeatmapDataset, load_dataset
+from beliefscene.errors import BeliefSceneError
+from beliefscene.graph import BatchBuilder
+from beliefscene.models import build_model
+from beliefscene.scene_io import atomic_write_text
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What a run needs to be reproduced; saved as ``config.json``."""
+
+    data: str
+    model: str = "base"
+    model_params: dict[str, Any] | None = None
+    preset: str = "fast"
+    epochs: int = 60
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 1e-6
+    patience: int = 10
+    seed: int = 0
+    grid: int = 16
+    classes: tuple[str, ...] = ()
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # the paper's recipe (Sec. IV-A): Adam, lr 1e-5, lr decay 1e-8 (read as weight decay), batch 12, 5000 epochs, MSE
+    "paper": {"epochs": 5000, "batch_size": 12, "lr": 1e-5, "weight_decay": 1e-8, "patience": 200},
+    # minutes on a laptop CPU: larger steps and batches, early stopping on the validation loss
+    "fast": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "weight_decay": 1e-6, "patience": 10},
+}
+
+
+def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
+    """The run's config from CLI arguments: preset values, overridden by explicit flags."""
+    if args.preset not in PRESETS:
+        raise BeliefSceneError(f"unknown preset {args.preset!r} (use {', '.join(PRESETS)})")
+    values = dict(PRESETS[args.preset])
+    for key in ("epochs", "batch_size", "lr"):
+        if getattr(args, key, None) is not None:
+            values[key] = getattr(args, key)
+    params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
+    if args.model == "ont":
+        params["ontology"] = args.ontology
+    return TrainConfig(
+        data=str(Path(args.data).resolve()),
+        model=args.model,
+        model_params=params,
+        preset=args.preset,
+        seed=args.seed,
+        grid=dataset.grid,
+        classes=dataset.classes,
+        **values,
+    )
+
+
+# ----------------------------------------------------------------------------- distributed helpers
+
+
+def _world() -> tuple[int, int]:
+    """(rank, world size); initialises the process group when launched by torchrun."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank(), world) if world > 1 else (0, 1)
+
+
+def _mean_across(value: float, count: int, world: int) -> float:
+    if world == 1:
+        return value / max(count, 1)
+    t = torch.tensor([value, float(count)], dtype=torch.float64)
+    dist.all_reduce(t)
+    return float(t[0] / t[1].clamp(min=1))
+
+
+# ----------------------------------------------------------------------------- files of a run
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def compute_prior(builder: BatchBuilder, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Class-prior heatmap ``[C, S, S]`` (mean target over the split's rooms) and uniform level ``[C]``."""
+    total = None
+    rooms = 0
+    for chunk in np.array_split(samples, max(1, len(samples) // 64)):
+        if len(chunk) == 0:
+            continue
+        targets = builder.build(chunk).targets
+        total = targets.sum(0) if total is None else total + targets.sum(0)
+        rooms += targets.shape[0]
+    if total is None:
+        raise BeliefSceneError("the training split is empty", builder.dataset.path)
+    prior = (total / rooms).numpy()
+    return prior, prior.mean(axis=(1, 2))
+
+
+def plot_history(history: list[dict[str, float]], path: Path) -> None:
+    """Training and validation loss per epoch as a PNG (log scale)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
+    epochs = [h["epoch"] for h in history]
+    ax.plot(epochs, [h["train_loss"] for h in history], label="train")
+    ax.plot(epochs, [h["val_loss"] for h in history], label="validation")
+    ax.set_yscale("log")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("MSE")
+    ax.set_title("training curve")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(buffer.getvalue())
+    os.replace(tmp, path)
+
+
+def _write_history(history: list[dict[str, float]], run: Path) -> None:
+    atomic_write_text(run / "history.json", json.dumps(history, indent=1) + "\n")
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=list(history[0]))
+    writer.writeheader()
+    writer.writerows(history)
+    atomic_write_text(run / "history.csv", text.getvalue())
+
+
+# ----------------------------------------------------------------------------- the loop
+
+
+def _epoch_loss(
+    model: nn.Module,
+    builder: BatchBuilder,
+    samples: np.ndarray,
+    batch_size: int,
+    device: torch.device,
+    optimizer: torch.optim.Optimizer | None,
+) -> tuple[float, int]:
+    """Sum of per-room MSE and the number of rooms; trains when ``optimizer`` is given."""
+    model.train(optimizer is not None)
+    total, rooms = 0.0, 0
+    for start in range(0, len(samples), batch_size):
+        batch = builder.build(samples[start : start + batch_size])
+        if optimizer is not None and batch.num_rooms < 2:
+            continue  # batch norm needs two nodes
+        batch = to_device(batch, device)
+        with torch.set_grad_enabled(optimizer is not None):
+            loss = nn.functional.mse_loss(model(batch), batch.targets)
+        if optimizer is not None:
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+        total += loss.item() * batch.num_rooms
+        rooms += batch.num_rooms
+    return total, rooms
+
+
+def to_device(batch: Any, device: torch.device) -> Any:
+    """Move a GraphBatch's tensors to ``device`` (numpy fields stay)."""
+    if device.type == "cpu":
+        return batch
+    from dataclasses import replace
+
+    fields = {k: v.to(device) for k, v in vars(batch).items() if isinstance(v, torch.Tensor)}
+    return replace(batch, **fields)
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        if torch.cuda.is_available():
+            local = int(os.environ.get("LOCAL_RANK", "0"))
+            return torch.device(f"cuda:{local}")
+        return torch.device("cpu")
+    return torch.device(name)
+
+
+def train(
+    config: TrainConfig, run: Path, resume: bool = False, device: torch.device | None = None, quiet: bool = False
+) -> dict[str, Any]:
+    """Train a model as ``config`` says, writing the run folder; returns the final summary."""
+    rank, world = _world()
+    device = device or pick_device("auto")
+    dataset = load_dataset(config.data)
+    builder = BatchBuilder(dataset)
+    train_samples = dataset.split_samples("train")
+    val_samples = dataset.split_samples("val")
+    if len(val_samples) == 0:
+        val_samples = train_samples[: max(1, len(train_samples) // 10)]
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    model = build_model(config.model, **(config.model_params or {})).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    history: list[dict[str, float]] = []
+    best_val, best_epoch, start_epoch = math.inf, -1, 0
+    if resume and (run / "last.pt").is_file():
+        state = torch.load(run / "last.pt", map_location=device, weights_only=False)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        history, best_val, best_epoch = state["history"], state["best_val"], state["best_epoch"]
+        start_epoch = state["epoch"] + 1
+        rng = np.random.default_rng([config.seed, start_epoch])
+    elif rank == 0:
+        run.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
+        prior, uniform = compute_prior(builder, train_samples)
+        np.savez(run / "prior.npz", prior=prior, uniform=uniform)
+    net: nn.Module = model
+    if world > 1:
+        net = nn.parallel.DistributedDataParallel(model)
+    shard = np.array_split(np.arange(len(train_samples)), world)[rank]
+    bar = tqdm(range(start_epoch, config.epochs), desc="training", unit="epoch", disable=quiet or rank != 0)
+    for epoch in bar:
+        started = time.perf_counter()
+        order = train_samples[rng.permutation(len(train_samples))][shard]
+        train_sum, train_rooms = _epoch_loss(net, builder, order, config.batch_size, device, optimizer)
+        val_shard = np.array_split(val_samples, world)[rank]
+        val_sum, val_rooms = _epoch_loss(model, builder, val_shard, 64, device, None)
+        train_loss = _mean_across(train_sum, train_rooms, world)
+        val_loss = _mean_across(val_sum, val_rooms, world)
+        improved = val_loss < best_val
+        if improved:
+            best_val, best_epoch = val_loss, epoch
+        history.append(
+            {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "seconds": time.perf_counter() - started}
+        )
+        if rank == 0:
+            state = {
+                "model": model.state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "epoch": epoch,
+                "history": history,
+                "best_val": best_val,
+                "best_epoch": best_epoch,
+            }
+            if improved:
+                _atomic_save({"model": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, run / "best.pt")
+            _atomic_save(state, run / "last.pt")
+            _write_history(history, run)
+            if epoch % 10 == 0 or epoch == config.epochs - 1 or history[-1]["seconds"] > 2:
+                plot_history(history, run / "training_curve.png")
+        bar.set_postfix(train=f"{train_loss:.5f}", val=f"{val_loss:.5f}", best=best_epoch)
+        if epoch - best_epoch >= config.patience:
+            break
+    if rank == 0 and history:
+        plot_history(history, run / "training_curve.png")
+    if world > 1:
+        dist.barrier()
+        dist.destroy_process_group()
+    return {"epochs": len(history), "best_epoch": best_epoch, "best_val_loss": best_val}
+
+
+def cli_train(args: Any) -> int:
+    """``beliefscene train --data D --out R [--model M] [--preset P] ...``."""
+    run = Path(args.out)
+    if args.resume:
+        if not (run / "config.json").is_file():
+            raise BeliefSceneError("nothing to resume: no config.json in the run folder", run)
+        saved = json.loads((run / "config.json").read_text("utf-8"))
+        if args.epochs is not None:
+            saved["epochs"] = args.epochs
+        config = TrainConfig(**{**saved, "classes": tuple(saved["classes"])})
+    else:
+        if (run / "config.json").is_file():
+            raise BeliefSceneError("a run already exists here; use --resume to continue or another --out", run)
+        config = make_config(args, load_dataset(args.data))
+    summary = train(config, run, resume=args.resume, device=pick_device(args.device))
+    if int(os.environ.get("RANK", "0")) == 0:
+        print(
+            f"run {run}: {summary['epochs']} epochs, best validation MSE {summary['best_val_loss']:.6f} "
+            f"at epoch {summary['best_epoch']}; checkpoints best.pt / last.pt, curve training_curve.png"
+        )
+    return 0
