@@ -257,9 +257,14 @@ def compose_scene(
 class OntologyLike(Protocol):
     """What proposals need of an ontology: room types, class names and the matrix ``[R, C]``."""
 
-    rooms: tuple[str, ...]
-    classes: tuple[str, ...]
-    matrix: NDArray[np.floating]
+    @property
+    def rooms(self) -> tuple[str, ...]: ...
+
+    @property
+    def classes(self) -> tuple[str, ...]: ...
+
+    @property
+    def matrix(self) -> NDArray[np.floating]: ...
 
 
 PROPOSAL_PROBABILITY = 0.5
@@ -330,16 +335,20 @@ def propose_room(
 ) -> tuple[BlindNode, ...]:
     """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``."""
     counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
+    blinded: Counter[str] = Counter()
+    for b in room.blind:
+        if (c := map_label(b.label)) is not None:
+            blinded[c] += b.count
     post = room_type_posterior(list(counts), ontology, classes, room.type if use_room_type else None)
     expected = post @ _aligned_matrix(ontology, classes)  # [C] presence probability
     index = {name: j for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
     for j, name in enumerate(classes):
-        if name not in counts and name not in NOT_PROPOSED and expected[j] >= min_probability:
+        if name not in counts and name not in blinded and name not in NOT_PROPOSED and expected[j] >= min_probability:
             missing[name] = 1
     for (anchor, companion), per_anchor in COMPANIONS.items():
         if counts.get(anchor) and companion in index and companion not in NOT_PROPOSED:
-            short = per_anchor * counts[anchor] - counts.get(companion, 0)
+            short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
             if short > 0 and (companion in counts or expected[index[companion]] >= min_probability):
                 missing[companion] = max(missing.get(companion, 0), short)
     ranked = sorted(missing, key=lambda name: (-expected[index[name]], name))[:max_per_room]
@@ -363,7 +372,7 @@ def propose_blind_nodes(
     presence ``q_c = sum_t P(t | observed) Omega[t, c]``. Proposed: every unobserved class with
     ``q_c >= min_probability`` (count 1), and companions seen fewer times than ``COMPANIONS`` expects
     (count = the shortfall); the ``max_per_room`` most probable, each with ``probability = q_c``.
-    Doors and windows are never proposed.
+    Classes the room already has as blind nodes count as seen; doors and windows are never proposed.
     """
     rooms = tuple(
         replace(

@@ -1,0 +1,194 @@
+"""``beliefscene predict``: complete a scene graph with heatmaps and placed blind nodes.
+
+Outputs, beside each other: the completed BSG ``OUT.json`` (scene JSON with every blind node placed,
+plus a top-level ``"heatmaps"`` naming the heatmap file) and ``OUT.heatmaps.npz`` with keys
+``heatmaps`` (float16 ``[rooms, C, S, S]``, rooms in the JSON's order), ``room_ids``, ``classes`` and
+``grid``. See ``docs/composition.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from beliefscene.composition import OntologyLike, compose_scene, count_placed, propose_blind_nodes
+from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.scene import SceneGraph
+from beliefscene.scene_io import atomic_write_text, load_scene, scene_to_dict
+
+HEATMAP_SUFFIX = ".heatmaps.npz"
+
+
+class PredictorLike(Protocol):
+    """What ``predict`` needs of ``beliefscene.inference.Predictor``."""
+
+    @property
+    def grid(self) -> int: ...
+
+    @property
+    def classes(self) -> tuple[str, ...]: ...
+
+    def predict_scene(self, scene: SceneGraph) -> NDArray[np.floating]: ...
+
+
+@dataclass(frozen=True)
+class Completion:
+    """The result of ``complete_scene``: the scene given to the model (with any proposals), the
+    completed BSG and the predicted heatmaps ``[rooms, C, S, S]``."""
+
+    input: SceneGraph
+    completed: SceneGraph
+    heatmaps: NDArray[np.float32]
+    classes: tuple[str, ...]
+    proposed: int
+
+
+def _load_predictor(run: str | Path | None) -> PredictorLike:
+    from beliefscene.inference import load_predictor
+
+    return load_predictor(run)
+
+
+def _default_ontology() -> OntologyLike:
+    from beliefscene.ontology import default_ontology
+
+    return default_ontology()
+
+
+def has_blind_nodes(scene: SceneGraph) -> bool:
+    return any(room.blind for room in scene.rooms)
+
+
+def complete_scene(
+    scene: SceneGraph,
+    predictor: PredictorLike,
+    threshold: float | None = None,
+    propose: str = "auto",
+    ontology: OntologyLike | None = None,
+) -> Completion:
+    """Propose blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the
+    heatmaps from the scene with its blind nodes, and place every blind node."""
+    if propose not in ("auto", "always", "never"):
+        raise ValueError(f"propose must be auto, always or never, not {propose!r}")
+    before = sum(b.count for room in scene.rooms for b in room.blind)
+    if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):
+        scene = propose_blind_nodes(scene, ontology or _default_ontology(), predictor.classes)
+    proposed = sum(b.count for room in scene.rooms for b in room.blind) - before
+    heatmaps = np.asarray(predictor.predict_scene(scene), np.float32)
+    expected = (len(scene.rooms), len(predictor.classes), predictor.grid, predictor.grid)
+    if heatmaps.shape != expected:
+        raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
+    completed = compose_scene(scene, heatmaps, threshold, predictor.classes)
+    return Completion(scene, completed, heatmaps, tuple(predictor.classes), proposed)
+
+
+def heatmaps_path(out: str | Path) -> Path:
+    """``OUT.json`` -> ``OUT.heatmaps.npz`` (same folder, same stem)."""
+    out = Path(out)
+    return out.with_name(out.stem + HEATMAP_SUFFIX)
+
+
+def save_heatmaps(
+    path: str | Path, heatmaps: NDArray[np.floating], room_ids: Sequence[str], classes: Sequence[str]
+) -> None:
+    """Write the compact heatmap file atomically (float16 ``[rooms, C, S, S]``, compressed)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez_compressed(
+                handle,
+                heatmaps=np.asarray(heatmaps, np.float16),
+                room_ids=np.asarray(list(room_ids), dtype=str),
+                classes=np.asarray(list(classes), dtype=str),
+                grid=np.int64(heatmaps.shape[-1]),
+            )
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_heatmaps(path: str | Path) -> tuple[NDArray[np.float32], tuple[str, ...], tuple[str, ...]]:
+    """Read a heatmap file: heatmaps ``[rooms, C, S, S]`` (float32), room ids, class names."""
+    with np.load(path, allow_pickle=False) as data:
+        return (
+            np.asarray(data["heatmaps"], np.float32),
+            tuple(str(r) for r in data["room_ids"]),
+            tuple(str(c) for c in data["classes"]),
+        )
+
+
+def completed_to_dict(completed: SceneGraph, heatmap_file: str) -> dict[str, Any]:
+    """Scene JSON of the completed BSG with the top-level ``"heatmaps"`` file name (relative to the JSON)."""
+    data = scene_to_dict(completed)
+    data["heatmaps"] = heatmap_file
+    return data
+
+
+def write_completion(completion: Completion, out: str | Path) -> tuple[Path, Path]:
+    """Write ``OUT.json`` and ``OUT.heatmaps.npz``; the heatmaps go first so the JSON never names a missing file."""
+    out = Path(out)
+    npz = heatmaps_path(out)
+    room_ids = [room.id for room in completion.completed.rooms]
+    save_heatmaps(npz, completion.heatmaps, room_ids, completion.classes)
+    atomic_write_text(out, json.dumps(completed_to_dict(completion.completed, npz.name), indent=1) + "\n")
+    return out, npz
+
+
+def write_figures(completion: Completion, folder: str | Path, threshold: float | None = None) -> list[Path]:
+    """Per-room composition PNGs, the completed floor plan PNG and the 3D scene graph HTML."""
+    from beliefscene.figures.layout import plot_completed_floorplan, plot_room_composition
+    from beliefscene.figures.scene3d import plot_scene3d
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i, room in enumerate(completion.completed.rooms):
+        path = folder / f"room_{_safe(room.id)}.png"
+        plot_room_composition(room, completion.heatmaps[i], path, threshold=threshold, classes=completion.classes)
+        paths.append(path)
+    paths.append(plot_completed_floorplan(completion.completed, folder / "floorplan.png"))
+    paths.append(plot_scene3d(completion.completed, completion.heatmaps, folder / "scene3d.html", completion.classes))
+    return paths
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
+
+
+def cli_predict(args: argparse.Namespace) -> int:
+    """``beliefscene predict [--run RUN] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P]``."""
+    scene = load_scene(args.scene)
+    predictor = _load_predictor(args.run)
+    completion = complete_scene(scene, predictor, args.threshold, args.propose)
+    if not has_blind_nodes(completion.input):
+        warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
+    out, npz = write_completion(completion, args.out)
+    placed, unplaced = count_placed(completion.completed)
+    rooms = len(completion.completed.rooms)
+    proposed = f" ({completion.proposed} proposed)" if completion.proposed else ""
+    print(f"completed {rooms} rooms: placed {placed} blind nodes{proposed}, {unplaced} left unplaced")
+    print(f"scene -> {out}\nheatmaps -> {npz}")
+    if args.figures:
+        figures = write_figures(completion, args.figures, args.threshold)
+        print(f"figures -> {args.figures} ({len(figures)} files)")
+    return 0
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

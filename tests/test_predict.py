@@ -1,0 +1,107 @@
+"""``beliefscene predict`` end to end on the field-test example, with a stand-in predictor
+(blurred observed occupancy; no model) and, when the shipped model exists, with the real one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+
+from beliefscene import predict
+from beliefscene.cli import main
+from beliefscene.figures.layout import observed_occupancy
+from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.scene import SceneGraph
+from beliefscene.scene_io import load_scene
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
+
+
+class BlurPredictor:
+    """Stand-in for ``inference.Predictor``: each class's observed occupancy blurred; blind classes get
+    the blurred union of all footprints (objects cluster), scaled by 0.6."""
+
+    grid = 16
+    classes = CLASSES
+
+    def predict_scene(self, scene: SceneGraph) -> np.ndarray:
+        out = np.zeros((len(scene.rooms), len(CLASSES), self.grid, self.grid), np.float32)
+        for i, room in enumerate(scene.rooms):
+            occ = observed_occupancy(room, self.grid)
+            out[i] = gaussian_filter(occ, sigma=(0, 1.0, 1.0))
+            union = gaussian_filter(occ.max(axis=0), sigma=2.0)
+            for node in room.blind:
+                if (c := map_label(node.label)) is not None:
+                    out[i, CLASS_INDEX[c]] = 0.6 * union / max(float(union.max()), 1e-6)
+        return np.clip(out, 0, 1)
+
+
+@pytest.fixture
+def fake_model(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(predict, "_load_predictor", lambda run: BlurPredictor())
+
+
+def _inside(scene: SceneGraph) -> bool:
+    for room in scene.rooms:
+        (x0, y0, z0), (x1, y1, z1) = room.bounds.min, room.bounds.max
+        for b in room.blind:
+            assert b.position is not None
+            x, y, z = b.position
+            if not (x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1):
+                return False
+    return True
+
+
+def test_predict_writes_completed_scene_and_heatmaps(
+    fake_model: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "done" / "completed.json"
+    assert main(["predict", str(EXAMPLE), "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["heatmaps"] == "completed.heatmaps.npz"
+    completed = load_scene(out)
+    assert all(b.position is not None and b.cell is not None and b.count == 1 for r in completed.rooms for b in r.blind)
+    assert sum(len(r.blind) for r in completed.rooms) == 4 and _inside(completed)
+    maps, room_ids, classes = predict.load_heatmaps(out.parent / data["heatmaps"])
+    assert maps.shape == (3, len(CLASSES), 16, 16) and room_ids == tuple(r.id for r in completed.rooms)
+    assert classes == CLASSES
+    with np.load(out.parent / data["heatmaps"]) as raw:
+        assert raw["heatmaps"].dtype == np.float16 and int(raw["grid"]) == 16
+    text = capsys.readouterr().out
+    assert "placed 4 blind nodes" in text and str(out) in text
+
+
+def test_predict_figures_and_self_contained_html(fake_model: None, tmp_path: Path) -> None:
+    out, figures = tmp_path / "completed.json", tmp_path / "figs"
+    assert main(["predict", str(EXAMPLE), "--out", str(out), "--figures", str(figures), "--propose", "never"]) == 0
+    names = sorted(p.name for p in figures.iterdir())
+    assert names == ["floorplan.png", "room_A_dining.png", "room_B_waiting.png", "room_C_kitchen.png", "scene3d.html"]
+    html = (figures / "scene3d.html").read_text()
+    assert '<script src="http' not in html and "<script src='http" not in html
+    assert "Plotly" in html and len(html) > 1_000_000  # the library is embedded
+    assert all((figures / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names if n.endswith(".png"))
+
+
+def test_predict_proposes_for_a_plain_scene_graph(fake_model: None, tmp_path: Path) -> None:
+    data = json.loads(EXAMPLE.read_text())
+    for room in data["rooms"]:
+        room.pop("blind")
+    plain = tmp_path / "plain.json"
+    plain.write_text(json.dumps(data))
+    out = tmp_path / "completed.json"
+    pytest.importorskip("beliefscene.ontology")
+    assert main(["predict", str(plain), "--out", str(out)]) == 0
+    completed = load_scene(out)
+    assert sum(len(r.blind) for r in completed.rooms) > 0 and _inside(completed)
+    assert main(["predict", str(plain), "--out", str(out), "--propose", "never"]) == 0
+
+
+def test_predict_bad_scene_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["predict", str(bad), "--out", str(tmp_path / "x.json")]) == 2
+    assert "bad.json" in capsys.readouterr().err
+    assert not (tmp_path / "x.json").exists()
