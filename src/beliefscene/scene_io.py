@@ -72,7 +72,9 @@ def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = 
                 issues.report("non-finite object", "object position or size is NaN or infinite", path, owhere)
                 continue
             if not room.bounds.contains_xy(obj.position[0], obj.position[1], OUTSIDE_TOLERANCE_M):
-                issues.report("object outside room", f"object centre {obj.position[:2]} lies outside its room", path, owhere)
+                issues.report(
+                    "object outside room", f"object centre {obj.position[:2]} lies outside its room", path, owhere
+                )
                 continue
             if obj.size is not None and min(obj.size) < 0:
                 issues.report("negative size", "object size is negative", path, owhere)

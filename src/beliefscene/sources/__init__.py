@@ -1,0 +1,114 @@
+"""Sources of scene graphs: real data (Matterport3D ``.house``, Stanford 3DSG ``.npz``, scene JSON)
+and the procedural generator (``sources.procedural``). Every source returns validated SceneGraphs.
+
+``load_any`` picks the loader by file suffix; ``iter_source`` walks files and folders for one kind
+(used by ``beliefscene generate``); ``cli_convert`` is ``beliefscene convert``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from beliefscene.errors import BeliefSceneError, Issues
+from beliefscene.labels import CLASSES, map_label
+from beliefscene.scene import SceneGraph
+
+SUFFIXES: dict[str, str] = {"mp3d": ".house", "gibson": ".npz", "scenes": ".json"}
+"""File suffix of each real-data kind (``generate KIND FILES...``)."""
+
+
+def _loader(kind: str) -> Callable[[Path, Issues], SceneGraph]:
+    if kind == "mp3d":
+        from beliefscene.sources.mp3d import load_house
+
+        return load_house
+    if kind == "gibson":
+        from beliefscene.sources.gibson import load_gibson
+
+        return load_gibson
+    if kind == "scenes":
+        from beliefscene.scene_io import load_scene
+
+        return load_scene
+    raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SUFFIXES)})")
+
+
+def kind_of(path: str | Path) -> str:
+    """The source kind of a file by its suffix (``.house`` -> mp3d, ``.npz`` -> gibson, ``.json`` -> scenes)."""
+    suffix = Path(path).suffix.lower()
+    for kind, expected in SUFFIXES.items():
+        if suffix == expected:
+            return kind
+    known = ", ".join(SUFFIXES.values())
+    raise BeliefSceneError(f"unknown input type {suffix or '(no suffix)'!r}; expected one of {known}", path)
+
+
+def load_any(path: str | Path, issues: Issues | None = None) -> SceneGraph:
+    """Load one file of any supported kind, chosen by its suffix."""
+    issues = issues if issues is not None else Issues()
+    return _loader(kind_of(path))(Path(path), issues)
+
+
+def source_files(kind: str, inputs: list[str]) -> list[Path]:
+    """The files of ``kind`` named by ``inputs``: files as given, folders expanded (recursively, sorted)."""
+    suffix = SUFFIXES.get(kind)
+    if suffix is None:
+        raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SUFFIXES)})")
+    files: list[Path] = []
+    for item in inputs:
+        path = Path(item)
+        if path.is_dir():
+            found = sorted(p for p in path.rglob(f"*{suffix}") if p.is_file())
+            if not found:
+                raise BeliefSceneError(f"folder has no {suffix} files", path)
+            files.extend(found)
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise BeliefSceneError("no such file or folder", path)
+    return files
+
+
+def iter_source(kind: str, inputs: list[str], issues: Issues) -> Iterator[SceneGraph]:
+    """Load every ``kind`` file of ``inputs`` in order; a file that fails to load is skipped with a warning
+    (raised when ``issues.strict``). Missing paths and unknown kinds raise before anything is loaded."""
+    load = _loader(kind)
+    for path in source_files(kind, inputs):
+        try:
+            yield load(path, issues)
+        except BeliefSceneError as error:
+            if issues.strict:
+                raise
+            issues.report("unreadable file", str(error))
+
+
+def describe(scene: SceneGraph) -> list[str]:
+    """A short human summary of a scene: rooms and their types, objects, share mapped to the classes."""
+    types = Counter(room.type or "untyped" for room in scene.rooms)
+    labels = [obj.label for room in scene.rooms for obj in room.objects]
+    mapped = sum(1 for label in labels if map_label(label) is not None)
+    share = mapped / len(labels) if labels else 0.0
+    classes = len({map_label(label) for label in labels} - {None})
+    return [
+        f"{scene.id} ({scene.source}): {len(scene.rooms)} rooms, {len(scene.edges)} adjacency edges",
+        "room types: " + ", ".join(f"{name} {n}" for name, n in types.most_common()),
+        f"objects: {len(labels)}, {mapped} ({share:.0%}) mapped to {classes} of the {len(CLASSES)} classes",
+    ]
+
+
+def cli_convert(args: Any) -> int:
+    """``beliefscene convert INPUT --out SCENE.json [--strict]``: any source -> scene JSON."""
+    from beliefscene.scene_io import save_scene
+
+    issues = Issues(strict=bool(getattr(args, "strict", False)))
+    scene = load_any(args.input, issues)
+    save_scene(scene, args.out)
+    for line in describe(scene):
+        print(line)
+    if issues.summary():
+        print(issues.summary())
+    print(f"wrote {args.out}")
+    return 0

@@ -31,9 +31,7 @@ def rooms_adjacent(a: Room, b: Room, gap: float = ADJACENCY_GAP_M, shared: float
 
 def adjacency_edges(rooms: Sequence[Room], gap: float = ADJACENCY_GAP_M) -> tuple[tuple[str, str], ...]:
     """Room-room adjacency edges ``(id_a, id_b)`` (file order, each pair once) from the rooms' XY boxes."""
-    return tuple(
-        (a.id, b.id) for i, a in enumerate(rooms) for b in rooms[i + 1 :] if rooms_adjacent(a, b, gap=gap)
-    )
+    return tuple((a.id, b.id) for i, a in enumerate(rooms) for b in rooms[i + 1 :] if rooms_adjacent(a, b, gap=gap))
 
 
 def canonical_yaw(yaw: float, dx: float, dy: float) -> tuple[float, float, float]:
