@@ -1,0 +1,86 @@
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from beliefscene.cli import main
+from beliefscene.dataset import build_from_scenes
+from beliefscene.evaluate import evaluate_run
+from beliefscene.graph import BatchBuilder
+from beliefscene.inference import load_run
+from beliefscene.models import build_model
+from beliefscene.train import TrainConfig, train
+from scenes import house
+
+TINY = {"num_classes": 35, "grid": 16, "hidden": 32, "dropout": 0.0}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    return build_from_scenes(iter([replace(house(f"h{i}")) for i in range(10)]), out, "test", workers=1)
+
+
+def _config(dataset, **changes) -> TrainConfig:
+    values = dict(data=str(dataset.path), model_params=TINY, epochs=6, batch_size=8, lr=3e-3, patience=50,
+                  grid=16, classes=dataset.classes)  # fmt: skip
+    values.update(changes)
+    return TrainConfig(**values)
+
+
+def test_model_output_shape_and_range(dataset) -> None:
+    model = build_model("base", **TINY)
+    out = model(BatchBuilder(dataset).build([0, 1, 2]))
+    assert out.shape == (6, 35, 16, 16)
+    assert float(out.min().detach()) >= 0.0 and float(out.max().detach()) <= 1.0
+
+
+def test_a_few_steps_reduce_the_loss(dataset) -> None:
+    torch.manual_seed(0)
+    model = build_model("base", **TINY)
+    batch = BatchBuilder(dataset).build(np.arange(8))
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(30):
+        loss = torch.nn.functional.mse_loss(model(batch), batch.targets)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(float(loss.detach()))
+    assert losses[-1] < 0.7 * losses[0]
+
+
+def test_training_writes_the_run_and_resumes(dataset, tmp_path) -> None:
+    run = tmp_path / "run"
+    first = train(_config(dataset, epochs=3), run, quiet=True)
+    assert first["epochs"] == 3
+    for name in ("config.json", "best.pt", "last.pt", "history.csv", "history.json", "prior.npz", "training_curve.png"):
+        assert (run / name).is_file(), name
+    resumed = train(_config(dataset, epochs=5), run, resume=True, quiet=True)
+    history = json.loads((run / "history.json").read_text())
+    assert resumed["epochs"] == 5 and [h["epoch"] for h in history] == [0, 1, 2, 3, 4]
+    assert history[-1]["val_loss"] < history[0]["val_loss"]
+
+
+def test_cli_refuses_to_overwrite_a_run(dataset, tmp_path, capsys) -> None:
+    run = tmp_path / "run"
+    train(_config(dataset, epochs=1), run, quiet=True)
+    assert main(["train", "--data", str(dataset.path), "--out", str(run)]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> None:
+    run = tmp_path / "run"
+    train(_config(dataset, epochs=4), run, quiet=True)
+    report = evaluate_run(run, dataset.path, "all")
+    assert set(report["methods"]) == {"model", "prior", "uniform"}
+    for method in report["methods"].values():
+        assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "hit_at_10",
+                               "wasserstein_1d", "energy_1d"}  # fmt: skip
+        assert set(method["search_cost"]) == {"mean", "variance", "skewness", "kurtosis"}
+    # these ten buildings are identical, so the prior is the ground truth and must win
+    prior, uniform = report["methods"]["prior"], report["methods"]["uniform"]
+    assert prior["wasserstein_2d"]["mean"] < 1e-6 < uniform["wasserstein_2d"]["mean"]
+    assert load_run(run).prior.shape == (35, 16, 16)
