@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,9 +27,9 @@ C = len(CLASSES)
 S = 8
 
 
-def _room(blind: tuple[BlindNode, ...], objects: tuple[ObjectNode, ...] = (), **kw: object) -> Room:
+def _room(blind: tuple[BlindNode, ...], objects: tuple[ObjectNode, ...] = (), **kw: Any) -> Room:
     bounds = kw.pop("bounds", Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.5)))
-    return Room(id="r0", bounds=bounds, objects=objects, blind=blind, **kw)  # type: ignore[arg-type]
+    return Room(id="r0", bounds=bounds, objects=objects, blind=blind, **kw)
 
 
 def _maps(**cells: list[tuple[int, int, float]]) -> np.ndarray:
@@ -244,3 +246,35 @@ def test_room_type_metadata_and_companion_counts() -> None:
     assert {"stove", "refrigerator", "sink"} <= set(by_label)
     assert by_label["chair"].count == 3  # 4 chairs per dining table, one seen
     assert "toilet" not in by_label
+
+
+# ------------------------------------------------------------------------------------------ figures
+
+
+def _small_completed() -> tuple[SceneGraph, np.ndarray]:
+    sofa = ObjectNode("o1", "sofa", (1.0, 1.0, 0.4), (1.8, 0.8, 0.8))
+    rooms = (_room((BlindNode("lamp"),), (sofa,)), Room("r1", Bounds((4.0, 0.0, 0.0), (9.0, 3.0, 2.5))))
+    scene = SceneGraph("b", rooms, edges=(("r0", "r1"),))
+    maps = np.zeros((2, C, S, S), np.float32)
+    maps[0, CLASS_INDEX["lamp"], 1:4, 1:4] = 0.4
+    maps[0, CLASS_INDEX["sofa"], 0:3, 0:4] = 0.8
+    return compose_scene(scene, maps), maps
+
+
+def test_scene3d_html_is_self_contained(tmp_path: Path) -> None:
+    from beliefscene.figures.scene3d import most_related_class, plot_scene3d
+
+    scene, maps = _small_completed()
+    assert most_related_class(scene.rooms[0], maps[0], CLASS_INDEX["lamp"], CLASSES) == CLASS_INDEX["sofa"]
+    html = plot_scene3d(scene, maps, tmp_path / "bsg.html").read_text()
+    assert '<script src="http' not in html and "cdn.plot.ly" not in html.split("<body>")[-1][:2000]
+    assert "Plotly.newPlot" in html and len(html) > 1_000_000  # plotly.js itself is inside
+    assert "r0: SoI lamp heatmap" in html and "blind nodes" in html
+
+
+def test_room_composition_png_with_truth(tmp_path: Path) -> None:
+    from beliefscene.figures.layout import plot_room_composition
+
+    scene, maps = _small_completed()
+    path = plot_room_composition(scene.rooms[0], maps[0], tmp_path / "r0.png", truth=maps[0] * 0.9)
+    assert path.read_bytes()[:4] == b"\x89PNG"
