@@ -16,8 +16,9 @@ from beliefscene.errors import BeliefSceneError, Issues
 from beliefscene.labels import CLASSES, map_label
 from beliefscene.scene import SceneGraph
 
-SUFFIXES: dict[str, str] = {"mp3d": ".house", "gibson": ".npz", "scenes": ".json"}
-"""File suffix of each real-data kind (``generate KIND FILES...``)."""
+SUFFIXES: dict[str, str] = {"mp3d": ".house", "gibson": ".npz", "scenes": ".json", "dsg": ".sparkdsg"}
+"""File suffix of each real-data kind (``generate KIND FILES...``). A Spark-DSG graph saved as ``.json``
+is recognised by its header (``load_any``)."""
 
 
 def _loader(kind: str) -> Callable[[Path, Issues], SceneGraph]:
@@ -33,12 +34,21 @@ def _loader(kind: str) -> Callable[[Path, Issues], SceneGraph]:
         from beliefscene.scene_io import load_scene
 
         return load_scene
+    if kind == "dsg":
+        from beliefscene.sources.dsg import load_dsg
+
+        return load_dsg
     raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SUFFIXES)})")
 
 
 def kind_of(path: str | Path) -> str:
-    """The source kind of a file by its suffix (``.house`` -> mp3d, ``.npz`` -> gibson, ``.json`` -> scenes)."""
+    """The source kind of a file by its suffix (``.house`` -> mp3d, ``.npz`` -> gibson, ``.json`` -> scenes
+    or dsg, ``.sparkdsg`` -> dsg)."""
     suffix = Path(path).suffix.lower()
+    if suffix == ".json":
+        from beliefscene.sources.dsg import is_dsg_json
+
+        return "dsg" if is_dsg_json(path) else "scenes"
     for kind, expected in SUFFIXES.items():
         if suffix == expected:
             return kind
