@@ -76,10 +76,14 @@ def evaluate_methods(
     return values, rooms_seen, objects_seen
 
 
-def evaluate_run(run: str | Path, data: str | Path, split: str = "test") -> dict[str, Any]:
-    """The report of DESIGN.md section 5 for a run on a dataset split."""
-    predictor = load_run(run)
-    dataset = load_dataset(data)
+def evaluate_run(run: str | Path | None, data: str | Path, split: str = "test") -> dict[str, Any]:
+    """The report of DESIGN.md section 5 for a run (None: the shipped model) on a dataset split."""
+    return evaluate_predictor(load_run(run), load_dataset(data), split)
+
+
+def evaluate_predictor(predictor: Predictor, dataset: HeatmapDataset, split: str = "test") -> dict[str, Any]:
+    """The report for a loaded predictor on a dataset split."""
+    data = dataset.path
     if dataset.grid != predictor.grid or dataset.classes != predictor.classes:
         raise BeliefSceneError(
             f"dataset grid/classes ({dataset.grid}, {len(dataset.classes)}) do not match the run's "
@@ -99,7 +103,7 @@ def evaluate_run(run: str | Path, data: str | Path, split: str = "test") -> dict
         "graph_samples": len(samples),
         "hidden_objects": objects,
         "grid": dataset.grid,
-        "run": str(run),
+        "run": predictor.source,
         "data": str(data),
         "methods": {
             name: {metric: summarise(values[name][metric]) for metric in METRIC_NAMES if values[name][metric]}

@@ -53,7 +53,7 @@ class GraphBatch:
     def node_features(self) -> torch.Tensor:
         """``[rooms + graphs, C*S*S + C]``: rooms first, then one building node per graph (mean of its rooms)."""
         rooms = torch.cat([self.inputs.flatten(1), self.counts / COUNT_SCALE], dim=1)
-        sums = torch.zeros(self.num_graphs, rooms.shape[1]).index_add_(0, self.room_building, rooms)
+        sums = torch.zeros(self.num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, self.room_building, rooms)
         sizes = torch.bincount(self.room_building, minlength=self.num_graphs).clamp(min=1).unsqueeze(1)
         return torch.cat([rooms, sums / sizes], dim=0)
 

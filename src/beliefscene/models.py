@@ -69,8 +69,7 @@ class CECIBase(nn.Module):
         self.gcn = GCNStack(self.input_dim(cells, num_classes), hidden, cells, layers, dropout)
         nn.init.constant_(self.gcn.convs[-1].bias, OUTPUT_BIAS)
 
-    @staticmethod
-    def input_dim(cells: int, num_classes: int) -> int:
+    def input_dim(self, cells: int, num_classes: int) -> int:
         return cells + num_classes
 
     def features(self, batch: GraphBatch) -> torch.Tensor:
@@ -84,3 +83,55 @@ class CECIBase(nn.Module):
 @register("base")
 def _base(**params: Any) -> nn.Module:
     return CECIBase(**params)
+
+
+class CECIOntology(CECIBase):
+    """BASE+ONT: CECI with the spatial ontology Omega ``[T, C]`` (room types x classes) as prior knowledge.
+
+    The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type posterior
+    ``p(t | room) ~ softmax(scale * mean_c log P(present_c | t))`` from which classes the room's
+    counts ``O`` contain (observed and blind), with ``P(present_c | t) = Omega[t, c]`` clipped to
+    [0.05, 0.95] and a learnt ``scale``. The posterior ``[T]`` and the expected class presence
+    ``posterior @ Omega`` ``[C]`` are appended to every room's features (building node: their mean).
+    """
+
+    def __init__(
+        self,
+        ontology_matrix: list[list[float]],
+        ontology_rooms: list[str],
+        num_classes: int = 35,
+        grid: int = 16,
+        hidden: int = 256,
+        layers: int = 5,
+        dropout: float = 0.1,
+        ontology_source: str = "shipped",
+    ):
+        self.ontology_source = ontology_source  # provenance only: the matrix itself is the input
+        self.num_room_types = len(ontology_rooms)
+        super().__init__(num_classes, grid, hidden, layers, dropout)
+        omega = torch.tensor(ontology_matrix, dtype=torch.float32).clamp(0.05, 0.95)
+        if omega.shape != (len(ontology_rooms), num_classes):
+            raise ValueError(f"ontology matrix {tuple(omega.shape)} does not match {len(ontology_rooms)} x {num_classes}")
+        self.register_buffer("omega", omega)
+        self.log_scale = nn.Parameter(torch.tensor(2.0))  # exp(2) = 7.4: a moderately sharp posterior
+
+    def input_dim(self, cells: int, num_classes: int) -> int:  # type: ignore[override]
+        return cells + num_classes + self.num_room_types + num_classes
+
+    def room_type_posterior(self, counts: torch.Tensor) -> torch.Tensor:
+        """``[rooms, T]`` from counts ``[rooms, C]``."""
+        present = (counts > 0).float()
+        loglik = present @ self.omega.log().T + (1 - present) @ (1 - self.omega).log().T
+        return torch.softmax(self.log_scale.exp() * loglik / counts.shape[1], dim=1)
+
+    def features(self, batch: GraphBatch) -> torch.Tensor:
+        posterior = self.room_type_posterior(batch.counts)
+        rooms = torch.cat([posterior, posterior @ self.omega], dim=1)
+        sums = torch.zeros(batch.num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, batch.room_building, rooms)
+        sizes = torch.bincount(batch.room_building, minlength=batch.num_graphs).clamp(min=1).unsqueeze(1)
+        return torch.cat([batch.node_features(), torch.cat([rooms, sums / sizes], dim=0)], dim=1)
+
+
+@register("ont")
+def _ont(**params: Any) -> nn.Module:
+    return CECIOntology(**params)

@@ -68,7 +68,7 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
             values[key] = getattr(args, key)
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
     if args.model == "ont":
-        params["ontology"] = args.ontology
+        params.update(ontology_params(args.ontology, dataset))
     return TrainConfig(
         data=str(Path(args.data).resolve()),
         model=args.model,
@@ -79,6 +79,30 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
         classes=dataset.classes,
         **values,
     )
+
+
+def ontology_params(source: str | None, dataset: HeatmapDataset) -> dict[str, Any]:
+    """Model parameters of BASE+ONT: the ontology matrix itself (so a run is self-contained).
+
+    ``source`` is an ontology JSON file, ``None`` for the shipped default, or ``"data"`` for the
+    data-driven reference (room-type/class co-occurrence of the dataset's training split).
+    """
+    from beliefscene.ontology import cooccurrence_ontology, default_ontology, load_ontology
+
+    if source == "data":
+        rooms = np.concatenate([np.asarray(dataset.building_rooms(int(b))) for b in
+                                np.flatnonzero(dataset.arrays["building_split"] == 0)])  # fmt: skip
+        names = dataset.meta["room_types"]
+        types = [names[t] if t >= 0 else None for t in dataset.arrays["room_type"][rooms]]
+        ontology = cooccurrence_ontology(types, dataset.arrays["room_counts"][rooms], classes=dataset.classes)
+    else:
+        ontology = default_ontology() if source is None else load_ontology(source)
+    matrix = np.asarray(ontology.aligned(dataset.classes), np.float64)
+    return {
+        "ontology_rooms": list(ontology.rooms),
+        "ontology_matrix": np.round(matrix, 4).tolist(),
+        "ontology_source": source or "shipped",
+    }
 
 
 # ----------------------------------------------------------------------------- distributed helpers

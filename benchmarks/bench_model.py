@@ -1,0 +1,97 @@
+"""Benchmark: CECI inference latency (a 50-room building, one core, after warm-up), training
+throughput and peak memory of training on ~50 000 room samples.
+
+    python benchmarks/bench_model.py [--hidden 256] [--batches 40]
+
+Prints the numbers and writes them to benchmarks/results/model.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from beliefscene.dataset import build_procedural
+from beliefscene.graph import scene_to_batch
+from beliefscene.models import build_model
+from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
+
+
+def fifty_room_building() -> SceneGraph:
+    rng = np.random.default_rng(0)
+    rooms = []
+    for i in range(50):
+        x0, y0 = (i % 10) * 5.0, (i // 10) * 5.0
+        objects = tuple(
+            ObjectNode(f"o{i}_{j}", str(rng.choice(["bed", "chair", "table", "lamp", "window", "door"])),
+                       (x0 + rng.uniform(0.5, 4.5), y0 + rng.uniform(0.5, 4.5), 0.5), (0.6, 0.6, 0.8))
+            for j in range(8)
+        )  # fmt: skip
+        rooms.append(Room(f"r{i}", Bounds((x0, y0, 0.0), (x0 + 5.0, y0 + 5.0, 2.5)), objects=objects))
+    edges = tuple((f"r{i}", f"r{i + 1}") for i in range(49))
+    return SceneGraph("bench", tuple(rooms), edges=edges)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--hidden", type=int, default=256)
+    parser.add_argument("--batches", type=int, default=40)
+    parser.add_argument("--buildings", type=int, default=900, help="~50 000 room samples at 4 samples each")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    results: dict[str, float] = {"hidden": args.hidden}
+    model = build_model("base", num_classes=35, grid=16, hidden=args.hidden).eval()
+    results["parameters"] = sum(p.numel() for p in model.parameters())
+    batch = scene_to_batch(fifty_room_building(), 16)
+    with torch.no_grad():
+        for _ in range(5):
+            model(batch)
+        times = []
+        for _ in range(30):
+            started = time.perf_counter()
+            model(batch)
+            times.append(time.perf_counter() - started)
+    results["inference_50_rooms_ms_median"] = 1000 * float(np.median(times))
+    print(f"inference, 50-room building, 1 thread: median {results['inference_50_rooms_ms_median']:.1f} ms "
+          f"({results['parameters'] / 1e6:.1f} M parameters)")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dataset = build_procedural(args.buildings, Path(tmp) / "data", seed=0)
+        from beliefscene.graph import BatchBuilder
+
+        builder = BatchBuilder(dataset)
+        results["train_room_samples"] = dataset.meta["summary"]["splits"]["train"]
+        samples = dataset.split_samples("train")
+        model = build_model("base", num_classes=35, grid=16, hidden=args.hidden).train()
+        optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
+        torch.set_num_threads(max(1, torch.get_num_threads()))
+        rooms, started = 0, time.perf_counter()
+        for i in range(args.batches):
+            b = builder.build(samples[i * 32 : (i + 1) * 32])
+            loss = torch.nn.functional.mse_loss(model(b), b.targets)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            rooms += b.num_rooms
+        seconds = time.perf_counter() - started
+    results["train_room_samples_per_s"] = rooms / seconds
+    results["train_graph_samples_per_s"] = args.batches * 32 / seconds
+    results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"training (batch 32 buildings, 1 thread): {results['train_room_samples_per_s']:.0f} room samples/s, "
+          f"{results['train_graph_samples_per_s']:.1f} building samples/s; dataset of "
+          f"{results['train_room_samples']} training room samples; peak RSS {results['peak_rss_mb']:.0f} MB")
+    out = Path(__file__).parent / "results" / "model.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(results, indent=1) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,41 @@
+"""Export a run as the package's shipped default model (``src/beliefscene/resources/model/``).
+
+    python scripts/export_model.py RUN
+
+Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``.
+The shipped model was made with (see README, "Shipped model"):
+
+    beliefscene generate procedural --buildings 1000 --seed 0 --out data/proc1000
+    beliefscene train --data data/proc1000 --out runs/shipped --preset fast --seed 0
+    python scripts/export_model.py runs/shipped
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import torch
+
+TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "model"
+
+
+def export(run: Path, target: Path = TARGET) -> None:
+    state = torch.load(run / "best.pt", map_location="cpu", weights_only=False)
+    config = json.loads((run / "config.json").read_text("utf-8"))
+    config["exported_from"] = {"run": str(run), "epoch": state["epoch"], "val_loss": state["val_loss"]}
+    target.mkdir(parents=True, exist_ok=True)
+    half = {k: (v.half() if v.is_floating_point() else v) for k, v in state["model"].items()}
+    torch.save({"model": half, "epoch": state["epoch"], "val_loss": state["val_loss"]}, target / "model.pt")
+    shutil.copy(run / "prior.npz", target / "prior.npz")
+    (target / "config.json").write_text(json.dumps(config, indent=1) + "\n", "utf-8")
+    size = sum(f.stat().st_size for f in target.iterdir()) / 1e6
+    print(f"exported {run} (epoch {state['epoch']}, val MSE {state['val_loss']:.6f}) to {target}: {size:.1f} MB")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    export(Path(sys.argv[1]))

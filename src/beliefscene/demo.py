@@ -1,0 +1,119 @@
+"""``beliefscene demo``: the main job end to end on the embedded default data.
+
+1. generate procedural buildings (the embedded default data),
+2. load the model shipped in the package (or train one with the fast preset: ``--retrain``),
+3. evaluate it against the prior and uniform baselines on the test split,
+4. turn one unseen test building into a Belief Scene Graph (hide some objects as blind nodes),
+   complete it, and write the completed BSG, its heatmaps and the figures; the same for the
+   hand-written field-test example.
+Every step resumes: a second run reuses the data and run folders it finds in ``--out``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from beliefscene.dataset import building_seed, build_procedural, load_dataset
+from beliefscene.evaluate import evaluate_predictor, format_tables
+from beliefscene.inference import Predictor, load_run, shipped_model_dir
+from beliefscene.predict import complete_scene, write_completion, write_figures
+from beliefscene.scene_io import atomic_write_text, load_scene, save_scene
+from beliefscene.transforms import blind
+
+DEMO_BUILDINGS = 200
+DEMO_SEED = 2026
+"""Differs from the seed of the shipped model's training data, so every demo building is unseen."""
+
+
+def _step(message: str) -> float:
+    print(f"\n==> {message}", flush=True)
+    return time.perf_counter()
+
+
+def _model(out: Path, retrain: bool) -> Predictor:
+    if not retrain and (shipped_model_dir() / "config.json").is_file():
+        predictor = load_run(None)
+        print(f"using the shipped model ({predictor.config['model']}, trained on {predictor.config['data']})")
+        return predictor
+    from beliefscene.train import PRESETS, TrainConfig, train
+
+    run = out / "run"
+    resume = (run / "last.pt").is_file()
+    config = TrainConfig(
+        data=str((out / "data").resolve()), model_params={"num_classes": 35, "grid": 16}, preset="fast",
+        grid=16, classes=load_dataset(out / "data").classes, **PRESETS["fast"],
+    )  # fmt: skip
+    if not resume:
+        run.mkdir(parents=True, exist_ok=True)
+    train(config, run, resume=resume)
+    return load_run(run)
+
+
+def _field_test() -> Path | None:
+    """The repository's hand-written field-test scene (present in a source checkout)."""
+    path = Path(__file__).resolve().parents[2] / "examples" / "field_test.json"
+    return path if path.is_file() else None
+
+
+def run_demo(out: str | Path, retrain: bool = False) -> dict[str, Any]:
+    """Run every step into ``out``; returns a summary of what was written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = _step(f"1/4 generating {DEMO_BUILDINGS} procedural buildings (seed {DEMO_SEED})")
+    data = out / "data"
+    if (data / "meta.json").is_file():
+        dataset = load_dataset(data)
+        print(f"reusing {data}")
+    else:
+        dataset = build_procedural(DEMO_BUILDINGS, data, seed=DEMO_SEED)
+    summary = dataset.meta["summary"]
+    print(f"{summary['buildings']} buildings, {summary['rooms']} rooms, {summary['samples']} room samples")
+
+    _step("2/4 model")
+    predictor = _model(out, retrain)
+
+    _step("3/4 evaluating on the test split against the prior and uniform baselines")
+    report = evaluate_predictor(predictor, dataset, "test")
+    atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
+    print(format_tables(report).split("\n\n")[0])
+
+    _step("4/4 completing an unseen building and the field-test example")
+    test_buildings = np.flatnonzero(dataset.arrays["building_split"] == 2)
+    index = int(test_buildings[0]) if len(test_buildings) else 0
+    from beliefscene.sources.procedural import generate_building
+
+    full = generate_building(building_seed(DEMO_SEED, index))
+    bsg, hidden = blind(full, np.random.default_rng(DEMO_SEED))
+    save_scene(bsg, out / "example_bsg.json")
+    completion = complete_scene(bsg, predictor)
+    write_completion(completion, out / "example_completed.json")
+    figures = write_figures(completion, out / "figures")
+    written = [out / "report.json", out / "example_bsg.json", out / "example_completed.json", *figures]
+    field = _field_test()
+    if field is not None:
+        field_completion = complete_scene(load_scene(field), predictor)
+        write_completion(field_completion, out / "field_test_completed.json")
+        written += write_figures(field_completion, out / "figures" / "field_test")
+    model, prior, uniform = (report["methods"][m]["search_cost"]["mean"] for m in ("model", "prior", "uniform"))
+    print(
+        f"\nsearch cost (fraction of cells searched before finding a hidden object): "
+        f"model {model:.3f}, prior {prior:.3f}, uniform {uniform:.3f}"
+    )
+    print(f"hidden objects of the example building: {sum(len(v) for v in hidden.values())}")
+    print(f"\ndone in {time.perf_counter() - started:.0f} s. Outputs in {out.resolve()}:")
+    for path in written[:6]:
+        print(f"  {path}")
+    if len(written) > 6:
+        print(f"  ... and {len(written) - 6} more figures in {out / 'figures'}")
+    return {"report": report, "written": [str(p) for p in written]}
+
+
+def cli_demo(args: Any) -> int:
+    """``beliefscene demo [--out DIR] [--retrain]``."""
+    run_demo(args.out, retrain=args.retrain)
+    return 0
