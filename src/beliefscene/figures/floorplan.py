@@ -51,7 +51,7 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
     centres = {}
     for room in rooms:
         (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.6, ec="black", zorder=1))
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.6, ec="black", zorder=2.5))
         centres[room.id] = ((x0 + x1) / 2, (y0 + y1) / 2)
         ax.text(
             x0 + 0.1,

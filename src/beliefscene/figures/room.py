@@ -31,7 +31,7 @@ def plot_room_heatmaps(
     present = [i for i in range(min(len(classes), maps.shape[0])) if maps[i].sum() > min_mass]
     cols = min(6, max(1, len(present)))
     rows = max(1, math.ceil(len(present) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols, 1.9 * rows + 0.5), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols, 2.1 * rows + 0.5), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
     for ax, index in zip(axes.ravel(), present, strict=False):

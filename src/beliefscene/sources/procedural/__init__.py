@@ -122,8 +122,7 @@ def generate_building(seed: int, kind: str | None = None) -> SceneGraph:
         plans += level_plans
     # the stairs join the first hallway of each level
     edges += list(itertools.pairwise(hall_of_level))
-    public = kind in ("office", "school")
-    built = tuple(_to_room(plan, furnish(Canvas(plan), rng, style, public)) for plan in plans)
+    built = tuple(_to_room(plan, furnish(Canvas(plan), rng, style)) for plan in plans)
     return SceneGraph(
         id=f"procedural-{kind}-{seed}",
         rooms=built,

@@ -546,7 +546,7 @@ def hallway(c: Canvas, rng: np.random.Generator, style: Style) -> None:
 def entryway(c: Canvas, rng: np.random.Generator, style: Style) -> None:
     _openings(c, rng, style)
     area = (c.plan.x1 - c.plan.x0) * (c.plan.y1 - c.plan.y0)
-    if area > 14:  # a lobby: reception counter, waiting seats
+    if style.public and area > 12:  # a lobby: reception counter, waiting seats
         _against_wall(c, rng, "counter", uni(rng, 1.6, 2.6), uni(rng, 0.6, 0.8), 1.05)
         if chance(rng, 0.6):
             sofa_group(c, rng, style, uni(rng, 1.6, 2.2))
@@ -773,8 +773,8 @@ RULES: dict[str, Rule] = {
 """Room type -> furnishing rule (office and school toilets use ``public_toilet``)."""
 
 
-def furnish(canvas: Canvas, rng: np.random.Generator, style: Style, public: bool = False) -> list[Item]:
-    """Furnish one room in place and return its items (``public``: an office or school building)."""
-    rule = public_toilet if public and canvas.plan.type == "toilet" else RULES.get(canvas.plan.type, hallway)
+def furnish(canvas: Canvas, rng: np.random.Generator, style: Style) -> list[Item]:
+    """Furnish one room in place and return its items."""
+    rule = public_toilet if style.public and canvas.plan.type == "toilet" else RULES.get(canvas.plan.type, hallway)
     rule(canvas, rng, style)
     return canvas.items

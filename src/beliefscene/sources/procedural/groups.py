@@ -252,6 +252,10 @@ def _tv_opposite(canvas: Canvas, rng: np.random.Generator, style: Style, wall: i
     z0 = uni(rng, 0.95, 1.2)
     if not wall_blocked(canvas, wall, t_tv - tv_w / 2, t_tv + tv_w / 2, z0, z0 + tv_w * 0.58) and hi - lo > tv_w + 0.1:
         add_wall_item(canvas, "tv", wall, t_tv, tv_w, 0.08, z0, tv_w * 0.58)
+    elif stand is not None:  # the wall is taken (a window or door above the stand): stand the tv on it
+        add_on(
+            canvas, "tv", stand.x, stand.y, stand.z + stand.h / 2, (tv_w, uni(rng, 0.08, 0.2), tv_w * 0.58), stand.yaw
+        )
 
 
 def _coffee_table(canvas: Canvas, rng: np.random.Generator, wall: int, t: float, sofa_d: float) -> Item | None:

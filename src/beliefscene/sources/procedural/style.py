@@ -18,6 +18,7 @@ DECOR = ("plant", "vase", "clock", "picture", "mirror", "curtain", "cushion", "b
 class Style:
     """Per-building furnishing choices (one record; every field is a plain value)."""
 
+    public: bool  # an office or school building (lobbies, rows of toilets)
     scale: float  # furniture width factor
     door_width: float
     window_width: float
@@ -63,6 +64,7 @@ def draw_style(rng: np.random.Generator, kind: str) -> Style:
             decor[name] *= 0.4
     class_desk_width = float(rng.choice([0.6, 0.7, 1.2, 1.3]))
     return Style(
+        public=not home,
         scale=float(rng.uniform(0.92, 1.08)),
         door_width=float(rng.uniform(0.8, 0.92) if home else rng.uniform(0.9, 1.05)),
         window_width=float(rng.uniform(0.8, 1.8) if home else rng.uniform(1.2, 2.2)),
