@@ -39,8 +39,10 @@ def main() -> None:
     seconds = time.perf_counter() - started
     results["rasterise_rooms_per_s"] = rooms / seconds
     results["room_samples_per_s"] = rooms * samples_per_building / seconds
-    print(f"rasterise + ground truth + samples: {rooms / seconds:,.0f} rooms/s, "
-          f"{rooms * samples_per_building / seconds:,.0f} room samples/s (one core, S=16, 35 classes)")
+    print(
+        f"rasterise + ground truth + samples: {rooms / seconds:,.0f} rooms/s, "
+        f"{rooms * samples_per_building / seconds:,.0f} room samples/s (one core, S=16, 35 classes)"
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
@@ -52,10 +54,12 @@ def main() -> None:
         results["generate_room_samples"] = summary["samples"]
         results["disk_bytes"] = summary["disk_bytes"]
         results["bytes_per_room_sample"] = summary["disk_bytes"] / summary["samples"]
-        print(f"generate procedural --buildings {args.buildings}: {results['generate_seconds']:.1f} s "
-              f"({os.cpu_count()} workers), {summary['samples']} room samples, "
-              f"{summary['disk_bytes'] / 1e6:.1f} MB = {results['bytes_per_room_sample']:.0f} B per room sample "
-              f"(100 000 room samples -> {results['bytes_per_room_sample'] * 1e5 / 1e9:.3f} GB)")
+        print(
+            f"generate procedural --buildings {args.buildings}: {results['generate_seconds']:.1f} s "
+            f"({os.cpu_count()} workers), {summary['samples']} room samples, "
+            f"{summary['disk_bytes'] / 1e6:.1f} MB = {results['bytes_per_room_sample']:.0f} B per room sample "
+            f"(100 000 room samples -> {results['bytes_per_room_sample'] * 1e5 / 1e9:.3f} GB)"
+        )
         started = time.perf_counter()
         load_dataset(Path(tmp) / "data")
         results["load_seconds"] = time.perf_counter() - started
@@ -64,8 +68,10 @@ def main() -> None:
         started = time.perf_counter()
         built_rooms = sum(builder.build(b).num_rooms for b in batches)
         results["materialise_room_samples_per_s"] = built_rooms / (time.perf_counter() - started)
-        print(f"load: {results['load_seconds']:.2f} s; batch materialisation: "
-              f"{results['materialise_room_samples_per_s']:,.0f} room samples/s")
+        print(
+            f"load: {results['load_seconds']:.2f} s; batch materialisation: "
+            f"{results['materialise_room_samples_per_s']:,.0f} room samples/s"
+        )
     out = Path(__file__).parent / "results" / "dataset.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")

@@ -59,8 +59,10 @@ def main() -> None:
             model(batch)
             times.append(time.perf_counter() - started)
     results["inference_50_rooms_ms_median"] = 1000 * float(np.median(times))
-    print(f"inference, 50-room building, 1 thread: median {results['inference_50_rooms_ms_median']:.1f} ms "
-          f"({results['parameters'] / 1e6:.1f} M parameters)")
+    print(
+        f"inference, 50-room building, 1 thread: median {results['inference_50_rooms_ms_median']:.1f} ms "
+        f"({results['parameters'] / 1e6:.1f} M parameters)"
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         dataset = build_procedural(args.buildings, Path(tmp) / "data", seed=0)
@@ -84,9 +86,11 @@ def main() -> None:
     results["train_room_samples_per_s"] = rooms / seconds
     results["train_graph_samples_per_s"] = args.batches * 32 / seconds
     results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"training (batch 32 buildings, 1 thread): {results['train_room_samples_per_s']:.0f} room samples/s, "
-          f"{results['train_graph_samples_per_s']:.1f} building samples/s; dataset of "
-          f"{results['train_room_samples']} training room samples; peak RSS {results['peak_rss_mb']:.0f} MB")
+    print(
+        f"training (batch 32 buildings, 1 thread): {results['train_room_samples_per_s']:.0f} room samples/s, "
+        f"{results['train_graph_samples_per_s']:.1f} building samples/s; dataset of "
+        f"{results['train_room_samples']} training room samples; peak RSS {results['peak_rss_mb']:.0f} MB"
+    )
     out = Path(__file__).parent / "results" / "model.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")

@@ -26,14 +26,20 @@ from beliefscene.evaluate import evaluate_run
 from beliefscene.metrics import METRIC_NAMES
 from beliefscene.train import PRESETS, TrainConfig, ontology_params, pick_device, train
 
-VARIANTS = {"base": ("base", None), "ont": ("ont", None), "ont-data": ("ont", "data")}
+VARIANTS = {
+    "base": ("base", None),
+    "ont": ("ont", None),
+    "ont-data": ("ont", "data"),
+    "res": ("res", None),
+    "res-ont": ("res-ont", None),
+}
 
 
 def _config(data: Path, variant: str, seed: int, epochs: int | None) -> TrainConfig:
     dataset = load_dataset(data)
     model, ontology = VARIANTS[variant]
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-    if model == "ont":
+    if model in ("ont", "res-ont"):
         params.update(ontology_params(ontology, dataset))
     config = TrainConfig(data=str(data.resolve()), model=model, model_params=params, preset="fast", seed=seed,
                          grid=dataset.grid, classes=dataset.classes, **PRESETS["fast"])  # fmt: skip
@@ -51,14 +57,19 @@ def _evaluate(job: tuple[str, str, str, str]) -> tuple[str, str, dict[str, Any]]
 
 
 def _table(reports: dict[str, list[dict[str, Any]]], title: str) -> list[str]:
-    lines = [f"### {title}", "", "| method | " + " | ".join(METRIC_NAMES) + " |", "|---" * (len(METRIC_NAMES) + 1) + "|"]
+    lines = [
+        f"### {title}",
+        "",
+        "| method | " + " | ".join(METRIC_NAMES) + " |",
+        "|---" * (len(METRIC_NAMES) + 1) + "|",
+    ]
     for name, runs in reports.items():
         cells = []
         for metric in METRIC_NAMES:
             values = np.array([r[metric]["mean"] for r in runs])
             cells.append(f"{values.mean():.4f} ± {values.std(ddof=1) if len(values) > 1 else 0.0:.4f}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return lines + [""]
+    return [*lines, ""]
 
 
 def main() -> None:

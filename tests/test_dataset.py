@@ -35,7 +35,7 @@ def test_round_trip_and_summary(dataset) -> None:
 def test_inputs_hide_objects_but_counts_keep_them(dataset) -> None:
     batch = BatchBuilder(dataset).build([0])
     assert len(batch.hidden_class) >= 1
-    for room, cls in zip(batch.hidden_room, batch.hidden_class):
+    for room, cls in zip(batch.hidden_room, batch.hidden_class, strict=False):
         assert batch.counts[room, cls] >= 1  # O'' = O
     observed = (batch.inputs.sum((2, 3)) > 0).float()
     assert (observed <= (batch.counts > 0).float()).all()
@@ -48,7 +48,7 @@ def test_a_hidden_object_is_absent_from_the_input_when_it_is_the_only_one(datase
     builder = BatchBuilder(dataset)
     for sample in range(dataset.num_samples):
         batch = builder.build([sample])
-        for room, cls, mask in zip(batch.hidden_room, batch.hidden_class, batch.hidden_masks):
+        for room, cls, mask in zip(batch.hidden_room, batch.hidden_class, batch.hidden_masks, strict=False):
             if batch.counts[room, cls] == 1:
                 assert float(batch.inputs[room, cls][mask].sum()) == 0.0
 

@@ -114,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     module_name, function_name = HANDLERS[_handler_key(args)].split(":")
     warnings.simplefilter("default", BeliefSceneWarning)
-    warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {message}\n"  # type: ignore[assignment]
+    warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {message}\n"
     try:
         handler = getattr(importlib.import_module(module_name), function_name)
         return int(handler(args))

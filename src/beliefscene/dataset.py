@@ -228,7 +228,7 @@ def save_dataset(
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / ".arrays.npz.tmp"
     with open(tmp, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
     os.replace(tmp, out / "arrays.npz")
     dataset = HeatmapDataset(out, meta, arrays)
     meta["summary"] = summarise(dataset)
@@ -270,7 +270,7 @@ def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
         "buildings_per_split": {
             name: int((dataset.arrays["building_split"] == i).sum()) for i, name in enumerate(SPLITS)
         },
-        "objects_per_class": {c: int(n) for c, n in zip(dataset.classes, counts.sum(axis=0))},
+        "objects_per_class": {c: int(n) for c, n in zip(dataset.classes, counts.sum(axis=0), strict=False)},
         "disk_bytes": sum(f.stat().st_size for f in dataset.path.iterdir() if f.is_file()),
     }
 
@@ -347,7 +347,9 @@ def cli_generate(args: Any) -> int:
     if args.source == "procedural":
         if args.inputs:
             raise BeliefSceneError("generate procedural takes no input files (use --buildings)")
-        dataset = build_procedural(args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers)
+        dataset = build_procedural(
+            args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers
+        )
         issues = Issues()
     else:
         from beliefscene.sources import iter_source

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.dataset import building_seed, build_procedural, load_dataset
+from beliefscene.dataset import build_procedural, building_seed, load_dataset
 from beliefscene.evaluate import evaluate_predictor, format_tables
 from beliefscene.inference import Predictor, load_run, shipped_model_dir
 from beliefscene.predict import complete_scene, write_completion, write_figures

@@ -66,9 +66,7 @@ def evaluate_methods(
                         if value is not None:
                             values[name][metric].append(value)
                 if len(hidden):
-                    per_object = object_metrics(
-                        batch.hidden_masks[hidden], heatmaps[room], batch.hidden_class[hidden]
-                    )
+                    per_object = object_metrics(batch.hidden_masks[hidden], heatmaps[room], batch.hidden_class[hidden])
                     for metric, array in per_object.items():
                         values[name][metric].extend(array.tolist())
         bar.update(len(chunk))
@@ -129,7 +127,9 @@ def format_tables(report: dict[str, Any]) -> str:
         lines += ["", f"{metric + ':':<14}" + "".join(f"{s:>12}" for s in ("mean", "variance", "skewness", "kurtosis"))]
         for m in methods:
             stats = report["methods"][m][metric]
-            lines.append(f"  {m:<12}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis")))
+            lines.append(
+                f"  {m:<12}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis"))
+            )
     return "\n".join(lines)
 
 

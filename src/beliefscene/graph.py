@@ -36,7 +36,9 @@ class GraphBatch:
     """
 
     inputs: torch.Tensor
-    counts: torch.Tensor  # [rooms, C]
+    counts: torch.Tensor  # [rooms, C] all objects O (observed + blind)
+    observed: torch.Tensor  # [rooms, C] observed objects only (so counts - observed = blind nodes)
+    room_size: torch.Tensor  # [rooms, 2] XY extent in metres
     targets: torch.Tensor
     edge_index: torch.Tensor  # [2, E] over rooms + building nodes
     room_building: torch.Tensor  # [rooms] which graph of the batch
@@ -53,7 +55,9 @@ class GraphBatch:
     def node_features(self) -> torch.Tensor:
         """``[rooms + graphs, C*S*S + C]``: rooms first, then one building node per graph (mean of its rooms)."""
         rooms = torch.cat([self.inputs.flatten(1), self.counts / COUNT_SCALE], dim=1)
-        sums = torch.zeros(self.num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, self.room_building, rooms)
+        sums = torch.zeros(self.num_graphs, rooms.shape[1], device=rooms.device).index_add_(
+            0, self.room_building, rooms
+        )
         sizes = torch.bincount(self.room_building, minlength=self.num_graphs).clamp(min=1).unsqueeze(1)
         return torch.cat([rooms, sums / sizes], dim=0)
 
@@ -94,9 +98,7 @@ class BatchBuilder:
         rooms, room_building = _ranges(first, last)
         batch_first = np.concatenate([[0], np.cumsum(last - first)[:-1]])
         objects, object_room = _ranges(self.object_start[rooms], self.object_start[rooms + 1])
-        hidden_ids, hidden_graph = _ranges(
-            a["sample_hidden_start"][samples], a["sample_hidden_start"][samples + 1]
-        )
+        hidden_ids, hidden_graph = _ranges(a["sample_hidden_start"][samples], a["sample_hidden_start"][samples + 1])
         total = len(a["object_class"]) + 1
         hidden_key = hidden_graph * total + a["sample_hidden"][hidden_ids]
         hidden = np.isin(room_building[object_room] * total + objects, hidden_key)
@@ -113,9 +115,14 @@ class BatchBuilder:
             targets[gt_key] = torch.from_numpy(a["gt_values"][gt_rows].astype(np.float32) / 255.0)
         edge_rows, edge_graph = _ranges(self.edge_start[first], self.edge_start[last])
         adjacency = self.edges[edge_rows].astype(np.int64) + (batch_first - first)[edge_graph, None]
+        observed = np.zeros((len(rooms), c), np.float32)
+        np.add.at(observed, (object_room[visible], classes[visible]), 1.0)
+        bounds = a["room_bounds"][rooms]
         return GraphBatch(
             inputs=inputs,
             counts=torch.from_numpy(a["room_counts"][rooms].astype(np.float32)),
+            observed=torch.from_numpy(observed),
+            room_size=torch.from_numpy((bounds[:, 3:5] - bounds[:, 0:2]).astype(np.float32)),
             targets=targets.view(len(rooms), c, s, s),
             edge_index=_edges(len(rooms), room_building, adjacency),
             room_building=torch.from_numpy(room_building),
@@ -159,11 +166,13 @@ def scene_to_batch(scene: SceneGraph, grid: int) -> GraphBatch:
     c = len(CLASSES)
     inputs = np.zeros((len(scene.rooms), c, grid, grid), np.float32)
     counts = np.zeros((len(scene.rooms), c), np.float32)
+    observed = np.zeros((len(scene.rooms), c), np.float32)
     for r, room in enumerate(scene.rooms):
         classes, masks = room_footprints(room, grid)
         if len(classes):
             np.maximum.at(inputs[r], classes, masks.astype(np.float32))
-        counts[r] = np.bincount(classes, minlength=c)
+        observed[r] = np.bincount(classes, minlength=c)
+        counts[r] = observed[r]
         for blind in room.blind:
             label = map_label(blind.label)
             if label is not None:
@@ -171,9 +180,12 @@ def scene_to_batch(scene: SceneGraph, grid: int) -> GraphBatch:
     index = {room.id: i for i, room in enumerate(scene.rooms)}
     adjacency = np.array([(index[a], index[b]) for a, b in scene.edges], np.int64).reshape(-1, 2)
     room_building = np.zeros(len(scene.rooms), np.int64)
+    sizes = [[room.bounds.size[0], room.bounds.size[1]] for room in scene.rooms]
     return GraphBatch(
         inputs=torch.from_numpy(inputs),
         counts=torch.from_numpy(counts),
+        observed=torch.from_numpy(observed),
+        room_size=torch.tensor(sizes, dtype=torch.float32).reshape(-1, 2),
         targets=torch.zeros(len(scene.rooms), c, grid, grid),
         edge_index=_edges(len(scene.rooms), room_building, adjacency),
         room_building=torch.from_numpy(room_building),
@@ -199,9 +211,7 @@ def batch_to_scene(dataset: HeatmapDataset, batch: GraphBatch, graph: int = 0) -
         g = int(batch.room_global[local])
         lo, hi = a["room_bounds"][g][:3], a["room_bounds"][g][3:]
         type_index = int(a["room_type"][g])
-        blind = tuple(
-            BlindNode(label=CLASSES[int(k)], count=1) for k in batch.hidden_class[batch.hidden_room == local]
-        )
+        blind = tuple(BlindNode(label=CLASSES[int(k)], count=1) for k in batch.hidden_class[batch.hidden_room == local])
         rooms.append(
             Room(
                 id=str(a["room_ids"][g]),

@@ -97,7 +97,7 @@ def occupancy(classes: NDArray[np.int64], masks: BoolMasks, num_classes: int) ->
 
 def removed_count(num_objects: int, fraction: float = REMOVED_FRACTION) -> int:
     """Objects an augmented copy deletes: floor(fraction * n)."""
-    return int(math.floor(fraction * num_objects + 1e-9))
+    return math.floor(fraction * num_objects + 1e-9)
 
 
 def expected_occupancy(

@@ -7,6 +7,7 @@ values saved with the run (``config.json``), never pickled classes.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from typing import Any
 
@@ -14,7 +15,7 @@ import torch
 from torch import nn
 from torch_geometric.nn import GCNConv
 
-from beliefscene.graph import GraphBatch
+from beliefscene.graph import COUNT_SCALE, GraphBatch
 
 OUTPUT_BIAS = -4.0
 """Initial output logit: sigmoid(-4) = 0.018, near the mean occupancy, so training starts calibrated."""
@@ -45,93 +46,122 @@ class GCNStack(nn.Module):
     def __init__(self, in_dim: int, hidden: int, out_dim: int, layers: int, dropout: float):
         super().__init__()
         dims = [in_dim] + [hidden] * (layers - 1) + [out_dim]
-        self.convs = nn.ModuleList(GCNConv(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.convs = nn.ModuleList(GCNConv(a, b) for a, b in itertools.pairwise(dims))
         self.norms = nn.ModuleList(nn.BatchNorm1d(hidden) for _ in range(layers - 1))
         self.dropout = nn.Dropout(dropout)
 
     def forward(self, x: torch.Tensor, edge_index: torch.Tensor) -> torch.Tensor:
-        for conv, norm in zip(self.convs[:-1], self.norms):
+        for conv, norm in zip(self.convs[:-1], self.norms, strict=False):
             x = self.dropout(torch.relu(norm(conv(x, edge_index))))
         return self.convs[-1](x, edge_index)
 
 
-class CECIBase(nn.Module):
-    """CECI BASE (paper): 5 GCN layers on room nodes with input ``L''`` flattened and counts ``O``.
+class CECI(nn.Module):
+    """CECI: a GCN over a building's rooms (and its building node) predicting ``L_hat`` per room.
 
-    The paper's Fig. 2 applies batch norm, ReLU and dropout after every layer; the output layer here
-    ends in a sigmoid instead so that ``L_hat`` lies in [0, 1] (MSE against occupancy).
+    BASE (paper): 5 GCN layers on node features ``L''`` flattened and counts ``O``; the paper's
+    Fig. 2 puts batch norm, ReLU and dropout after every layer, here the output layer ends in a
+    sigmoid instead so that ``L_hat`` lies in [0, 1] (MSE against the occupancy targets).
+
+    ``residual`` (our improvement, model ``res``): the paper's GCN squeezes 8 960 input cells through
+    a narrow hidden layer and cannot copy the observed objects back to the output. Here the output
+    logits are ``GCN(x) + alpha_c * L'' + b_{c,cell}`` (a learnt per-class skip from the input and a
+    learnt per-class, per-cell bias, i.e. a prior map), and the features also carry the blind-node
+    counts ``O - observed`` and the room's log extent in metres.
+
+    ``ontology_matrix`` (BASE+ONT, models ``ont`` and ``res-ont``): Omega ``[T, C]`` (room types x
+    classes). The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type
+    posterior ``p(t | room) ~ softmax(scale * mean_c log P(present_c | t))`` from which classes the
+    counts ``O`` contain, with ``P(present_c | t) = Omega[t, c]`` clipped to [0.05, 0.95] and a
+    learnt ``scale``. The posterior ``[T]`` and the expected presence ``posterior @ Omega`` ``[C]``
+    are appended to every room's features (building node: their mean).
     """
 
-    def __init__(self, num_classes: int = 35, grid: int = 16, hidden: int = 256, layers: int = 5, dropout: float = 0.1):
-        super().__init__()
-        self.num_classes, self.grid = num_classes, grid
-        cells = num_classes * grid * grid
-        self.gcn = GCNStack(self.input_dim(cells, num_classes), hidden, cells, layers, dropout)
-        nn.init.constant_(self.gcn.convs[-1].bias, OUTPUT_BIAS)
-
-    def input_dim(self, cells: int, num_classes: int) -> int:
-        return cells + num_classes
-
-    def features(self, batch: GraphBatch) -> torch.Tensor:
-        return batch.node_features()
-
-    def forward(self, batch: GraphBatch) -> torch.Tensor:
-        out = self.gcn(self.features(batch), batch.edge_index)[: batch.num_rooms]
-        return torch.sigmoid(out).view(-1, self.num_classes, self.grid, self.grid)
-
-
-@register("base")
-def _base(**params: Any) -> nn.Module:
-    return CECIBase(**params)
-
-
-class CECIOntology(CECIBase):
-    """BASE+ONT: CECI with the spatial ontology Omega ``[T, C]`` (room types x classes) as prior knowledge.
-
-    The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type posterior
-    ``p(t | room) ~ softmax(scale * mean_c log P(present_c | t))`` from which classes the room's
-    counts ``O`` contain (observed and blind), with ``P(present_c | t) = Omega[t, c]`` clipped to
-    [0.05, 0.95] and a learnt ``scale``. The posterior ``[T]`` and the expected class presence
-    ``posterior @ Omega`` ``[C]`` are appended to every room's features (building node: their mean).
-    """
+    omega: torch.Tensor
 
     def __init__(
         self,
-        ontology_matrix: list[list[float]],
-        ontology_rooms: list[str],
         num_classes: int = 35,
         grid: int = 16,
         hidden: int = 256,
         layers: int = 5,
         dropout: float = 0.1,
+        residual: bool = False,
+        ontology_matrix: list[list[float]] | None = None,
+        ontology_rooms: list[str] | None = None,
         ontology_source: str = "shipped",
     ):
+        super().__init__()
+        self.num_classes, self.grid, self.residual = num_classes, grid, residual
         self.ontology_source = ontology_source  # provenance only: the matrix itself is the input
-        self.num_room_types = len(ontology_rooms)
-        super().__init__(num_classes, grid, hidden, layers, dropout)
-        omega = torch.tensor(ontology_matrix, dtype=torch.float32).clamp(0.05, 0.95)
-        if omega.shape != (len(ontology_rooms), num_classes):
-            raise ValueError(f"ontology matrix {tuple(omega.shape)} does not match {len(ontology_rooms)} x {num_classes}")
-        self.register_buffer("omega", omega)
-        self.log_scale = nn.Parameter(torch.tensor(2.0))  # exp(2) = 7.4: a moderately sharp posterior
-
-    def input_dim(self, cells: int, num_classes: int) -> int:  # type: ignore[override]
-        return cells + num_classes + self.num_room_types + num_classes
+        cells = num_classes * grid * grid
+        in_dim = cells + num_classes + (num_classes + 2 if residual else 0)
+        if ontology_matrix is not None:
+            omega = torch.tensor(ontology_matrix, dtype=torch.float32).clamp(0.05, 0.95)
+            if omega.ndim != 2 or omega.shape[1] != num_classes:
+                raise ValueError(f"ontology matrix {tuple(omega.shape)} does not have {num_classes} columns")
+            self.register_buffer("omega", omega)
+            self.log_scale = nn.Parameter(torch.tensor(2.0))  # exp(2) = 7.4: a moderately sharp posterior
+            in_dim += omega.shape[0] + num_classes
+        self.has_ontology = ontology_matrix is not None
+        self.gcn = GCNStack(in_dim, hidden, cells, layers, dropout)
+        last = self.gcn.convs[-1]
+        assert isinstance(last, GCNConv) and last.bias is not None
+        nn.init.constant_(last.bias, 0.0 if residual else OUTPUT_BIAS)
+        if residual:
+            self.skip = nn.Parameter(torch.full((num_classes, 1, 1), 5.0))  # sigmoid(5 - 4) = 0.73 on seen cells
+            self.cell_bias = nn.Parameter(torch.full((num_classes, grid, grid), OUTPUT_BIAS))
 
     def room_type_posterior(self, counts: torch.Tensor) -> torch.Tensor:
-        """``[rooms, T]`` from counts ``[rooms, C]``."""
+        """``[rooms, T]`` from counts ``[rooms, C]`` (ontology models only)."""
         present = (counts > 0).float()
         loglik = present @ self.omega.log().T + (1 - present) @ (1 - self.omega).log().T
         return torch.softmax(self.log_scale.exp() * loglik / counts.shape[1], dim=1)
 
     def features(self, batch: GraphBatch) -> torch.Tensor:
-        posterior = self.room_type_posterior(batch.counts)
-        rooms = torch.cat([posterior, posterior @ self.omega], dim=1)
-        sums = torch.zeros(batch.num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, batch.room_building, rooms)
+        """Node features ``[rooms + graphs, D]`` (building nodes: mean of their rooms' extra features)."""
+        extra = []
+        if self.residual:
+            extra += [(batch.counts - batch.observed) / COUNT_SCALE, batch.room_size.clamp(min=0.1).log()]
+        if self.has_ontology:
+            posterior = self.room_type_posterior(batch.counts)
+            extra += [posterior, posterior @ self.omega]
+        if not extra:
+            return batch.node_features()
+        rooms = torch.cat(extra, dim=1)
+        sums = torch.zeros(batch.num_graphs, rooms.shape[1], device=rooms.device).index_add_(
+            0, batch.room_building, rooms
+        )
         sizes = torch.bincount(batch.room_building, minlength=batch.num_graphs).clamp(min=1).unsqueeze(1)
         return torch.cat([batch.node_features(), torch.cat([rooms, sums / sizes], dim=0)], dim=1)
+
+    def forward(self, batch: GraphBatch) -> torch.Tensor:
+        out = self.gcn(self.features(batch), batch.edge_index)[: batch.num_rooms]
+        logits = out.view(-1, self.num_classes, self.grid, self.grid)
+        if self.residual:
+            logits = logits + self.skip * batch.inputs + self.cell_bias
+        return torch.sigmoid(logits)
+
+
+@register("base")
+def _base(**params: Any) -> nn.Module:
+    return CECI(**params)
 
 
 @register("ont")
 def _ont(**params: Any) -> nn.Module:
-    return CECIOntology(**params)
+    if params.get("ontology_matrix") is None:
+        raise ValueError("model 'ont' needs an ontology matrix")
+    return CECI(**params)
+
+
+@register("res")
+def _res(**params: Any) -> nn.Module:
+    return CECI(**{**params, "residual": True})
+
+
+@register("res-ont")
+def _res_ont(**params: Any) -> nn.Module:
+    if params.get("ontology_matrix") is None:
+        raise ValueError("model 'res-ont' needs an ontology matrix")
+    return CECI(**{**params, "residual": True})
