@@ -137,9 +137,10 @@ def plot_room_composition(
     max_classes: int = 5,
     title: str | None = None,
 ) -> Path:
-    """One room as in the paper's Fig. 3: rows input / predicted / ground truth (when given), columns the
-    heatmaps ``[C, S, S]`` of the classes present, then the argmax layout, the thresholded layout, and
-    (predicted row) the placed blind nodes (stars) over the layout and the observed objects (boxes)."""
+    """One room as in the paper's Fig. 3: rows input / predicted / ground truth (when given); columns
+    the heatmaps ``[C, S, S]`` of the classes present (each panel scaled to its own max, given in its
+    title), then the argmax layout, the thresholded layout, and (predicted row) the placed blind nodes
+    (stars) over the layout and the observed objects (boxes)."""
     grid = predicted.shape[-1]
     observed = observed_occupancy(room, grid, classes) if observed is None else observed
     rows: list[tuple[str, NDArray[np.floating]]] = [("input (observed)", observed), ("predicted", predicted)]
@@ -151,7 +152,6 @@ def plot_room_composition(
     axes = fig.subplots(len(rows), ncols, squeeze=False)
     (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
     extent = (x0, x1, y0, y1)
-    vmax = {c: max(0.05, max(float(m[c].max()) for _, m in rows)) for c in shown}
     steps = [_layout_steps(maps, threshold) for _, maps in rows]
     used = {int(v) for row in steps for _, values in row for v in np.unique(values) if v != EMPTY}
     colours = class_colours([c for c in shown if c in used] + sorted(used - set(shown)))
@@ -159,7 +159,13 @@ def plot_room_composition(
         for k, c in enumerate(shown):
             ax = axes[r, k]
             ax.imshow(
-                maps[c], origin="lower", extent=extent, cmap="magma", vmin=0, vmax=vmax[c], interpolation="nearest"
+                maps[c],
+                origin="lower",
+                extent=extent,
+                cmap="magma",
+                vmin=0,
+                vmax=max(1e-6, float(maps[c].max())),
+                interpolation="nearest",
             )
             ax.set_title(f"{classes[c]} (max {float(maps[c].max()):.2f})", fontsize=8)
         for k, (label, values) in enumerate(steps[r]):
