@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -85,18 +86,46 @@ def test_predict_figures_and_self_contained_html(fake_model: None, tmp_path: Pat
     assert all((figures / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names if n.endswith(".png"))
 
 
-def test_predict_proposes_for_a_plain_scene_graph(fake_model: None, tmp_path: Path) -> None:
+@dataclass(frozen=True)
+class _Ontology:
+    rooms: tuple[str, ...] = ("kitchen", "dining_room", "lounge")
+    classes: tuple[str, ...] = ("stove", "plant", "lamp", "sink")
+    matrix: np.ndarray = field(
+        default_factory=lambda: np.array([[0.95, 0.2, 0.1, 0.9], [0.0, 0.7, 0.4, 0.0], [0.0, 0.6, 0.8, 0.0]])
+    )
+
+
+def _plain_example(tmp_path: Path) -> Path:
     data = json.loads(EXAMPLE.read_text())
     for room in data["rooms"]:
         room.pop("blind")
     plain = tmp_path / "plain.json"
     plain.write_text(json.dumps(data))
-    out = tmp_path / "completed.json"
-    pytest.importorskip("beliefscene.ontology")
+    return plain
+
+
+def test_predict_proposes_for_a_plain_scene_graph(
+    fake_model: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(predict, "_default_ontology", _Ontology)
+    plain, out = _plain_example(tmp_path), tmp_path / "completed.json"
     assert main(["predict", str(plain), "--out", str(out)]) == 0
     completed = load_scene(out)
-    assert sum(len(r.blind) for r in completed.rooms) > 0 and _inside(completed)
+    labels = {r.id: {b.label for b in r.blind} for r in completed.rooms}
+    assert labels["C_kitchen"] == {"stove", "chair"} and "plant" in labels["A_dining"] and "lamp" in labels["B_waiting"]
+    assert "chair" in labels["A_dining"]  # 2 dining tables, 5 of 8 chairs seen
+    assert _inside(completed) and "proposed" in capsys.readouterr().out
     assert main(["predict", str(plain), "--out", str(out), "--propose", "never"]) == 0
+    assert not any(r.blind for r in load_scene(out).rooms)
+
+
+def test_predict_with_the_default_ontology(fake_model: None, tmp_path: Path) -> None:
+    ontology = pytest.importorskip("beliefscene.ontology")
+    if not hasattr(ontology, "default_ontology"):
+        pytest.skip("no default ontology yet")
+    out = tmp_path / "completed.json"
+    assert main(["predict", str(_plain_example(tmp_path)), "--out", str(out)]) == 0
+    assert _inside(load_scene(out))
 
 
 def test_predict_bad_scene_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
