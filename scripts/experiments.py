@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -31,7 +32,8 @@ VARIANTS = {
     "ont": ("ont", None),
     "ont-data": ("ont", "data"),
     "res": ("res", None),
-    "res-ont": ("res-ont", None),
+    "conv": ("conv", None),
+    "conv-ont": ("conv-ont", None),
 }
 
 
@@ -39,11 +41,26 @@ def _config(data: Path, variant: str, seed: int, epochs: int | None) -> TrainCon
     dataset = load_dataset(data)
     model, ontology = VARIANTS[variant]
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-    if model in ("ont", "res-ont"):
+    if model in ("ont", "conv-ont"):
         params.update(ontology_params(ontology, dataset))
     config = TrainConfig(data=str(data.resolve()), model=model, model_params=params, preset="fast", seed=seed,
                          grid=dataset.grid, classes=dataset.classes, **PRESETS["fast"])  # fmt: skip
     return replace(config, epochs=epochs) if epochs else config
+
+
+def _train(job: tuple[str, str, str, int, int | None, str]) -> str:
+    """Train one run (in its own process, one CPU thread) unless it finished before; resumes."""
+    import torch
+
+    torch.set_num_threads(1)
+    data, run, variant, seed, epochs, device = job
+    if not Path(run, "done").is_file():
+        resume = Path(run, "last.pt").is_file()
+        train(
+            _config(Path(data), variant, seed, epochs), Path(run), resume=resume, device=pick_device(device), quiet=True
+        )
+        Path(run, "done").write_text("ok")
+    return run
 
 
 def _evaluate(job: tuple[str, str, str, str]) -> tuple[str, str, dict[str, Any]]:
@@ -81,23 +98,23 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=None)
     parser.add_argument("--device", default="auto")
     parser.add_argument("--real", type=Path, nargs="*", default=[], help="held-out datasets (evaluated whole)")
-    parser.add_argument("--workers", type=int, default=4, help="evaluation processes")
+    parser.add_argument("--workers", type=int, default=2, help="parallel training / evaluation processes")
     args = parser.parse_args()
-    device = pick_device(args.device)
-    jobs = []
+    train_jobs, jobs = [], []
     for seed in args.seeds:
         data = args.out / f"data-s{seed}"
         if not (data / "meta.json").is_file():
             build_procedural(args.buildings, data, seed=seed)
         for variant in args.variants:
             run = args.out / f"{variant}-s{seed}"
-            if not (run / "best.pt").is_file() or not (run / "done").is_file():
-                resume = (run / "last.pt").is_file()
-                train(_config(data, variant, seed, args.epochs), run, resume=resume, device=device)
-                (run / "done").write_text("ok")
+            train_jobs.append((str(data), str(run), variant, seed, args.epochs, args.device))
             jobs.append((f"{variant}-s{seed}", str(run), str(data), "test"))
             jobs += [(f"{variant}-s{seed}", str(run), str(real), "all") for real in args.real]
-    with ProcessPoolExecutor(args.workers) as pool:
+    spawn = multiprocessing.get_context("spawn")  # CUDA cannot be used in forked processes
+    with ProcessPoolExecutor(args.workers, mp_context=spawn) as pool:
+        for run in pool.map(_train, train_jobs):
+            print(f"trained {run}", flush=True)
+    with ProcessPoolExecutor(args.workers, mp_context=spawn) as pool:
         results = list(pool.map(_evaluate, jobs))
     summary: dict[str, Any] = {"buildings": args.buildings, "seeds": args.seeds, "runs": {}}
     lines = [f"Procedural data ({args.buildings} buildings per seed), seeds {args.seeds}; mean ± std over seeds.", ""]

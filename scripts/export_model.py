@@ -1,6 +1,6 @@
 """Export a run as the package's shipped default model (``src/beliefscene/resources/model/``).
 
-    python scripts/export_model.py RUN
+    python scripts/export_model.py RUN [TARGET]
 
 Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``.
 The shipped model was made with (see README, "Shipped model"):
@@ -36,6 +36,6 @@ def export(run: Path, target: Path = TARGET) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) not in (2, 3):
         sys.exit(__doc__)
-    export(Path(sys.argv[1]))
+    export(Path(sys.argv[1]), Path(sys.argv[2]) if len(sys.argv) == 3 else TARGET)

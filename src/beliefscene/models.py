@@ -56,6 +56,24 @@ class GCNStack(nn.Module):
         return self.convs[-1](x, edge_index)
 
 
+class SpatialBranch(nn.Module):
+    """Per-room CNN ``[rooms, in, S, S] -> [rooms, out, S, S]``: 1x1 in, three dilated 3x3 (receptive
+    field 15 cells), 1x1 out initialised to zero (so the branch starts as a no-op)."""
+
+    def __init__(self, in_channels: int, channels: int, out_channels: int):
+        super().__init__()
+        layers: list[nn.Module] = [nn.Conv2d(in_channels, channels, 1), nn.ReLU()]
+        for dilation in (1, 2, 4):
+            layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation), nn.ReLU()]
+        head = nn.Conv2d(channels, out_channels, 1)
+        nn.init.zeros_(head.weight)
+        nn.init.zeros_(head.bias)
+        self.net = nn.Sequential(*layers, head)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
 class CECI(nn.Module):
     """CECI: a GCN over a building's rooms (and its building node) predicting ``L_hat`` per room.
 
@@ -68,6 +86,11 @@ class CECI(nn.Module):
     logits are ``GCN(x) + alpha_c * L'' + b_{c,cell}`` (a learnt per-class skip from the input and a
     learnt per-class, per-cell bias, i.e. a prior map), and the features also carry the blind-node
     counts ``O - observed`` and the room's log extent in metres.
+
+    ``spatial_channels`` > 0 (model ``conv``, with ``residual``): a small dilated CNN over each
+    room's grid (inputs: ``L''`` and the blind counts broadcast over the cells) adds its logits, so
+    that relations between neighbouring cells (a nightstand beside the bed's head, chairs around a
+    table) are modelled by translation-equivariant filters instead of the GCN's flattened weights.
 
     ``ontology_matrix`` (BASE+ONT, models ``ont`` and ``res-ont``): Omega ``[T, C]`` (room types x
     classes). The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type
@@ -90,6 +113,7 @@ class CECI(nn.Module):
         ontology_matrix: list[list[float]] | None = None,
         ontology_rooms: list[str] | None = None,
         ontology_source: str = "shipped",
+        spatial_channels: int = 0,
     ):
         super().__init__()
         self.num_classes, self.grid, self.residual = num_classes, grid, residual
@@ -111,6 +135,7 @@ class CECI(nn.Module):
         if residual:
             self.skip = nn.Parameter(torch.full((num_classes, 1, 1), 5.0))  # sigmoid(5 - 4) = 0.73 on seen cells
             self.cell_bias = nn.Parameter(torch.full((num_classes, grid, grid), OUTPUT_BIAS))
+        self.spatial = SpatialBranch(2 * num_classes, spatial_channels, num_classes) if spatial_channels else None
 
     def room_type_posterior(self, counts: torch.Tensor) -> torch.Tensor:
         """``[rooms, T]`` from counts ``[rooms, C]`` (ontology models only)."""
@@ -140,6 +165,9 @@ class CECI(nn.Module):
         logits = out.view(-1, self.num_classes, self.grid, self.grid)
         if self.residual:
             logits = logits + self.skip * batch.inputs + self.cell_bias
+        if self.spatial is not None:
+            blind = ((batch.counts - batch.observed) / COUNT_SCALE)[:, :, None, None].expand_as(batch.inputs)
+            logits = logits + self.spatial(torch.cat([batch.inputs, blind], dim=1))
         return torch.sigmoid(logits)
 
 
@@ -160,8 +188,13 @@ def _res(**params: Any) -> nn.Module:
     return CECI(**{**params, "residual": True})
 
 
-@register("res-ont")
-def _res_ont(**params: Any) -> nn.Module:
+@register("conv")
+def _conv(**params: Any) -> nn.Module:
+    return CECI(**{"spatial_channels": 48, **params, "residual": True})
+
+
+@register("conv-ont")
+def _conv_ont(**params: Any) -> nn.Module:
     if params.get("ontology_matrix") is None:
-        raise ValueError("model 'res-ont' needs an ontology matrix")
-    return CECI(**{**params, "residual": True})
+        raise ValueError("model 'conv-ont' needs an ontology matrix")
+    return CECI(**{"spatial_channels": 48, **params, "residual": True})

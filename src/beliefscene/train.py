@@ -67,7 +67,7 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
         if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-    if args.model in ("ont", "res-ont"):
+    if args.model in ("ont", "conv-ont"):
         params.update(ontology_params(args.ontology, dataset))
     return TrainConfig(
         data=str(Path(args.data).resolve()),
