@@ -24,10 +24,10 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from beliefscene.errors import BeliefSceneError, Issues
+from beliefscene.files import atomic_savez, atomic_write_text
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.labels import CLASSES, ROOM_TYPES, map_room_type
 from beliefscene.scene import SceneGraph
-from beliefscene.scene_io import atomic_write_text
 
 FORMAT = "beliefscene.dataset/1"
 SPLITS = ("train", "val", "test")
@@ -226,10 +226,7 @@ def save_dataset(
         **meta_extra,
     }
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / ".arrays.npz.tmp"
-    with open(tmp, "wb") as handle:
-        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
-    os.replace(tmp, out / "arrays.npz")
+    atomic_savez(out / "arrays.npz", **arrays)
     dataset = HeatmapDataset(out, meta, arrays)
     meta["summary"] = summarise(dataset)
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=1) + "\n")

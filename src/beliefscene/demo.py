@@ -20,9 +20,10 @@ import numpy as np
 
 from beliefscene.dataset import build_procedural, building_seed, load_dataset
 from beliefscene.evaluate import evaluate_predictor, format_tables
+from beliefscene.files import atomic_write_text
 from beliefscene.inference import Predictor, load_run, shipped_model_dir
 from beliefscene.predict import complete_scene, write_completion, write_figures
-from beliefscene.scene_io import atomic_write_text, load_scene, save_scene
+from beliefscene.scene_io import load_scene, save_scene
 from beliefscene.transforms import blind
 
 DEMO_BUILDINGS = 200

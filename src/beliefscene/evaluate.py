@@ -22,10 +22,10 @@ from tqdm import tqdm
 
 from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
+from beliefscene.files import atomic_write_text
 from beliefscene.graph import BatchBuilder, GraphBatch
 from beliefscene.inference import Predictor, load_run
 from beliefscene.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
-from beliefscene.scene_io import atomic_write_text
 
 Method = Callable[[GraphBatch], NDArray[np.float32]]
 """A method maps a batch to heatmaps ``[rooms, C, S, S]``."""

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,8 +21,9 @@ from numpy.typing import NDArray
 
 from beliefscene.composition import OntologyLike, compose_scene, count_placed, propose_blind_nodes
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.files import atomic_savez, atomic_write_text
 from beliefscene.scene import SceneGraph
-from beliefscene.scene_io import atomic_write_text, load_scene, scene_to_dict
+from beliefscene.scene_io import load_scene, scene_to_dict
 
 HEATMAP_SUFFIX = ".heatmaps.npz"
 
@@ -102,23 +101,13 @@ def save_heatmaps(
     path: str | Path, heatmaps: NDArray[np.floating], room_ids: Sequence[str], classes: Sequence[str]
 ) -> None:
     """Write the compact heatmap file atomically (float16 ``[rooms, C, S, S]``, compressed)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez_compressed(
-                handle,
-                heatmaps=np.asarray(heatmaps, np.float16),
-                room_ids=np.asarray(list(room_ids), dtype=str),
-                classes=np.asarray(list(classes), dtype=str),
-                grid=np.int64(heatmaps.shape[-1]),
-            )
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_savez(
+        path,
+        heatmaps=np.asarray(heatmaps, np.float16),
+        room_ids=np.asarray(list(room_ids), dtype=str),
+        classes=np.asarray(list(classes), dtype=str),
+        grid=np.int64(heatmaps.shape[-1]),
+    )
 
 
 def load_heatmaps(path: str | Path) -> tuple[NDArray[np.float32], tuple[str, ...], tuple[str, ...]]:
@@ -186,9 +175,3 @@ def cli_predict(args: argparse.Namespace) -> int:
         figures = write_figures(completion, args.figures, args.threshold)
         print(f"figures -> {args.figures} ({len(figures)} files)")
     return 0
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import replace
 from functools import lru_cache
 from importlib import resources
@@ -15,6 +13,7 @@ from typing import Any
 import jsonschema
 
 from beliefscene.errors import BeliefSceneError, Issues
+from beliefscene.files import atomic_write_text
 from beliefscene.labels import lookup_label
 from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 
@@ -28,20 +27,6 @@ def scene_schema() -> dict[str, Any]:
     """The JSON Schema of the scene format."""
     text = resources.files("beliefscene").joinpath("resources/scene.schema.json").read_text("utf-8")
     return dict(json.loads(text))
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never a half-written file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _finite(values: Any) -> bool:

@@ -27,9 +27,9 @@ from tqdm import tqdm
 
 from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
+from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text
 from beliefscene.graph import BatchBuilder
 from beliefscene.models import build_model
-from beliefscene.scene_io import atomic_write_text
 
 
 @dataclass(frozen=True)
@@ -127,12 +127,6 @@ def _mean_across(value: float, count: int, world: int) -> float:
 # ----------------------------------------------------------------------------- files of a run
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
 def compute_prior(builder: BatchBuilder, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Class-prior heatmap ``[C, S, S]`` (mean target over the split's rooms) and uniform level ``[C]``."""
     total = None
@@ -167,12 +161,8 @@ def plot_history(history: list[dict[str, float]], path: Path) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
+    atomic_save_figure(fig, path)
     plt.close(fig)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(buffer.getvalue())
-    os.replace(tmp, path)
 
 
 def _write_history(history: list[dict[str, float]], run: Path) -> None:
@@ -262,7 +252,7 @@ def train(
         run.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
         prior, uniform = compute_prior(builder, train_samples)
-        np.savez(run / "prior.npz", prior=prior, uniform=uniform)
+        atomic_savez(run / "prior.npz", prior=prior, uniform=uniform)
     net: nn.Module = model
     if world > 1:
         net = nn.parallel.DistributedDataParallel(model)
@@ -292,8 +282,8 @@ def train(
                 "best_epoch": best_epoch,
             }
             if improved:
-                _atomic_save({"model": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, run / "best.pt")
-            _atomic_save(state, run / "last.pt")
+                atomic_torch_save({"model": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, run / "best.pt")
+            atomic_torch_save(state, run / "last.pt")
             _write_history(history, run)
             if epoch % 10 == 0 or epoch == config.epochs - 1 or history[-1]["seconds"] > 2:
                 plot_history(history, run / "training_curve.png")

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon, Rectangle
 
-from beliefscene.labels import CLASS_INDEX, CLASSES
+from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
 from beliefscene.scene import ObjectNode, SceneGraph
 
 BLIND_COLOUR = "#d62728"
@@ -24,7 +24,9 @@ FIXED_COLOURS = {"door": (0.55, 0.3, 0.1, 1.0), "window": (0.2, 0.75, 0.95, 1.0)
 
 
 def class_colour(label: str) -> tuple[float, float, float, float]:
-    """A fixed colour per class (tab20 + tab20b, openings fixed); grey for unknown labels."""
+    """A fixed colour per class (tab20 + tab20b, openings fixed); raw labels map through the
+    synonym table first (``couch`` -> sofa); grey for unknown labels."""
+    label = map_label(label) or label
     if label in FIXED_COLOURS:
         return FIXED_COLOURS[label]
     index = CLASS_INDEX.get(label)

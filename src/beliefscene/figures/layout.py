@@ -5,8 +5,6 @@ Heatmap panels are drawn in metres with ``origin="lower"``: row = y up the page,
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from matplotlib.patches import Patch, Polygon, Rectangle
 from numpy.typing import NDArray
 
 from beliefscene.composition import EMPTY, argmax_layout, layout, resolve_threshold
+from beliefscene.files import atomic_save_figure
 from beliefscene.heatmaps import occupancy, room_footprints
 from beliefscene.labels import CLASSES, map_label
 from beliefscene.scene import Room, SceneGraph
@@ -39,18 +38,7 @@ def class_colours(order: Sequence[int]) -> dict[int, tuple[float, float, float]]
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
     """Save a figure as PNG atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_save_figure(fig, path, dpi=dpi, bbox_inches="tight")
 
 
 def observed_occupancy(room: Room, grid: int, classes: Sequence[str] = CLASSES) -> NDArray[np.float32]:
@@ -234,9 +222,3 @@ def plot_completed_floorplan(scene: SceneGraph, path: str | Path, title: str | N
     ax.set_ylabel("y (m)")
     ax.set_title(title)
     return save_figure(fig, path)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
