@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 from beliefscene.errors import BeliefSceneError
-from beliefscene.scene_io import atomic_write_text
+from beliefscene.files import atomic_write_text
 
 CACHE_FORMAT = "beliefscene.ontology-cache/1"
 

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from beliefscene.errors import BeliefSceneError
+from beliefscene.files import atomic_write_text
 from beliefscene.labels import CLASSES
-from beliefscene.scene_io import atomic_write_text
 
 FORMAT = "beliefscene.ontology/1"
 

@@ -223,18 +223,16 @@ def _number(value: Any) -> float | None:
         number = float(match.group(1)) / (100.0 if match.group(2) else 1.0)
     else:
         return None
-    if not math.isfinite(number) or number < 0:
+    if not math.isfinite(number) or not 0 <= number <= 100:
         return None
-    if 1 < number <= 100:
-        number /= 100.0  # a percentage
-    return min(number, 1.0)
+    return number / 100.0 if number > 1 else number  # above 1: a percentage
 
 
 def parse_answer(text: str, classes: Sequence[str]) -> list[float]:
     """Probabilities of ``classes`` from a chat answer; ValueError saying what is wrong.
 
     Tolerated: code fences or prose around the JSON, one wrapping object ({"probabilities": {...}}),
-    keys in other case or with spaces, numbers as strings or percentages, values above 1 (clipped),
+    keys in other case or with spaces, numbers as strings, percentages ("7%" or any number in (1, 100]),
     extra keys. Not tolerated: missing classes, values that are not numbers.
     """
     start, end = text.find("{"), text.rfind("}")

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
+from beliefscene.files import atomic_save_figure
 from beliefscene.ontology.core import Ontology, class_words, room_words
 
 
@@ -60,8 +61,7 @@ def plot_ontology(ontology: Ontology, path: str | Path, title: str | None = None
     ax.set_title(title or f"Omega ({source[0]}: {source[1]})", fontsize=9)
     fig.colorbar(image, ax=ax, fraction=0.03, pad=0.02, label="expected in room type")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    try:
+        return atomic_save_figure(fig, path, dpi=130)
+    finally:
+        plt.close(fig)
