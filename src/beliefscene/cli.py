@@ -61,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--epochs", type=int, default=None)
     train.add_argument("--batch-size", type=int, default=None)
     train.add_argument("--lr", type=float, default=None)
+    train.add_argument("--loss", choices=["mse", "bce"], default=None, help="training loss (default: the preset's)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--ontology", default=None, help="ontology JSON for --model ont (default: shipped)")
     train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")

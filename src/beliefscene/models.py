@@ -11,6 +11,7 @@ import itertools
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 from torch_geometric.nn import GCNConv
@@ -67,6 +68,7 @@ class SpatialBranch(nn.Module):
             layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation), nn.ReLU()]
         head = nn.Conv2d(channels, out_channels, 1)
         nn.init.zeros_(head.weight)
+        assert head.bias is not None
         nn.init.zeros_(head.bias)
         self.net = nn.Sequential(*layers, head)
 
@@ -137,6 +139,13 @@ class CECI(nn.Module):
             self.cell_bias = nn.Parameter(torch.full((num_classes, grid, grid), OUTPUT_BIAS))
         self.spatial = SpatialBranch(2 * num_classes, spatial_channels, num_classes) if spatial_channels else None
 
+    def init_from_prior(self, prior: np.ndarray) -> None:
+        """Start the per-cell bias at the logit of the training prior ``[C, S, S]`` (residual models)."""
+        if self.residual:
+            p = torch.as_tensor(prior, dtype=torch.float32).clamp(1e-3, 0.999)
+            with torch.no_grad():
+                self.cell_bias.copy_(torch.log(p / (1 - p)))
+
     def room_type_posterior(self, counts: torch.Tensor) -> torch.Tensor:
         """``[rooms, T]`` from counts ``[rooms, C]`` (ontology models only)."""
         present = (counts > 0).float()
@@ -190,11 +199,11 @@ def _res(**params: Any) -> nn.Module:
 
 @register("conv")
 def _conv(**params: Any) -> nn.Module:
-    return CECI(**{"spatial_channels": 48, **params, "residual": True})
+    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True})
 
 
 @register("conv-ont")
 def _conv_ont(**params: Any) -> nn.Module:
     if params.get("ontology_matrix") is None:
         raise ValueError("model 'conv-ont' needs an ontology matrix")
-    return CECI(**{"spatial_channels": 48, **params, "residual": True})
+    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True})

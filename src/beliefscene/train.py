@@ -45,6 +45,7 @@ class TrainConfig:
     lr: float = 1e-3
     weight_decay: float = 1e-6
     patience: int = 10
+    loss: str = "mse"
     seed: int = 0
     grid: int = 16
     classes: tuple[str, ...] = ()
@@ -52,9 +53,9 @@ class TrainConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's recipe (Sec. IV-A): Adam, lr 1e-5, lr decay 1e-8 (read as weight decay), batch 12, 5000 epochs, MSE
-    "paper": {"epochs": 5000, "batch_size": 12, "lr": 1e-5, "weight_decay": 1e-8, "patience": 200},
-    # minutes on a laptop CPU: larger steps and batches, early stopping on the validation loss
-    "fast": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "weight_decay": 1e-6, "patience": 10},
+    "paper": {"epochs": 5000, "batch_size": 12, "lr": 1e-5, "weight_decay": 1e-8, "patience": 200, "loss": "mse"},
+    # minutes on a laptop CPU: larger steps and batches, cross-entropy, early stopping on validation
+    "fast": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "weight_decay": 1e-6, "patience": 10, "loss": "bce"},
 }
 
 
@@ -63,7 +64,7 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
     if args.preset not in PRESETS:
         raise BeliefSceneError(f"unknown preset {args.preset!r} (use {', '.join(PRESETS)})")
     values = dict(PRESETS[args.preset])
-    for key in ("epochs", "batch_size", "lr"):
+    for key in ("epochs", "batch_size", "lr", "loss"):
         if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
@@ -143,7 +144,7 @@ def compute_prior(builder: BatchBuilder, samples: np.ndarray) -> tuple[np.ndarra
     return prior, prior.mean(axis=(1, 2))
 
 
-def plot_history(history: list[dict[str, float]], path: Path) -> None:
+def plot_history(history: list[dict[str, float]], path: Path, loss: str = "mse") -> None:
     """Training and validation loss per epoch as a PNG (log scale)."""
     import matplotlib
 
@@ -152,11 +153,13 @@ def plot_history(history: list[dict[str, float]], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
     epochs = [h["epoch"] for h in history]
-    ax.plot(epochs, [h["train_loss"] for h in history], label="train")
-    ax.plot(epochs, [h["val_loss"] for h in history], label="validation")
+    ax.plot(epochs, [h["train_loss"] for h in history], label=f"train {loss}")
+    ax.plot(epochs, [h["val_loss"] for h in history], label=f"validation {loss}")
+    if loss != "mse":
+        ax.plot(epochs, [h["val_mse"] for h in history], label="validation MSE", linestyle="--")
     ax.set_yscale("log")
     ax.set_xlabel("epoch")
-    ax.set_ylabel("MSE")
+    ax.set_ylabel("loss")
     ax.set_title("training curve")
     ax.grid(alpha=0.3)
     ax.legend()
@@ -177,6 +180,13 @@ def _write_history(history: list[dict[str, float]], run: Path) -> None:
 # ----------------------------------------------------------------------------- the loop
 
 
+LOSSES = {"mse": nn.functional.mse_loss, "bce": nn.functional.binary_cross_entropy}
+"""Training losses on ``L_hat`` vs ``L``: the paper's MSE, or binary cross-entropy (the fast preset:
+stronger gradients for the small probabilities of unseen objects; both are proper scoring rules, so
+the maps stay calibrated). Early stopping uses the validation value of the training loss; the
+validation MSE is recorded beside it."""
+
+
 def _epoch_loss(
     model: nn.Module,
     builder: BatchBuilder,
@@ -184,24 +194,28 @@ def _epoch_loss(
     batch_size: int,
     device: torch.device,
     optimizer: torch.optim.Optimizer | None,
-) -> tuple[float, int]:
-    """Sum of per-room MSE and the number of rooms; trains when ``optimizer`` is given."""
+    loss_name: str = "mse",
+) -> tuple[float, float, int]:
+    """Sums over rooms of the training loss and of the MSE, and the number of rooms; trains when
+    ``optimizer`` is given."""
     model.train(optimizer is not None)
-    total, rooms = 0.0, 0
+    total, total_mse, rooms = 0.0, 0.0, 0
     for start in range(0, len(samples), batch_size):
         batch = builder.build(samples[start : start + batch_size])
         if optimizer is not None and batch.num_rooms < 2:
             continue  # batch norm needs two nodes
         batch = to_device(batch, device)
         with torch.set_grad_enabled(optimizer is not None):
-            loss = nn.functional.mse_loss(model(batch), batch.targets)
+            prediction = model(batch)
+            loss = LOSSES[loss_name](prediction, batch.targets)
         if optimizer is not None:
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
         total += loss.item() * batch.num_rooms
+        total_mse += nn.functional.mse_loss(prediction.detach(), batch.targets).item() * batch.num_rooms
         rooms += batch.num_rooms
-    return total, rooms
+    return total, total_mse, rooms
 
 
 def to_device(batch: Any, device: torch.device) -> Any:
@@ -248,11 +262,14 @@ def train(
         history, best_val, best_epoch = state["history"], state["best_val"], state["best_epoch"]
         start_epoch = state["epoch"] + 1
         rng = np.random.default_rng([config.seed, start_epoch])
-    elif rank == 0:
-        run.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
+    else:
         prior, uniform = compute_prior(builder, train_samples)
-        atomic_savez(run / "prior.npz", prior=prior, uniform=uniform)
+        if hasattr(model, "init_from_prior"):
+            model.init_from_prior(prior)
+        if rank == 0:
+            run.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
+            atomic_savez(run / "prior.npz", prior=prior, uniform=uniform)
     net: nn.Module = model
     if world > 1:
         net = nn.parallel.DistributedDataParallel(model)
@@ -261,16 +278,23 @@ def train(
     for epoch in bar:
         started = time.perf_counter()
         order = train_samples[rng.permutation(len(train_samples))][shard]
-        train_sum, train_rooms = _epoch_loss(net, builder, order, config.batch_size, device, optimizer)
+        train_sum, _, train_rooms = _epoch_loss(net, builder, order, config.batch_size, device, optimizer, config.loss)
         val_shard = np.array_split(val_samples, world)[rank]
-        val_sum, val_rooms = _epoch_loss(model, builder, val_shard, 64, device, None)
+        val_sum, val_mse_sum, val_rooms = _epoch_loss(model, builder, val_shard, 64, device, None, config.loss)
         train_loss = _mean_across(train_sum, train_rooms, world)
         val_loss = _mean_across(val_sum, val_rooms, world)
+        val_mse = _mean_across(val_mse_sum, val_rooms, world)
         improved = val_loss < best_val
         if improved:
             best_val, best_epoch = val_loss, epoch
         history.append(
-            {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "seconds": time.perf_counter() - started}
+            {
+                "epoch": epoch,
+                "train_loss": train_loss,
+                "val_loss": val_loss,
+                "val_mse": val_mse,
+                "seconds": time.perf_counter() - started,
+            }
         )
         if rank == 0:
             state = {
@@ -286,12 +310,12 @@ def train(
             atomic_torch_save(state, run / "last.pt")
             _write_history(history, run)
             if epoch % 10 == 0 or epoch == config.epochs - 1 or history[-1]["seconds"] > 2:
-                plot_history(history, run / "training_curve.png")
+                plot_history(history, run / "training_curve.png", config.loss)
         bar.set_postfix(train=f"{train_loss:.5f}", val=f"{val_loss:.5f}", best=best_epoch)
         if epoch - best_epoch >= config.patience:
             break
     if rank == 0 and history:
-        plot_history(history, run / "training_curve.png")
+        plot_history(history, run / "training_curve.png", config.loss)
     if world > 1:
         dist.barrier()
         dist.destroy_process_group()
@@ -315,7 +339,7 @@ def cli_train(args: Any) -> int:
     summary = train(config, run, resume=args.resume, device=pick_device(args.device))
     if int(os.environ.get("RANK", "0")) == 0:
         print(
-            f"run {run}: {summary['epochs']} epochs, best validation MSE {summary['best_val_loss']:.6f} "
+            f"run {run}: {summary['epochs']} epochs, best validation {config.loss} {summary['best_val_loss']:.6f} "
             f"at epoch {summary['best_epoch']}; checkpoints best.pt / last.pt, curve training_curve.png"
         )
     return 0
