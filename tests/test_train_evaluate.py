@@ -84,3 +84,31 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     prior, uniform = report["methods"]["prior"], report["methods"]["uniform"]
     assert prior["wasserstein_2d"]["mean"] < 1e-6 < uniform["wasserstein_2d"]["mean"]
     assert load_run(run).prior.shape == (35, 16, 16)
+
+
+def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
+    """The same train command under ``torchrun --nproc_per_node=2`` (gloo backend) writes one run."""
+    import os
+    import subprocess
+    import sys
+
+    run = tmp_path / "ddp"
+    launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2"]
+    command = [
+        *launcher,
+        "-m",
+        "beliefscene.cli",
+        "train",
+        "--data",
+        str(dataset.path),
+        "--out",
+        str(run),
+        "--epochs",
+        "2",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run(command, capture_output=True, text=True, timeout=240, env=env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    history = json.loads((run / "history.json").read_text())
+    assert [h["epoch"] for h in history] == [0, 1]
+    assert (run / "best.pt").is_file() and result.stdout.count("run ") == 1  # only rank 0 reports
