@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon, Rectangle
 
-from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
 from beliefscene.scene import ObjectNode, SceneGraph
 
 BLIND_COLOUR = "#d62728"
@@ -66,11 +66,14 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
             zorder=6,
             bbox={"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.5},
         )
-        ordered = sorted(room.objects, key=lambda o: (o.label in THIN, o.position[2]))
+        # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
+        shown = [o for o in room.objects if lookup_label(o.label) != "-"]
+        ordered = sorted(shown, key=lambda o: (map_label(o.label) in THIN, o.position[2]))
         for obj in ordered:
-            colour = class_colour(obj.label)
-            used.add(obj.label)
-            thin = obj.label in THIN
+            label = map_label(obj.label) or "unknown"
+            colour = class_colour(label)
+            used.add(label)
+            thin = label in THIN
             ax.add_patch(
                 Polygon(
                     object_corners(obj),
@@ -87,7 +90,7 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
                 ax.text(
                     obj.position[0],
                     obj.position[1],
-                    obj.label.replace("_", " "),
+                    label.replace("_", " "),
                     fontsize=3.5,
                     ha="center",
                     va="center",
