@@ -3,11 +3,14 @@
     python scripts/export_model.py RUN [TARGET]
 
 Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``.
-The shipped model was made with (see README, "Shipped model"):
+The shipped model is the ``conv`` run of seed 0 of the README's results (about 6 minutes on 2 cores):
 
-    beliefscene generate procedural --buildings 1000 --seed 0 --out data/proc1000
-    beliefscene train --data data/proc1000 --out runs/shipped --preset fast --seed 0
-    python scripts/export_model.py runs/shipped
+    python scripts/experiments.py --out runs/experiments --buildings 300 --seeds 0 1 2 \
+        --variants conv base ont ont-data --epochs 12 --workers 2
+    python scripts/export_model.py runs/experiments/conv-s0
+
+which is the same as ``beliefscene generate procedural --buildings 300 --seed 0 --out D`` and
+``beliefscene train --data D --out R --model conv --preset fast --epochs 12 --seed 0``.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ def export(run: Path, target: Path = TARGET) -> None:
     shutil.copy(run / "prior.npz", target / "prior.npz")
     (target / "config.json").write_text(json.dumps(config, indent=1) + "\n", "utf-8")
     size = sum(f.stat().st_size for f in target.iterdir()) / 1e6
-    print(f"exported {run} (epoch {state['epoch']}, val MSE {state['val_loss']:.6f}) to {target}: {size:.1f} MB")
+    print(f"exported {run} (epoch {state['epoch']}, validation loss {state['val_loss']:.6f}) to {target}: {size:.1f} MB")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,98 @@
+"""How good are the blind-node proposals for plain 3D scene graphs? Precision and recall of
+``composition.propose_room`` against the hidden objects of a dataset split.
+
+    python scripts/eval_proposals.py DATA [--split test] [--ontology shipped|data|FILE] [--known-type]
+
+A proposal is right when its class is among the room's hidden objects' classes; recall is over
+(room sample, hidden class) pairs. ``--ontology data`` uses the co-occurrence ontology of the
+dataset's training split instead of the shipped LLM ontology. Baseline: the two classes most often
+present in training rooms that the room does not show.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+
+import numpy as np
+
+from beliefscene.composition import propose_room
+from beliefscene.dataset import HeatmapDataset, load_dataset
+from beliefscene.labels import CLASSES
+from beliefscene.ontology import cooccurrence_ontology, default_ontology, load_ontology
+from beliefscene.scene import Bounds, ObjectNode, Room
+
+
+def _room(dataset: HeatmapDataset, room: int, visible: list[int], known_type: bool) -> Room:
+    """The room as a plain scene-graph room holding its visible objects (positions do not matter here)."""
+    b = dataset.arrays["room_bounds"][room]
+    objects = tuple(ObjectNode(f"o{i}", CLASSES[c], (float(b[0]), float(b[1]), 0.0)) for i, c in enumerate(visible))
+    t = int(dataset.arrays["room_type"][room])
+    room_type = dataset.meta["room_types"][t] if known_type and t >= 0 else None
+    return Room(str(room), Bounds(tuple(map(float, b[:3])), tuple(map(float, b[3:]))), type=room_type, objects=objects)  # type: ignore[arg-type]
+
+
+def evaluate(dataset: HeatmapDataset, split: str, propose) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    a = dataset.arrays
+    right = proposed = pairs = found = rooms = 0
+    for sample in dataset.split_samples(split):
+        hidden = set(dataset.sample_hidden(int(sample)).tolist())
+        for room in dataset.building_rooms(int(a["sample_building"][sample])):
+            objects = range(int(a["room_object_start"][room]), int(a["room_object_start"][room + 1]))
+            visible = [int(a["object_class"][i]) for i in objects if i not in hidden]
+            hidden_classes = Counter(int(a["object_class"][i]) for i in objects if i in hidden)
+            guess = propose(room, visible)
+            rooms += 1
+            proposed += len(guess)
+            right += len(guess & set(hidden_classes))
+            pairs += len(hidden_classes)
+            found += len(set(hidden_classes) & guess)
+    return {
+        "proposals_per_room": proposed / rooms,
+        "precision": right / max(proposed, 1),
+        "recall": found / max(pairs, 1),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("data")
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--ontology", default="shipped")
+    parser.add_argument("--known-type", action="store_true", help="give the proposer the room types")
+    args = parser.parse_args()
+    dataset = load_dataset(args.data)
+    a = dataset.arrays
+    train_rooms = np.concatenate(
+        [np.asarray(dataset.building_rooms(int(b))) for b in np.flatnonzero(a["building_split"] == 0)]
+    )
+    if args.ontology == "shipped":
+        ontology = default_ontology()
+    elif args.ontology == "data":
+        names = dataset.meta["room_types"]
+        types = [names[t] if t >= 0 else None for t in a["room_type"][train_rooms]]
+        ontology = cooccurrence_ontology(types, a["room_counts"][train_rooms])
+    else:
+        ontology = load_ontology(args.ontology)
+    frequency = (a["room_counts"][train_rooms] > 0).mean(axis=0)
+    order = [int(c) for c in np.argsort(-frequency) if CLASSES[c] not in ("door", "window")]
+
+    def by_ontology(room: int, visible: list[int]) -> set[int]:
+        nodes = propose_room(_room(dataset, room, visible, args.known_type), ontology)
+        return {CLASSES.index(n.label) for n in nodes}
+
+    def by_frequency(room: int, visible: list[int]) -> set[int]:
+        return set([c for c in order if c not in visible][:2])
+
+    results = {
+        f"ontology ({args.ontology}, room type {'known' if args.known_type else 'inferred'})": evaluate(
+            dataset, args.split, by_ontology
+        ),
+        "2 most frequent unseen classes": evaluate(dataset, args.split, by_frequency),
+    }
+    print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
