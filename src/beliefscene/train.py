@@ -15,6 +15,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
 from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text
 from beliefscene.graph import BatchBuilder
-from beliefscene.models import build_model
+from beliefscene.models import CECI, build_model
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,10 @@ def _write_history(history: list[dict[str, float]], run: Path) -> None:
 # ----------------------------------------------------------------------------- the loop
 
 
-LOSSES = {"mse": nn.functional.mse_loss, "bce": nn.functional.binary_cross_entropy}
+LOSSES: dict[str, Callable[[torch.Tensor, torch.Tensor], torch.Tensor]] = {
+    "mse": nn.functional.mse_loss,
+    "bce": nn.functional.binary_cross_entropy,
+}
 """Training losses on ``L_hat`` vs ``L``: the paper's MSE, or binary cross-entropy (the fast preset:
 stronger gradients for the small probabilities of unseen objects; both are proper scoring rules, so
 the maps stay calibrated). Early stopping uses the validation value of the training loss; the
@@ -264,7 +268,7 @@ def train(
         rng = np.random.default_rng([config.seed, start_epoch])
     else:
         prior, uniform = compute_prior(builder, train_samples)
-        if hasattr(model, "init_from_prior"):
+        if isinstance(model, CECI):
             model.init_from_prior(prior)
         if rank == 0:
             run.mkdir(parents=True, exist_ok=True)
