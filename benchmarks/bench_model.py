@@ -41,13 +41,14 @@ def fifty_room_building() -> SceneGraph:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
+    parser.add_argument("--model", default="base", help="registry name (base, ont needs an ontology, res, conv)")
     parser.add_argument("--hidden", type=int, default=256)
     parser.add_argument("--batches", type=int, default=40)
     parser.add_argument("--buildings", type=int, default=900, help="~50 000 room samples at 4 samples each")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    results: dict[str, float] = {"hidden": args.hidden}
-    model = build_model("base", num_classes=35, grid=16, hidden=args.hidden).eval()
+    results: dict[str, float | str] = {"model": args.model, "hidden": args.hidden}
+    model = build_model(args.model, num_classes=35, grid=16, hidden=args.hidden).eval()
     results["parameters"] = sum(p.numel() for p in model.parameters())
     batch = scene_to_batch(fifty_room_building(), 16)
     with torch.no_grad():
@@ -71,7 +72,7 @@ def main() -> None:
         builder = BatchBuilder(dataset)
         results["train_room_samples"] = dataset.meta["summary"]["splits"]["train"]
         samples = dataset.split_samples("train")
-        model = build_model("base", num_classes=35, grid=16, hidden=args.hidden).train()
+        model = build_model(args.model, num_classes=35, grid=16, hidden=args.hidden).train()
         optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
         torch.set_num_threads(max(1, torch.get_num_threads()))
         rooms, started = 0, time.perf_counter()
@@ -91,7 +92,7 @@ def main() -> None:
         f"{results['train_graph_samples_per_s']:.1f} building samples/s; dataset of "
         f"{results['train_room_samples']} training room samples; peak RSS {results['peak_rss_mb']:.0f} MB"
     )
-    out = Path(__file__).parent / "results" / "model.json"
+    out = Path(__file__).parent / "results" / f"model-{args.model}.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")
     print(f"wrote {out}")

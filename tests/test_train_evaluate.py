@@ -112,3 +112,15 @@ def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
     history = json.loads((run / "history.json").read_text())
     assert [h["epoch"] for h in history] == [0, 1]
     assert (run / "best.pt").is_file() and result.stdout.count("run ") == 1  # only rank 0 reports
+
+
+def test_aggregate_first_gcn_layer_equals_gcnconv() -> None:
+    from torch_geometric.nn import GCNConv
+
+    from beliefscene.models import AggregateFirstGCNConv
+
+    torch.manual_seed(0)
+    reference, fast = GCNConv(16, 300), AggregateFirstGCNConv(16, 300)
+    fast.load_state_dict(reference.state_dict())
+    x, edges = torch.randn(12, 16), torch.randint(0, 12, (2, 40))
+    assert torch.allclose(reference(x, edges), fast(x, edges), atol=1e-5)

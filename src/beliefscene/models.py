@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 from torch_geometric.nn import GCNConv
+from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
 from beliefscene.graph import COUNT_SCALE, GraphBatch
 
@@ -41,13 +42,28 @@ def build_model(name: str, **params: Any) -> nn.Module:
     return MODELS[name](**params)
 
 
+class AggregateFirstGCNConv(GCNConv):
+    """GCNConv computed as ``(A_hat x) W + b`` instead of ``A_hat (x W) + b`` — the same function
+    and parameters, but for a wide output (the last layer: C*S*S = 8 960 channels) the messages carry
+    the narrow input, which makes inference several times cheaper."""
+
+    def forward(
+        self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        edge_index, weight = gcn_norm(edge_index, edge_weight, x.size(0), add_self_loops=True, dtype=x.dtype)
+        aggregated = torch.zeros_like(x).index_add_(0, edge_index[1], x[edge_index[0]] * weight.unsqueeze(1))
+        out = self.lin(aggregated)
+        return out + self.bias if self.bias is not None else out
+
+
 class GCNStack(nn.Module):
     """``layers`` GCNConv layers; all but the last are followed by batch norm, ReLU and dropout."""
 
     def __init__(self, in_dim: int, hidden: int, out_dim: int, layers: int, dropout: float):
         super().__init__()
         dims = [in_dim] + [hidden] * (layers - 1) + [out_dim]
-        self.convs = nn.ModuleList(GCNConv(a, b) for a, b in itertools.pairwise(dims))
+        convs: list[GCNConv] = [GCNConv(a, b) for a, b in itertools.pairwise(dims[:-1])]
+        self.convs = nn.ModuleList([*convs, AggregateFirstGCNConv(dims[-2], dims[-1])])
         self.norms = nn.ModuleList(nn.BatchNorm1d(hidden) for _ in range(layers - 1))
         self.dropout = nn.Dropout(dropout)
 
