@@ -35,7 +35,8 @@ def export(run: Path, target: Path = TARGET) -> None:
     shutil.copy(run / "prior.npz", target / "prior.npz")
     (target / "config.json").write_text(json.dumps(config, indent=1) + "\n", "utf-8")
     size = sum(f.stat().st_size for f in target.iterdir()) / 1e6
-    print(f"exported {run} (epoch {state['epoch']}, validation loss {state['val_loss']:.6f}) to {target}: {size:.1f} MB")
+    best = f"epoch {state['epoch']}, validation loss {state['val_loss']:.6f}"
+    print(f"exported {run} ({best}) to {target}: {size:.1f} MB")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,4 @@
-"""``beliefscene predict`` end to end on the field-test example, with a stand-in predictor
-(blurred observed occupancy; no model) and, when the shipped model exists, with the real one."""
+"""``beliefscene predict`` end to end on the field-test example with the shipped default model."""
 
 from __future__ import annotations
 
@@ -9,40 +8,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.ndimage import gaussian_filter
 
 from beliefscene import predict
 from beliefscene.cli import main
-from beliefscene.figures.layout import observed_occupancy
-from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.labels import CLASSES
 from beliefscene.scene import SceneGraph
 from beliefscene.scene_io import load_scene
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 
 
-class BlurPredictor:
-    """Stand-in for ``inference.Predictor``: each class's observed occupancy blurred; blind classes get
-    the blurred union of all footprints (objects cluster), scaled by 0.6."""
-
-    grid = 16
-    classes = CLASSES
-
-    def predict_scene(self, scene: SceneGraph) -> np.ndarray:
-        out = np.zeros((len(scene.rooms), len(CLASSES), self.grid, self.grid), np.float32)
-        for i, room in enumerate(scene.rooms):
-            occ = observed_occupancy(room, self.grid)
-            out[i] = gaussian_filter(occ, sigma=(0, 1.0, 1.0))
-            union = gaussian_filter(occ.max(axis=0), sigma=2.0)
-            for node in room.blind:
-                if (c := map_label(node.label)) is not None:
-                    out[i, CLASS_INDEX[c]] = 0.6 * union / max(float(union.max()), 1e-6)
-        return np.clip(out, 0, 1)
-
-
 @pytest.fixture
-def fake_model(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(predict, "_load_predictor", lambda run: BlurPredictor())
+def shipped_model() -> None:
+    """The shipped default model (``predict`` loads it when ``--run`` is not given)."""
+    from beliefscene.inference import shipped_model_dir
+
+    assert (shipped_model_dir() / "config.json").is_file(), "the package ships a default model"
 
 
 def _inside(scene: SceneGraph) -> bool:
@@ -57,7 +38,7 @@ def _inside(scene: SceneGraph) -> bool:
 
 
 def test_predict_writes_completed_scene_and_heatmaps(
-    fake_model: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    shipped_model: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "done" / "completed.json"
     assert main(["predict", str(EXAMPLE), "--out", str(out)]) == 0
@@ -75,7 +56,7 @@ def test_predict_writes_completed_scene_and_heatmaps(
     assert "placed 4 blind nodes" in text and str(out) in text
 
 
-def test_predict_figures_and_self_contained_html(fake_model: None, tmp_path: Path) -> None:
+def test_predict_figures_and_self_contained_html(shipped_model: None, tmp_path: Path) -> None:
     out, figures = tmp_path / "completed.json", tmp_path / "figs"
     assert main(["predict", str(EXAMPLE), "--out", str(out), "--figures", str(figures), "--propose", "never"]) == 0
     names = sorted(p.name for p in figures.iterdir())
@@ -105,7 +86,7 @@ def _plain_example(tmp_path: Path) -> Path:
 
 
 def test_predict_proposes_for_a_plain_scene_graph(
-    fake_model: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    shipped_model: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setattr(predict, "_default_ontology", _Ontology)
     plain, out = _plain_example(tmp_path), tmp_path / "completed.json"
@@ -119,13 +100,11 @@ def test_predict_proposes_for_a_plain_scene_graph(
     assert not any(r.blind for r in load_scene(out).rooms)
 
 
-def test_predict_with_the_default_ontology(fake_model: None, tmp_path: Path) -> None:
-    ontology = pytest.importorskip("beliefscene.ontology")
-    if not hasattr(ontology, "default_ontology"):
-        pytest.skip("no default ontology yet")
+def test_predict_with_the_default_ontology(shipped_model: None, tmp_path: Path) -> None:
     out = tmp_path / "completed.json"
     assert main(["predict", str(_plain_example(tmp_path)), "--out", str(out)]) == 0
-    assert _inside(load_scene(out))
+    completed = load_scene(out)
+    assert any(r.blind for r in completed.rooms) and _inside(completed)
 
 
 def test_predict_bad_scene_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -266,6 +266,8 @@ def train(
         history, best_val, best_epoch = state["history"], state["best_val"], state["best_epoch"]
         start_epoch = state["epoch"] + 1
         rng = np.random.default_rng([config.seed, start_epoch])
+        if rank == 0:  # the config may have changed (e.g. --epochs): keep config.json true
+            atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
     else:
         prior, uniform = compute_prior(builder, train_samples)
         if isinstance(model, CECI):
