@@ -27,6 +27,8 @@ from beliefscene.scene_io import load_scene, save_scene
 from beliefscene.transforms import blind
 
 DEMO_BUILDINGS = 200
+RETRAIN_EPOCHS = 8
+"""``--retrain`` trains ``conv`` with the fast preset for at most 8 epochs (about 3 minutes on 2 cores)."""
 DEMO_SEED = 2026
 """Differs from the seed of the shipped model's training data, so every demo building is unseen."""
 
@@ -45,12 +47,12 @@ def _model(out: Path, retrain: bool) -> Predictor:
 
     run = out / "run"
     resume = (run / "last.pt").is_file()
+    dataset = load_dataset(out / "data")
     config = TrainConfig(
-        data=str((out / "data").resolve()), model_params={"num_classes": 35, "grid": 16}, preset="fast",
-        grid=16, classes=load_dataset(out / "data").classes, **PRESETS["fast"],
+        data=str((out / "data").resolve()), model="conv", preset="fast", grid=dataset.grid, classes=dataset.classes,
+        model_params={"num_classes": len(dataset.classes), "grid": dataset.grid},
+        **{**PRESETS["fast"], "epochs": RETRAIN_EPOCHS},
     )  # fmt: skip
-    if not resume:
-        run.mkdir(parents=True, exist_ok=True)
     train(config, run, resume=resume)
     return load_run(run)
 
@@ -61,17 +63,17 @@ def _field_test() -> Path | None:
     return path if path.is_file() else None
 
 
-def run_demo(out: str | Path, retrain: bool = False) -> dict[str, Any]:
-    """Run every step into ``out``; returns a summary of what was written."""
+def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILDINGS) -> dict[str, Any]:
+    """Run every step into ``out``; returns the report and the paths written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    started = _step(f"1/4 generating {DEMO_BUILDINGS} procedural buildings (seed {DEMO_SEED})")
+    started = _step(f"1/4 generating {buildings} procedural buildings (seed {DEMO_SEED})")
     data = out / "data"
     if (data / "meta.json").is_file():
         dataset = load_dataset(data)
         print(f"reusing {data}")
     else:
-        dataset = build_procedural(DEMO_BUILDINGS, data, seed=DEMO_SEED)
+        dataset = build_procedural(buildings, data, seed=DEMO_SEED)
     summary = dataset.meta["summary"]
     print(f"{summary['buildings']} buildings, {summary['rooms']} rooms, {summary['samples']} room samples")
 

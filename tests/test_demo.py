@@ -1,0 +1,21 @@
+"""End-to-end smoke test on the CPU: the main job with the shipped model on a few buildings."""
+
+import json
+
+from beliefscene.demo import run_demo
+from beliefscene.scene_io import load_scene
+
+
+def test_demo_runs_end_to_end(tmp_path, capsys) -> None:
+    summary = run_demo(tmp_path / "demo", buildings=12)
+    report = json.loads((tmp_path / "demo" / "report.json").read_text())
+    assert set(report["methods"]) == {"model", "prior", "uniform"} and report["samples"] > 0
+    completed = load_scene(tmp_path / "demo" / "example_completed.json")
+    placed = [b for room in completed.rooms for b in room.blind]
+    assert placed and all(b.position is not None for b in placed)
+    for room in completed.rooms:
+        for blind in room.blind:
+            assert room.bounds.contains_xy(blind.position[0], blind.position[1])
+    written = summary["written"]
+    assert any(p.endswith("floorplan.png") for p in written) and any(p.endswith("scene3d.html") for p in written)
+    assert "done in" in capsys.readouterr().out
