@@ -13,7 +13,7 @@ from beliefscene import predict
 from beliefscene.cli import main
 from beliefscene.labels import CLASSES
 from beliefscene.scene import SceneGraph
-from beliefscene.scene_io import load_scene
+from beliefscene.scene_io import load_scene, save_scene
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 
@@ -113,3 +113,16 @@ def test_predict_bad_scene_is_one_line_error(tmp_path: Path, capsys: pytest.Capt
     assert main(["predict", str(bad), "--out", str(tmp_path / "x.json")]) == 2
     assert "bad.json" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: Path, tmp_path: Path) -> None:
+    from beliefscene.sources.mp3d import load_house
+    from beliefscene.transforms import blind
+
+    bsg, hidden = blind(load_house(shared_data / "mp3d" / "17DRP5sb8fy.house"), np.random.default_rng(0))
+    scene_path, out = tmp_path / "house_bsg.json", tmp_path / "completed.json"
+    save_scene(bsg, scene_path)
+    assert main(["predict", str(scene_path), "--out", str(out)]) == 0
+    completed = load_scene(out)
+    placed = sum(len(room.blind) for room in completed.rooms)
+    assert placed == sum(len(objects) for objects in hidden.values()) > 10 and _inside(completed)
