@@ -83,7 +83,7 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     _step("3/4 evaluating on the test split against the prior and uniform baselines")
     report = evaluate_predictor(predictor, dataset, "test")
     atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
-    print(format_tables(report).split("\n\n")[0])
+    print("\n\n".join(format_tables(report).split("\n\n")[:2]))  # the summary table
 
     _step("4/4 completing an unseen building and the field-test example")
     test_buildings = np.flatnonzero(dataset.arrays["building_split"] == 2)
