@@ -91,10 +91,10 @@ def evaluate_predictor(predictor: Predictor, dataset: HeatmapDataset, split: str
     samples = dataset.split_samples(split)
     if len(samples) == 0:
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
-    torch.set_grad_enabled(False)
     methods: dict[str, Method] = {"model": lambda batch: predictor.predict_batch(batch).numpy()}
     methods.update(baseline_methods(predictor))
-    values, rooms, objects = evaluate_methods(dataset, samples, methods)
+    with torch.no_grad():
+        values, rooms, objects = evaluate_methods(dataset, samples, methods)
     report: dict[str, Any] = {
         "split": split,
         "samples": rooms,
