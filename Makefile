@@ -32,7 +32,10 @@ lint: setup
 
 bench: setup
 	$(BIN)/python benchmarks/bench_dataset.py
-	$(BIN)/python benchmarks/bench_model.py
+	$(BIN)/python benchmarks/bench_model.py --model base
+	$(BIN)/python benchmarks/bench_model.py --model conv
+	$(BIN)/python benchmarks/bench_metrics.py
+	$(BIN)/python benchmarks/bench_procedural.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

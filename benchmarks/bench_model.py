@@ -1,9 +1,9 @@
-"""Benchmark: CECI inference latency (a 50-room building, one core, after warm-up), training
-throughput and peak memory of training on ~50 000 room samples.
+"""Benchmark: CECI inference latency (a 50-room building, one core, after warm-up; float32 and
+bfloat16 autocast), training throughput and peak memory of training on ~50 000 room samples.
 
-    python benchmarks/bench_model.py [--hidden 256] [--batches 40]
+    python benchmarks/bench_model.py [--model base|res|conv] [--hidden H] [--batches 40]
 
-Prints the numbers and writes them to benchmarks/results/model.json.
+Prints the numbers and writes them to benchmarks/results/model-MODEL.json.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from beliefscene.dataset import build_procedural
-from beliefscene.graph import scene_to_batch
+from beliefscene.graph import GraphBatch, scene_to_batch
 from beliefscene.models import build_model
 from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
 
@@ -39,31 +39,40 @@ def fifty_room_building() -> SceneGraph:
     return SceneGraph("bench", tuple(rooms), edges=edges)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--model", default="base", help="registry name (base, ont needs an ontology, res, conv)")
-    parser.add_argument("--hidden", type=int, default=256)
-    parser.add_argument("--batches", type=int, default=40)
-    parser.add_argument("--buildings", type=int, default=900, help="~50 000 room samples at 4 samples each")
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    results: dict[str, float | str] = {"model": args.model, "hidden": args.hidden}
-    model = build_model(args.model, num_classes=35, grid=16, hidden=args.hidden).eval()
-    results["parameters"] = sum(p.numel() for p in model.parameters())
-    batch = scene_to_batch(fifty_room_building(), 16)
-    with torch.no_grad():
+def median_inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: bool, repeats: int = 30) -> float:
+    """Median wall time of one forward pass after 5 warm-up passes (milliseconds)."""
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
         for _ in range(5):
             model(batch)
         times = []
-        for _ in range(30):
+        for _ in range(repeats):
             started = time.perf_counter()
             model(batch)
             times.append(time.perf_counter() - started)
-    results["inference_50_rooms_ms_median"] = 1000 * float(np.median(times))
-    print(
-        f"inference, 50-room building, 1 thread: median {results['inference_50_rooms_ms_median']:.1f} ms "
-        f"({results['parameters'] / 1e6:.1f} M parameters)"
-    )
+    return 1000 * float(np.median(times))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--model", default="base", help="registry name (base, ont needs an ontology, res, conv)")
+    parser.add_argument("--hidden", type=int, default=None, help="default: the model's own (base 256, conv 128)")
+    parser.add_argument("--batches", type=int, default=40)
+    parser.add_argument("--buildings", type=int, default=1250, help="~50 000 training room samples")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    results: dict[str, float | str] = {"model": args.model}
+    sizes = {} if args.hidden is None else {"hidden": args.hidden}
+    model = build_model(args.model, num_classes=35, grid=16, **sizes).eval()
+    results["hidden"] = model.gcn.convs[0].out_channels
+    results["parameters"] = sum(p.numel() for p in model.parameters())
+    batch = scene_to_batch(fifty_room_building(), 16)
+    for precision in ("float32", "bfloat16"):
+        milliseconds = median_inference_ms(model, batch, bfloat16=precision == "bfloat16")
+        results[f"inference_50_rooms_ms_median_{precision}"] = milliseconds
+        print(
+            f"inference, 50-room building, 1 thread, {precision}: median {milliseconds:.1f} ms "
+            f"({results['parameters'] / 1e6:.1f} M parameters)"
+        )
 
     with tempfile.TemporaryDirectory() as tmp:
         dataset = build_procedural(args.buildings, Path(tmp) / "data", seed=0)
@@ -72,9 +81,8 @@ def main() -> None:
         builder = BatchBuilder(dataset)
         results["train_room_samples"] = dataset.meta["summary"]["splits"]["train"]
         samples = dataset.split_samples("train")
-        model = build_model(args.model, num_classes=35, grid=16, hidden=args.hidden).train()
+        model = build_model(args.model, num_classes=35, grid=16, **sizes).train()
         optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
-        torch.set_num_threads(max(1, torch.get_num_threads()))
         rooms, started = 0, time.perf_counter()
         for i in range(args.batches):
             b = builder.build(samples[i * 32 : (i + 1) * 32])

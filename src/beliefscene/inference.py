@@ -36,6 +36,7 @@ class Predictor:
     prior: NDArray[np.float32]  # [C, S, S]
     uniform: NDArray[np.float32]  # [C] constant level of the uniform baseline
     source: str
+    bfloat16: bool = False  # CPU autocast to bfloat16: about 2x faster where the CPU has AMX / AVX-512 BF16
 
     @property
     def grid(self) -> int:
@@ -45,11 +46,12 @@ class Predictor:
     def classes(self) -> tuple[str, ...]:
         return tuple(self.config["classes"])
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def predict_batch(self, batch: GraphBatch) -> torch.Tensor:
         """``L_hat`` ``[rooms, C, S, S]`` for a batch."""
         self.model.eval()
-        return self.model(batch)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+            return self.model(batch).float()
 
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.float32]:
         """``L_hat`` ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""
@@ -60,8 +62,8 @@ def shipped_model_dir() -> Path:
     return Path(str(resources.files("beliefscene").joinpath(SHIPPED_MODEL)))
 
 
-def load_run(run: str | Path | None, checkpoint: str = "best.pt") -> Predictor:
-    """Load a run folder (``None``: the model shipped in the package)."""
+def load_run(run: str | Path | None, checkpoint: str = "best.pt", bfloat16: bool = False) -> Predictor:
+    """Load a run folder (``None``: the model shipped in the package); ``bfloat16``: predict in bfloat16."""
     folder = shipped_model_dir() if run is None else Path(run)
     where = "the shipped model" if run is None else str(folder)
     if not (folder / "config.json").is_file():
@@ -82,9 +84,9 @@ def load_run(run: str | Path | None, checkpoint: str = "best.pt") -> Predictor:
     model.eval()
     with np.load(folder / "prior.npz") as data:
         prior, uniform = data["prior"].astype(np.float32), data["uniform"].astype(np.float32)
-    return Predictor(model=model, config=config, prior=prior, uniform=uniform, source=where)
+    return Predictor(model=model, config=config, prior=prior, uniform=uniform, source=where, bfloat16=bfloat16)
 
 
-def load_predictor(run: str | Path | None = None) -> Predictor:
+def load_predictor(run: str | Path | None = None, bfloat16: bool = False) -> Predictor:
     """The predictor of a run folder, or of the shipped default model when ``run`` is None."""
-    return load_run(run)
+    return load_run(run, bfloat16=bfloat16)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 from torch_geometric.nn import GCNConv
 from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
@@ -74,22 +75,30 @@ class GCNStack(nn.Module):
 
 
 class SpatialBranch(nn.Module):
-    """Per-room CNN ``[rooms, in, S, S] -> [rooms, out, S, S]``: 1x1 in, three dilated 3x3 (receptive
-    field 15 cells), 1x1 out initialised to zero (so the branch starts as a no-op)."""
+    """Per-room CNN: maps ``[rooms, M, S, S]`` and per-room features ``[rooms, F]`` (as if broadcast
+    over the cells) -> ``[rooms, out, S, S]``. A 1x1 convolution in (``in_channels = M + F``), three
+    dilated 3x3 (receptive field 15 cells), a 1x1 out initialised to zero (the branch starts as a no-op)."""
 
     def __init__(self, in_channels: int, channels: int, out_channels: int):
         super().__init__()
-        layers: list[nn.Module] = [nn.Conv2d(in_channels, channels, 1), nn.ReLU()]
+        layers: list[nn.Module] = [nn.Conv2d(in_channels, channels, 1), nn.ReLU(inplace=True)]
         for dilation in (1, 2, 4):
-            layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation), nn.ReLU()]
+            layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation), nn.ReLU(inplace=True)]
         head = nn.Conv2d(channels, out_channels, 1)
         nn.init.zeros_(head.weight)
         assert head.bias is not None
         nn.init.zeros_(head.bias)
         self.net = nn.Sequential(*layers, head)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)
+    def forward(self, maps: torch.Tensor, room_features: torch.Tensor) -> torch.Tensor:
+        first = self.net[0]
+        assert isinstance(first, nn.Conv2d) and first.bias is not None
+        m = maps.shape[1]
+        # channels-last lets oneDNN pick its fast convolution kernels on CPU (about 1.5x here); the
+        # features constant over a room's cells enter as a per-room bias instead of broadcast channels
+        x = F.conv2d(maps.contiguous(memory_format=torch.channels_last), first.weight[:, :m])
+        x = x + (room_features @ first.weight[:, m:, 0, 0].T + first.bias)[:, :, None, None]
+        return self.net[1:](x)
 
 
 class CECI(nn.Module):
@@ -110,7 +119,7 @@ class CECI(nn.Module):
     that relations between neighbouring cells (a nightstand beside the bed's head, chairs around a
     table) are modelled by translation-equivariant filters instead of the GCN's flattened weights.
 
-    ``ontology_matrix`` (BASE+ONT, models ``ont`` and ``res-ont``): Omega ``[T, C]`` (room types x
+    ``ontology_matrix`` (BASE+ONT, models ``ont`` and ``conv-ont``): Omega ``[T, C]`` (room types x
     classes). The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type
     posterior ``p(t | room) ~ softmax(scale * mean_c log P(present_c | t))`` from which classes the
     counts ``O`` contain, with ``P(present_c | t) = Omega[t, c]`` clipped to [0.05, 0.95] and a
@@ -191,8 +200,7 @@ class CECI(nn.Module):
         if self.residual:
             logits = logits + self.skip * batch.inputs + self.cell_bias
         if self.spatial is not None:
-            blind = ((batch.counts - batch.observed) / COUNT_SCALE)[:, :, None, None].expand_as(batch.inputs)
-            logits = logits + self.spatial(torch.cat([batch.inputs, blind], dim=1))
+            logits = logits + self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
         return torch.sigmoid(logits)
 
 

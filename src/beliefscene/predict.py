@@ -52,10 +52,10 @@ class Completion:
     proposed: int
 
 
-def _load_predictor(run: str | Path | None) -> PredictorLike:
+def _load_predictor(run: str | Path | None, bfloat16: bool = False) -> PredictorLike:
     from beliefscene.inference import load_predictor
 
-    return load_predictor(run)
+    return load_predictor(run, bfloat16)
 
 
 def _default_ontology() -> OntologyLike:
@@ -159,9 +159,9 @@ def _safe(name: str) -> str:
 
 
 def cli_predict(args: argparse.Namespace) -> int:
-    """``beliefscene predict [--run RUN] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P]``."""
+    """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
     scene = load_scene(args.scene)
-    predictor = _load_predictor(args.run)
+    predictor = _load_predictor(args.run, args.bf16)
     completion = complete_scene(scene, predictor, args.threshold, args.propose)
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
