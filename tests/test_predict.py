@@ -11,6 +11,7 @@ import pytest
 
 from beliefscene import predict
 from beliefscene.cli import main
+from beliefscene.errors import BeliefSceneWarning
 from beliefscene.labels import CLASSES
 from beliefscene.scene import SceneGraph
 from beliefscene.scene_io import load_scene, save_scene
@@ -139,3 +140,18 @@ def test_bfloat16_prediction_stays_close_to_float32(shipped_model: None, tmp_pat
     out = tmp_path / "bf16.json"
     assert main(["predict", str(EXAMPLE), "--out", str(out), "--bf16"]) == 0
     assert _inside(load_scene(out))
+
+
+def test_predict_names_the_file_for_unknown_labels(shipped_model: None, tmp_path: Path) -> None:
+    data = json.loads(EXAMPLE.read_text())
+    data["rooms"][0]["objects"][0]["label"] = "flux capacitor"
+    data["rooms"][0]["blind"][0]["label"] = "warp core"
+    scene = tmp_path / "odd.json"
+    scene.write_text(json.dumps(data))
+    with pytest.warns(BeliefSceneWarning) as record:
+        assert main(["predict", str(scene), "--out", str(tmp_path / "done.json")]) == 0
+    messages = [str(w.message) for w in record]
+    assert any(m.startswith(str(scene)) and "flux capacitor (1)" in m for m in messages)
+    assert any(m.startswith(str(scene)) and "'warp core' is not a known class" in m for m in messages)
+    completed = load_scene(tmp_path / "done.json")
+    assert [b.position for b in completed.rooms[0].blind if b.label == "warp core"] == [None]

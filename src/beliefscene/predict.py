@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.composition import OntologyLike, compose_scene, count_placed, propose_blind_nodes
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.files import atomic_savez, atomic_write_text
 from beliefscene.scene import SceneGraph
 from beliefscene.scene_io import load_scene, scene_to_dict
@@ -160,9 +160,17 @@ def _safe(name: str) -> str:
 
 def cli_predict(args: argparse.Namespace) -> int:
     """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
-    scene = load_scene(args.scene)
+    issues = Issues()
+    scene = load_scene(args.scene, issues)
+    if issues.unknown_labels:
+        warnings.warn(f"{args.scene}: {issues.summary().splitlines()[-1]}", BeliefSceneWarning, stacklevel=2)
     predictor = _load_predictor(args.run, args.bf16)
-    completion = complete_scene(scene, predictor, args.threshold, args.propose)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", BeliefSceneWarning)
+        completion = complete_scene(scene, predictor, args.threshold, args.propose)
+    for warning in caught:  # name the file in what the composition warns about
+        ours = issubclass(warning.category, BeliefSceneWarning)
+        warnings.warn(f"{args.scene}: {warning.message}" if ours else warning.message, warning.category, stacklevel=2)
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
     out, npz = write_completion(completion, args.out)
