@@ -11,13 +11,14 @@ import warnings
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
-from beliefscene.errors import BeliefSceneWarning
+from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.heatmaps import cell_centres, footprint_masks
 from beliefscene.labels import CLASSES, map_label, map_room_type
 from beliefscene.scene import BlindNode, Room, SceneGraph
@@ -168,6 +169,7 @@ def place_blind_nodes(
     classes: Sequence[str] = CLASSES,
     min_distance: float = MIN_DISTANCE_M,
     similar_fraction: float = SIMILAR_FRACTION,
+    source: str | Path | None = None,
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
     ``count=1``, a ``position`` (x, y, z) and a ``cell`` (row, col).
@@ -180,7 +182,8 @@ def place_blind_nodes(
     observed object's footprint) is taken before an occupied one, and an occupied cell only when it is
     better than every free one by more than that margin. Within the similar free cells, cells that the
     layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
-    the highest probability. Unknown labels warn and stay unplaced; placed input nodes are kept.
+    the highest probability. Unknown labels warn (naming ``source``, the scene's file, when given)
+    and stay unplaced; placed input nodes are kept.
     """
     size = heatmaps.shape[-1]
     if grid is not None and grid != size:
@@ -204,11 +207,10 @@ def place_blind_nodes(
             out.append(node)
             continue
         if label is None or label not in index:
-            warnings.warn(
-                f"room {room.id}: blind node label {node.label!r} is not a known class; kept unplaced",
-                BeliefSceneWarning,
-                stacklevel=2,
+            problem = BeliefSceneError(
+                f"blind node label {node.label!r} is not a known class; kept unplaced", source, f"room {room.id}"
             )
+            warnings.warn(str(problem), BeliefSceneWarning, stacklevel=2)
             out.append(node)
             continue
         c = index[label]
@@ -237,15 +239,16 @@ def compose_scene(
     heatmaps: NDArray[np.floating],
     threshold: float | None = None,
     classes: Sequence[str] = CLASSES,
+    source: str | Path | None = None,
 ) -> SceneGraph:
     """The completed BSG: ``place_blind_nodes`` in every room; ``heatmaps`` ``[rooms, C, S, S]`` in
-    scene room order. The input scene is not changed."""
+    scene room order; ``source``: the scene's file, named in warnings. The input scene is not changed."""
     if heatmaps.shape[0] != len(scene.rooms):
         raise ValueError(f"{heatmaps.shape[0]} heatmap rooms for {len(scene.rooms)} scene rooms")
     if heatmaps.shape[1] != len(classes):
         raise ValueError(f"{heatmaps.shape[1]} heatmap classes for {len(classes)} class names")
     rooms = tuple(
-        place_blind_nodes(room, maps, threshold=threshold, classes=classes)
+        place_blind_nodes(room, maps, threshold=threshold, classes=classes, source=source)
         for room, maps in zip(scene.rooms, heatmaps, strict=True)
     )
     return replace(scene, rooms=rooms)

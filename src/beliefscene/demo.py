@@ -99,7 +99,7 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     written = [out / "report.json", out / "example_bsg.json", out / "example_completed.json", *figures]
     field = _field_test()
     if field is not None:
-        field_completion = complete_scene(load_scene(field), predictor)
+        field_completion = complete_scene(load_scene(field), predictor, source=field)
         write_completion(field_completion, out / "field_test_completed.json")
         written += write_figures(field_completion, out / "figures" / "field_test")
     model, prior, uniform = (report["methods"][m]["search_cost"]["mean"] for m in ("model", "prior", "uniform"))

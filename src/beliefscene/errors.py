@@ -49,7 +49,11 @@ class Issues:
         """One line per kind of problem (count and first example), then the unknown labels."""
         lines = [f"skipped {n} x {kind} (first: {self.examples[kind]})" for kind, n in self.counts.items()]
         if self.unknown_labels:
-            top = ", ".join(f"{label} ({n})" for label, n in self.unknown_labels.most_common(8))
-            total = sum(self.unknown_labels.values())
-            lines.append(f"kept {total} objects with unknown labels (ignored by the model): {top}")
+            lines.append(self.unknown_labels_line())
         return "\n".join(lines)
+
+    def unknown_labels_line(self) -> str:
+        """The unknown labels kept, most frequent first (with counts)."""
+        top = ", ".join(f"{label} ({n})" for label, n in self.unknown_labels.most_common(8))
+        total = sum(self.unknown_labels.values())
+        return f"kept {total} objects with unknown labels (ignored by the model): {top}"

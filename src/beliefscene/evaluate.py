@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 from tqdm import tqdm
 
@@ -93,8 +92,7 @@ def evaluate_predictor(predictor: Predictor, dataset: HeatmapDataset, split: str
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
     methods: dict[str, Method] = {"model": lambda batch: predictor.predict_batch(batch).numpy()}
     methods.update(baseline_methods(predictor))
-    with torch.no_grad():
-        values, rooms, objects = evaluate_methods(dataset, samples, methods)
+    values, rooms, objects = evaluate_methods(dataset, samples, methods)  # the model under inference_mode
     report: dict[str, Any] = {
         "split": split,
         "samples": rooms,

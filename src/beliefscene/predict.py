@@ -74,9 +74,11 @@ def complete_scene(
     threshold: float | None = None,
     propose: str = "auto",
     ontology: OntologyLike | None = None,
+    source: str | Path | None = None,
 ) -> Completion:
     """Propose blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the
-    heatmaps from the scene with its blind nodes, and place every blind node."""
+    heatmaps from the scene with its blind nodes, and place every blind node (``source``: the scene's
+    file, named in warnings)."""
     if propose not in ("auto", "always", "never"):
         raise ValueError(f"propose must be auto, always or never, not {propose!r}")
     before = sum(b.count for room in scene.rooms for b in room.blind)
@@ -87,7 +89,7 @@ def complete_scene(
     expected = (len(scene.rooms), len(predictor.classes), predictor.grid, predictor.grid)
     if heatmaps.shape != expected:
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
-    completed = compose_scene(scene, heatmaps, threshold, predictor.classes)
+    completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source)
     return Completion(scene, completed, heatmaps, tuple(predictor.classes), proposed)
 
 
@@ -163,14 +165,9 @@ def cli_predict(args: argparse.Namespace) -> int:
     issues = Issues()
     scene = load_scene(args.scene, issues)
     if issues.unknown_labels:
-        warnings.warn(f"{args.scene}: {issues.summary().splitlines()[-1]}", BeliefSceneWarning, stacklevel=2)
+        warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     predictor = _load_predictor(args.run, args.bf16)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", BeliefSceneWarning)
-        completion = complete_scene(scene, predictor, args.threshold, args.propose)
-    for warning in caught:  # name the file in what the composition warns about
-        ours = issubclass(warning.category, BeliefSceneWarning)
-        warnings.warn(f"{args.scene}: {warning.message}" if ours else warning.message, warning.category, stacklevel=2)
+    completion = complete_scene(scene, predictor, args.threshold, args.propose, source=args.scene)
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
     out, npz = write_completion(completion, args.out)
