@@ -22,8 +22,11 @@ $(VENV)/.installed: pyproject.toml requirements/constraints.txt
 demo: setup
 	$(BIN)/beliefscene demo
 
+# pytest exits 5 when it collected no tests: a broken suite, so say so (and fail)
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q || { status=$$?; \
+		[ $$status -ne 5 ] || echo "error: pytest collected no tests: the test suite is missing or broken" >&2; \
+		exit $$status; }
 
 lint: setup
 	$(BIN)/ruff check src tests benchmarks scripts
