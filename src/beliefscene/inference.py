@@ -19,6 +19,7 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
+from beliefscene.checkpoints import load_checkpoint
 from beliefscene.errors import BeliefSceneError
 from beliefscene.graph import GraphBatch, scene_to_batch
 from beliefscene.models import build_model
@@ -62,28 +63,112 @@ def shipped_model_dir() -> Path:
     return Path(str(resources.files("beliefscene").joinpath(SHIPPED_MODEL)))
 
 
+def _read_config(path: Path) -> dict[str, Any]:
+    """A run's ``config.json``, checked for what loading needs (a model name, the grid, the classes)."""
+    try:
+        text = path.read_text("utf-8")
+        config = json.loads(text)
+    except json.JSONDecodeError as error:
+        reason = "the file is empty" if not text.strip() else str(error)
+        raise BeliefSceneError(f"not a run config: not valid JSON ({reason})", path) from None
+    except RecursionError:
+        raise BeliefSceneError("not a run config: not valid JSON (nested too deeply)", path) from None
+    except (OSError, UnicodeError) as error:
+        raise BeliefSceneError(f"not a run config: cannot read it ({error or type(error).__name__})", path) from None
+    if not isinstance(config, dict):
+        raise BeliefSceneError(f"not a run config: a JSON {type(config).__name__}, not an object", path)
+    if not isinstance(config.get("model"), str):
+        raise BeliefSceneError("not a run config: no 'model' entry (the name of the model)", path)
+    if not isinstance(config.get("model_params") or {}, dict):
+        raise BeliefSceneError("not a run config: 'model_params' is not an object", path)
+    grid = config.get("grid")
+    if not isinstance(grid, int) or isinstance(grid, bool) or grid < 1:
+        raise BeliefSceneError(f"not a run config: 'grid' is {grid!r}, not a positive whole number", path)
+    classes = config.get("classes")
+    if not isinstance(classes, list) or not all(isinstance(name, str) for name in classes):
+        raise BeliefSceneError("not a run config: 'classes' is not a list of class names", path)
+    return config
+
+
+def _build(config: dict[str, Any], path: Path) -> nn.Module:
+    """The model ``config`` describes; BeliefSceneError naming ``path`` when it cannot be built."""
+    try:
+        return build_model(config["model"], **(config.get("model_params") or {}))
+    except BeliefSceneError as error:
+        if error.path is not None:
+            raise
+        raise BeliefSceneError(str(error), path) from None
+    except (TypeError, ValueError) as error:
+        raise BeliefSceneError(f"cannot build model {config['model']!r} from 'model_params': {error}", path) from None
+
+
+def _load_weights(model: nn.Module, weights: dict[str, torch.Tensor], path: Path) -> None:
+    """Load a state dict, or one line saying how it does not fit (e.g. a run of another grid or class set)."""
+    expected = model.state_dict()
+    hint = "the weights do not fit the model of config.json"
+    missing = [k for k in expected if k not in weights]
+    unexpected = [k for k in weights if k not in expected]
+    if missing or unexpected:
+        named = [("missing", missing), ("unexpected", unexpected)]
+        parts = [f"{len(keys)} {what} (first: {keys[0]})" for what, keys in named if keys]
+        raise BeliefSceneError(f"{hint} (another model?): parameters {'; '.join(parts)}", path)
+    mismatched = [
+        (k, list(v.shape), list(expected[k].shape)) for k, v in weights.items() if v.shape != expected[k].shape
+    ]
+    if mismatched:
+        key, got, want = mismatched[0]
+        more = f" (and {len(mismatched) - 1} more)" if len(mismatched) > 1 else ""
+        raise BeliefSceneError(f"{hint} (another grid or class set?): {key} has shape {got} in the checkpoint, "
+                               f"{want} in the model{more}", path)  # fmt: skip
+    try:
+        model.load_state_dict({k: v.float() for k, v in weights.items()})
+    except RuntimeError as error:
+        first = next((line.strip() for line in str(error).splitlines() if line.strip()), "")
+        raise BeliefSceneError(f"{hint}: {first}", path) from None
+
+
+def _read_prior(path: Path, classes: int, grid: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """``prior`` ``[C, S, S]`` and ``uniform`` ``[C]`` from a run's ``prior.npz``, checked against its config."""
+    if not path.is_file():
+        raise BeliefSceneError("no prior.npz (the class-prior baseline `beliefscene train` writes)", path.parent)
+    try:
+        with np.load(path) as data:
+            missing = [name for name in ("prior", "uniform") if name not in data.files]
+            if missing:
+                raise BeliefSceneError(f"not a run's prior: no {' or '.join(map(repr, missing))} array", path)
+            prior, uniform = data["prior"].astype(np.float32), data["uniform"].astype(np.float32)
+    except BeliefSceneError:
+        raise
+    except Exception as error:  # truncated, not an npz, pickled content: whatever numpy raises
+        raise BeliefSceneError(f"damaged or not an .npz archive ({error or type(error).__name__})", path) from None
+    count = classes or (prior.shape[0] if prior.ndim else 0)
+    if prior.shape != (count, grid, grid) or uniform.shape != (count,):
+        raise BeliefSceneError(f"prior has shape {list(prior.shape)} and uniform {list(uniform.shape)}, but "
+                               f"config.json says {count} classes on a {grid} x {grid} grid", path)  # fmt: skip
+    return prior, uniform
+
+
 def load_run(run: str | Path | None, checkpoint: str = "best.pt", bfloat16: bool = False) -> Predictor:
-    """Load a run folder (``None``: the model shipped in the package); ``bfloat16``: predict in bfloat16."""
+    """Load a run folder (``None``: the model shipped in the package); ``bfloat16``: predict in bfloat16.
+
+    Reading runs no code of the files (checkpoints load ``weights_only``); a damaged run folder, or one
+    whose files disagree, is one BeliefSceneError naming the file."""
     folder = shipped_model_dir() if run is None else Path(run)
     where = "the shipped model" if run is None else str(folder)
     if not (folder / "config.json").is_file():
         hint = "reinstall beliefscene" if run is None else "is it a run folder written by `beliefscene train`?"
         raise BeliefSceneError(f"no config.json ({hint})", where)
-    config = json.loads((folder / "config.json").read_text("utf-8"))
+    config = _read_config(folder / "config.json")
     weights = folder / checkpoint
     if not weights.is_file():
         weights = folder / "model.pt"
     if not weights.is_file():
         raise BeliefSceneError(f"no {checkpoint} or model.pt checkpoint", where)
-    try:
-        state = torch.load(weights, map_location="cpu", weights_only=False)
-    except Exception as error:  # a truncated or foreign file
-        raise BeliefSceneError(f"cannot read checkpoint: {error}", weights) from None
-    model = build_model(config["model"], **(config.get("model_params") or {}))
-    model.load_state_dict({k: v.float() for k, v in state["model"].items()})
+    state = load_checkpoint(weights, "cpu")
+    model = _build(config, folder / "config.json")
+    _load_weights(model, state["model"], weights)
     model.eval()
-    with np.load(folder / "prior.npz") as data:
-        prior, uniform = data["prior"].astype(np.float32), data["uniform"].astype(np.float32)
+    prior, uniform = _read_prior(folder / "prior.npz", len(config["classes"]), int(config["grid"]))
     return Predictor(model=model, config=config, prior=prior, uniform=uniform, source=where, bfloat16=bfloat16)
 
 
