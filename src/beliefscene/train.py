@@ -26,11 +26,12 @@ import torch.distributed as dist
 from torch import nn
 from tqdm import tqdm
 
+from beliefscene.checkpoints import LAST_KEYS, load_checkpoint
 from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
 from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text
 from beliefscene.graph import BatchBuilder
-from beliefscene.models import CECI, build_model
+from beliefscene.models import CECI, SHIPPED_ARCHITECTURE, build_model, search_loss
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,7 @@ class TrainConfig:
     """What a run needs to be reproduced; saved as ``config.json``."""
 
     data: str
-    model: str = "base"
+    model: str = SHIPPED_ARCHITECTURE
     model_params: dict[str, Any] | None = None
     preset: str = "fast"
     epochs: int = 60
@@ -47,6 +48,7 @@ class TrainConfig:
     weight_decay: float = 1e-6
     patience: int = 10
     loss: str = "mse"
+    search_weight: float = 0.1
     seed: int = 0
     grid: int = 16
     classes: tuple[str, ...] = ()
@@ -65,15 +67,16 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
     if args.preset not in PRESETS:
         raise BeliefSceneError(f"unknown preset {args.preset!r} (use {', '.join(PRESETS)})")
     values = dict(PRESETS[args.preset])
-    for key in ("epochs", "batch_size", "lr", "loss"):
+    for key in ("epochs", "batch_size", "lr", "loss", "search_weight"):
         if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
+    model = args.model or SHIPPED_ARCHITECTURE
     params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-    if args.model in ("ont", "conv-ont"):
+    if model in ("ont", "conv-ont"):
         params.update(ontology_params(args.ontology, dataset))
     return TrainConfig(
         data=str(Path(args.data).resolve()),
-        model=args.model,
+        model=model,
         model_params=params,
         preset=args.preset,
         seed=args.seed,
@@ -191,6 +194,12 @@ the maps stay calibrated). Early stopping uses the validation value of the train
 validation MSE is recorded beside it."""
 
 
+def has_search_head(model: nn.Module) -> bool:
+    """Whether a model (or the model inside DDP) has the search output of ``ModelOutput``."""
+    inner = model.module if isinstance(model, nn.parallel.DistributedDataParallel) else model
+    return isinstance(inner, CECI) and inner.search_head
+
+
 def _epoch_loss(
     model: nn.Module,
     builder: BatchBuilder,
@@ -199,10 +208,12 @@ def _epoch_loss(
     device: torch.device,
     optimizer: torch.optim.Optimizer | None,
     loss_name: str = "mse",
+    search_weight: float = 0.0,
 ) -> tuple[float, float, int]:
     """Sums over rooms of the training loss and of the MSE, and the number of rooms; trains when
-    ``optimizer`` is given."""
+    ``optimizer`` is given. Models with a search head add ``search_weight * search_loss``."""
     model.train(optimizer is not None)
+    search = has_search_head(model)
     total, total_mse, rooms = 0.0, 0.0, 0
     for start in range(0, len(samples), batch_size):
         batch = builder.build(samples[start : start + batch_size])
@@ -210,8 +221,12 @@ def _epoch_loss(
             continue  # batch norm needs two nodes
         batch = to_device(batch, device)
         with torch.set_grad_enabled(optimizer is not None):
-            prediction = model(batch)
-            loss = LOSSES[loss_name](prediction, batch.targets)
+            if search:
+                prediction, search_maps = model(batch, with_search=True)
+                loss = LOSSES[loss_name](prediction, batch.targets) + search_weight * search_loss(search_maps, batch)
+            else:
+                prediction = model(batch)
+                loss = LOSSES[loss_name](prediction, batch.targets)
         if optimizer is not None:
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
@@ -260,7 +275,7 @@ def train(
     history: list[dict[str, float]] = []
     best_val, best_epoch, start_epoch = math.inf, -1, 0
     if resume and (run / "last.pt").is_file():
-        state = torch.load(run / "last.pt", map_location=device, weights_only=False)
+        state = load_checkpoint(run / "last.pt", device, require=LAST_KEYS)
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         history, best_val, best_epoch = state["history"], state["best_val"], state["best_epoch"]
@@ -284,9 +299,13 @@ def train(
     for epoch in bar:
         started = time.perf_counter()
         order = train_samples[rng.permutation(len(train_samples))][shard]
-        train_sum, _, train_rooms = _epoch_loss(net, builder, order, config.batch_size, device, optimizer, config.loss)
+        train_sum, _, train_rooms = _epoch_loss(
+            net, builder, order, config.batch_size, device, optimizer, config.loss, config.search_weight
+        )
         val_shard = np.array_split(val_samples, world)[rank]
-        val_sum, val_mse_sum, val_rooms = _epoch_loss(model, builder, val_shard, 64, device, None, config.loss)
+        val_sum, val_mse_sum, val_rooms = _epoch_loss(
+            model, builder, val_shard, 64, device, None, config.loss, config.search_weight
+        )
         train_loss = _mean_across(train_sum, train_rooms, world)
         val_loss = _mean_across(val_sum, val_rooms, world)
         val_mse = _mean_across(val_mse_sum, val_rooms, world)
