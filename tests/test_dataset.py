@@ -6,9 +6,10 @@ import pytest
 
 from beliefscene.cli import main
 from beliefscene.dataset import assign_splits, build_from_scenes, load_dataset
-from beliefscene.errors import BeliefSceneError
+from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.graph import BatchBuilder, batch_to_scene, sample_to_data
 from beliefscene.labels import CLASS_INDEX
+from beliefscene.scene_io import scene_to_dict
 from scenes import house
 
 
@@ -76,3 +77,33 @@ def test_loading_a_non_dataset_is_one_clear_error(tmp_path, capsys) -> None:
     assert main(["info", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "Traceback" not in err
+
+
+def _only_unknown(room):
+    """The room with every object relabelled to a label outside the classes."""
+    return replace(room, objects=tuple(replace(o, label="teddy bear") for o in room.objects))
+
+
+def test_rooms_with_only_unknown_labels_stay_in_the_dataset(tmp_path) -> None:
+    scene = house("h0")
+    scene = replace(scene, rooms=(_only_unknown(scene.rooms[0]), scene.rooms[1]))
+    dataset = build_from_scenes(iter([scene]), tmp_path / "d", "test", workers=1)
+    assert len(dataset.arrays["room_ids"]) == 2
+    first = dataset.building_rooms(0)[0]
+    assert dataset.arrays["room_counts"][first].sum() == 0
+    batch = BatchBuilder(dataset).build(np.arange(dataset.num_samples))
+    assert batch.num_rooms == 2 * dataset.num_samples
+
+
+def test_a_building_without_known_objects_is_skipped_and_counted(tmp_path, capsys) -> None:
+    empty = house("unknown")
+    empty = replace(empty, rooms=tuple(_only_unknown(r) for r in empty.rooms))
+    for i, scene in enumerate([empty, house("h1")]):
+        (tmp_path / f"s{i}.json").write_text(json.dumps(scene_to_dict(scene)))
+    with pytest.warns(BeliefSceneWarning, match="no object of building 'unknown' has a known class"):
+        assert main(["generate", "scenes", str(tmp_path / "s0.json"), str(tmp_path / "s1.json"),
+                     "--out", str(tmp_path / "d")]) == 0  # fmt: skip
+    assert "skipped 1 x building without a known object" in capsys.readouterr().out
+    assert load_dataset(tmp_path / "d").num_buildings == 1
+    with pytest.warns(BeliefSceneWarning):
+        assert main(["generate", "scenes", str(tmp_path / "s0.json"), "--out", str(tmp_path / "e")]) == 2

@@ -52,7 +52,7 @@ def _point(grid: int, row: int, col: int, classes: int = 1) -> np.ndarray:
 def test_registry_names() -> None:
     assert set(ROOM_METRICS) | set(OBJECT_METRICS) == set(METRIC_NAMES)
     assert not set(ROOM_METRICS) & set(OBJECT_METRICS)
-    assert len(METRIC_NAMES) == 7
+    assert len(METRIC_NAMES) == 8
 
 
 @pytest.mark.parametrize("name", sorted(ROOM_METRICS))

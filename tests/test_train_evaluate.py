@@ -24,7 +24,7 @@ def dataset(tmp_path_factory):
 
 
 def _config(dataset, **changes) -> TrainConfig:
-    values = dict(data=str(dataset.path), model_params=TINY, epochs=6, batch_size=8, lr=3e-3, patience=50,
+    values = dict(data=str(dataset.path), model="base", model_params=TINY, epochs=6, batch_size=8, lr=3e-3, patience=50,
                   grid=16, classes=dataset.classes)  # fmt: skip
     values.update(changes)
     return TrainConfig(**values)
@@ -77,7 +77,7 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     report = evaluate_run(run, dataset.path, "all")
     assert set(report["methods"]) == {"model", "prior", "uniform"}
     for method in report["methods"].values():
-        assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "hit_at_10",
+        assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "search_over_half", "hit_at_10",
                                "wasserstein_1d", "energy_1d"}  # fmt: skip
         assert set(method["search_cost"]) == {"mean", "variance", "skewness", "kurtosis"}
     # these ten buildings are identical, so the prior is the ground truth and must win

@@ -43,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--samples-per-building", type=int, default=4, help="BSG samples drawn per building")
     gen.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
     gen.add_argument("--strict", action="store_true", help="stop at the first bad object instead of skipping")
+    gen.add_argument(
+        "--plain",
+        action="store_true",
+        help="procedural: rule-furnished buildings without the domain randomisation (realism) of the default",
+    )
 
     conv = sub.add_parser("convert", help="convert a .house / .npz / scene JSON to scene JSON")
     conv.add_argument("input", help=".house, .npz, .json or spark_dsg file")
@@ -56,7 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     train = sub.add_parser("train", help="train a CECI model")
     train.add_argument("--data", required=True, help="dataset folder written by `beliefscene generate`")
     train.add_argument("--out", required=True, help="run folder")
-    train.add_argument("--model", default="base", help="model in the registry: base, ont, res, conv, conv-ont")
+    train.add_argument(
+        "--model",
+        default=None,
+        help="model in the registry: search, conv, res, base, ont, conv-ont (default: the shipped architecture)",
+    )
     presets = "fast: Adam 1e-3, batch 32, BCE, <= 60 epochs; paper: Adam 1e-5, batch 12, MSE, 5000 epochs"
     train.add_argument("--preset", default="fast", choices=["fast", "paper"], help=presets)
     train.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the preset's)")
@@ -64,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--lr", type=float, default=None, help="learning rate (default: the preset's)")
     train.add_argument("--loss", choices=["mse", "bce"], default=None, help="training loss (default: the preset's)")
     train.add_argument("--seed", type=int, default=0, help="seed of the initialisation and batch order")
+    train.add_argument(
+        "--search-weight", type=float, default=None, help="weight of the search loss (models with a search head; 0.1)"
+    )
     ontology = "ontology JSON for ont / conv-ont, or 'data' for the training split's (default: shipped)"
     train.add_argument("--ontology", default=None, help=ontology)
     train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")

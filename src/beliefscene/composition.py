@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.heatmaps import cell_centres, footprint_masks
 from beliefscene.labels import CLASSES, map_label, map_room_type
-from beliefscene.scene import BlindNode, Room, SceneGraph
+from beliefscene.scene import BlindNode, Candidate, Room, SceneGraph
+from beliefscene.search import plan_scores
 
 EMPTY = -1
 """Layout value of an "empty" cell."""
@@ -35,6 +36,9 @@ MIN_THRESHOLD = 0.05
 
 SIMILAR_FRACTION = 0.10
 """A free cell is "similar" to the best cell when its probability is within 10 % of the best."""
+
+CANDIDATES = 8
+"""Length of each placed blind node's ranked search list (``candidates`` in the completed JSON)."""
 
 MIN_DISTANCE_M = 0.6
 """Instances of one class are at least this far apart (cell centres, metres) while cells allow it."""
@@ -161,6 +165,33 @@ def _pick_cell(
     return int(rows[order[0]]), int(cols[order[0]])
 
 
+def search_candidates(
+    distribution: NDArray[np.floating],
+    inside: NDArray[np.bool_],
+    xs: NDArray[np.floating],
+    ys: NDArray[np.floating],
+    z: float,
+    k: int = CANDIDATES,
+) -> tuple[Candidate, ...]:
+    """The first ``k`` cells of the search plan (``search.plan_scores``) of one class's search
+    distribution ``[S, S]`` over the cells inside the room, as candidates at the cell centres
+    (``xs``/``ys``: centre coordinates, ``z``: height), with the distribution's probability of each cell."""
+    q = np.where(inside, np.clip(np.asarray(distribution, np.float64), 0.0, None), 0.0)
+    total = q.sum()
+    q = q / total if total > 0 else inside / inside.sum()
+    scores = plan_scores(q[None])[0].ravel()
+    grid = q.shape[1]
+    order = np.argsort(-scores, kind="stable")[: min(k, int(inside.sum()))]
+    return tuple(
+        Candidate(
+            position=(float(xs[i % grid]), float(ys[i // grid]), z),
+            cell=(int(i // grid), int(i % grid)),
+            probability=float(q.ravel()[i]),
+        )
+        for i in order
+    )
+
+
 def place_blind_nodes(
     room: Room,
     heatmaps: NDArray[np.floating],
@@ -170,11 +201,15 @@ def place_blind_nodes(
     min_distance: float = MIN_DISTANCE_M,
     similar_fraction: float = SIMILAR_FRACTION,
     source: str | Path | None = None,
+    search: NDArray[np.floating] | None = None,
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
-    ``count=1``, a ``position`` (x, y, z) and a ``cell`` (row, col).
+    ``count=1``, a ``position`` (x, y, z), a ``cell`` (row, col) and its ``candidates`` (the top cells
+    of the search list).
 
-    ``heatmaps`` ``[C, S, S]`` are the room's predicted maps. Per instance, greedily (blind nodes in
+    ``heatmaps`` ``[C, S, S]`` are the room's predicted occupancy maps (they decide the layout);
+    ``search`` ``[C, S, S]`` the model's search distributions (None: the occupancy maps), which rank
+    the cells of each blind node. Per instance, greedily (blind nodes in
     order, instances one by one): the candidate cells are inside the room, not yet given to another
     placed blind node (one instance per cell) and at least ``min_distance`` metres from the instances
     of the same class placed before (relaxed when no cell is left). Among them the cells within
@@ -214,7 +249,7 @@ def place_blind_nodes(
             out.append(node)
             continue
         c = index[label]
-        scores = np.asarray(heatmaps[c], np.float64)
+        scores = np.asarray(heatmaps[c] if search is None else search[c], np.float64)
         open_space = (room_layout == c) | (room_layout == EMPTY)
         for _ in range(max(1, node.count)):
             near = np.zeros((size, size), bool)
@@ -230,7 +265,8 @@ def place_blind_nodes(
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label, cell, masks)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
-            out.append(replace(node, count=1, position=position, cell=cell))
+            ranked = search_candidates(scores, inside, xs, ys, z)
+            out.append(replace(node, count=1, position=position, cell=cell, candidates=ranked))
     return replace(room, blind=tuple(out))
 
 
@@ -240,17 +276,24 @@ def compose_scene(
     threshold: float | None = None,
     classes: Sequence[str] = CLASSES,
     source: str | Path | None = None,
+    search: NDArray[np.floating] | None = None,
 ) -> SceneGraph:
-    """The completed BSG: ``place_blind_nodes`` in every room; ``heatmaps`` ``[rooms, C, S, S]`` in
-    scene room order; ``source``: the scene's file, named in warnings. The input scene is not changed."""
+    """The completed BSG: ``place_blind_nodes`` in every room; ``heatmaps`` (occupancy) and ``search``
+    (None: occupancy) ``[rooms, C, S, S]`` in scene room order; ``source``: the scene's file, named in
+    warnings. The input scene is not changed."""
     if heatmaps.shape[0] != len(scene.rooms):
         raise ValueError(f"{heatmaps.shape[0]} heatmap rooms for {len(scene.rooms)} scene rooms")
     if heatmaps.shape[1] != len(classes):
         raise ValueError(f"{heatmaps.shape[1]} heatmap classes for {len(classes)} class names")
+    if search is not None and search.shape != heatmaps.shape:
+        raise ValueError(f"search maps {search.shape} do not match the heatmaps {heatmaps.shape}")
     rooms = tuple(
-        place_blind_nodes(room, maps, threshold=threshold, classes=classes, source=source)
-        for room, maps in zip(scene.rooms, heatmaps, strict=True)
-    )
+        place_blind_nodes(
+            room, maps, threshold=threshold, classes=classes, source=source,
+            search=None if search is None else search[r],
+        )
+        for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))
+    )  # fmt: skip
     return replace(scene, rooms=rooms)
 
 

@@ -26,7 +26,7 @@ from tqdm import tqdm
 from beliefscene.errors import BeliefSceneError, Issues
 from beliefscene.files import atomic_savez, atomic_write_text
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
-from beliefscene.labels import CLASSES, ROOM_TYPES, map_room_type
+from beliefscene.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
 from beliefscene.scene import SceneGraph
 
 FORMAT = "beliefscene.dataset/1"
@@ -90,7 +90,7 @@ def encode_building(
         room_counts=np.array(counts, np.int16).reshape(-1, num_classes),
         object_room=object_room,
         object_class=np.concatenate(obj_class).astype(np.int8),
-        object_footprint=np.packbits(masks_all.reshape(len(masks_all), -1), axis=1),
+        object_footprint=np.packbits(masks_all.reshape(len(masks_all), grid * grid), axis=1),
         gt_room=np.concatenate(gt_room),
         gt_class=np.concatenate(gt_class).astype(np.int8),
         gt_values=np.concatenate(gt_values).reshape(-1, grid, grid),
@@ -275,11 +275,14 @@ def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- building a dataset
 
 
-def _procedural_job(job: tuple[int, int, int, int]) -> EncodedBuilding:
+def _procedural_job(job: tuple[int, int, int, int, bool]) -> EncodedBuilding:
     from beliefscene.sources.procedural import generate_building
+    from beliefscene.sources.procedural.realism import randomise
 
-    index, seed, grid, samples = job
+    index, seed, grid, samples, realism = job
     scene = generate_building(building_seed(seed, index))
+    if realism:
+        scene = randomise(scene, np.random.default_rng([building_seed(seed, index), 2]))
     return encode_building(scene, grid, samples, seed=building_seed(seed, index) + 1)
 
 
@@ -303,14 +306,24 @@ def _run_jobs(function: Any, jobs: Iterable[Any], total: int, workers: int, desc
 
 
 def build_procedural(
-    buildings: int, out: str | Path, seed: int = 0, grid: int = DEFAULT_GRID, samples: int = 4, workers: int = 0
+    buildings: int,
+    out: str | Path,
+    seed: int = 0,
+    grid: int = DEFAULT_GRID,
+    samples: int = 4,
+    workers: int = 0,
+    realism: bool = True,
 ) -> HeatmapDataset:
-    """Generate ``buildings`` procedural buildings and write their heatmap dataset to ``out``."""
+    """Generate ``buildings`` procedural buildings and write their heatmap dataset to ``out``.
+
+    ``realism``: domain-randomise every building (``sources.procedural.realism``); False gives the
+    plain rule-furnished buildings (the paper's kind of synthetic data)."""
     if buildings < 1:
         raise BeliefSceneError("--buildings must be at least 1")
-    jobs = ((i, seed, grid, samples) for i in range(buildings))
+    jobs = ((i, seed, grid, samples, realism) for i in range(buildings))
     encoded = _run_jobs(_procedural_job, jobs, buildings, workers, "generating buildings")
-    return save_dataset(encoded, out, grid, seed, {"source": "procedural", "buildings_requested": buildings})
+    extra = {"source": "procedural", "buildings_requested": buildings, "realism": realism}
+    return save_dataset(encoded, out, grid, seed, extra)
 
 
 def build_from_scenes(
@@ -323,14 +336,28 @@ def build_from_scenes(
     workers: int = 0,
     issues: Issues | None = None,
 ) -> HeatmapDataset:
-    """Write the heatmap dataset of already loaded scene graphs (real data sources)."""
-    loaded = list(scenes)
+    """Write the heatmap dataset of already loaded scene graphs (real data sources).
+
+    Rooms whose objects all have unknown labels stay (they are rooms); a building without any object
+    of a known class teaches nothing and is skipped, counted in ``issues``."""
+    issues = issues if issues is not None else Issues()
+    loaded = []
+    for scene in scenes:
+        if any(map_label(o.label) is not None for room in scene.rooms for o in room.objects):
+            loaded.append(scene)
+        else:
+            issues.report(
+                "building without a known object",
+                f"no object of building {scene.id!r} has a known class; building skipped",
+                scene.meta.get("path") if isinstance(scene.meta.get("path"), str) else None,
+            )
     jobs = [(scene, seed + i, grid, samples) for i, scene in enumerate(loaded)]
     encoded = _run_jobs(_scene_job, jobs, len(jobs), workers, "rasterising buildings")
-    extra: dict[str, Any] = {"source": source}
-    if issues is not None:
-        extra["issues"] = {k: int(v) for k, v in issues.counts.items()}
-        extra["unknown_labels"] = dict(issues.unknown_labels.most_common(50))
+    extra: dict[str, Any] = {
+        "source": source,
+        "issues": {k: int(v) for k, v in issues.counts.items()},
+        "unknown_labels": dict(issues.unknown_labels.most_common(50)),
+    }
     return save_dataset(encoded, out, grid, seed, extra)
 
 
@@ -345,7 +372,7 @@ def cli_generate(args: Any) -> int:
         if args.inputs:
             raise BeliefSceneError("generate procedural takes no input files (use --buildings)")
         dataset = build_procedural(
-            args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers
+            args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers, not args.plain
         )
         issues = Issues()
     else:

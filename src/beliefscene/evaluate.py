@@ -1,8 +1,11 @@
 """Evaluation (``beliefscene evaluate``): the model against the ``prior`` and ``uniform`` baselines.
 
-Every metric of ``metrics.py`` is computed per room sample (room metrics; rooms without any
-ground-truth mass are skipped) or per hidden object (search cost, hit@10), then summarised by mean,
-variance, skewness and kurtosis, as in the paper's Tables I-III. ``prior`` is the mean heatmap per
+Every metric of ``metrics.py`` is computed per room sample (room metrics, on the occupancy maps;
+rooms without any ground-truth mass are skipped) or per hidden object (search cost, search cost
+over half, hit@10, on the search maps: for the model, the search plans of its search output,
+``search.plan_scores``; the baselines rank cells by their maps, as defined), then
+summarised by mean, variance, skewness and kurtosis, as in the paper's Tables I-III, and per class
+(``per_class``: mean search cost and hit@10 of the hidden objects of each class). ``prior`` is the mean heatmap per
 class over the training split of the run's data (stored with the run); ``uniform`` spreads each
 class evenly over the room at the class's mean level.
 """
@@ -12,6 +15,7 @@ from __future__ import annotations
 import json
 from collections import defaultdict
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +29,13 @@ from beliefscene.files import atomic_write_text
 from beliefscene.graph import BatchBuilder, GraphBatch
 from beliefscene.inference import Predictor, load_run
 from beliefscene.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
+from beliefscene.search import plan_pairs
 
-Method = Callable[[GraphBatch], NDArray[np.float32]]
-"""A method maps a batch to heatmaps ``[rooms, C, S, S]``."""
+Maps = tuple[NDArray[np.float32], NDArray[np.float32]]
+Method = Callable[[GraphBatch], Maps]
+"""A method maps a batch to its occupancy and search heatmaps, each ``[rooms, C, S, S]``."""
+
+PER_CLASS_METRICS = ("search_cost", "hit_at_10")
 
 
 def baseline_methods(predictor: Predictor) -> dict[str, Method]:
@@ -36,41 +44,96 @@ def baseline_methods(predictor: Predictor) -> dict[str, Method]:
     uniform = np.broadcast_to(predictor.uniform[:, None, None], prior.shape).astype(np.float32)
 
     def constant(value: NDArray[np.float32]) -> Method:
-        return lambda batch: np.broadcast_to(value, (batch.num_rooms, *value.shape))
+        def method(batch: GraphBatch) -> Maps:
+            maps = np.broadcast_to(value, (batch.num_rooms, *value.shape))
+            return maps, maps
+
+        return method
 
     return {"prior": constant(prior), "uniform": constant(uniform)}
 
 
+def model_method(predictor: Predictor) -> Method:
+    """The trained model as a method: its occupancy output, and its search output turned into search
+    plans (``search.plan_scores``) for the hidden objects' classes."""
+
+    def method(batch: GraphBatch) -> Maps:
+        occupancy, search = predictor.predict_outputs(batch)
+        return occupancy.numpy(), plan_pairs(search.numpy(), batch.hidden_room, batch.hidden_class)
+
+    return method
+
+
+def planned(method: Method) -> Method:
+    """A method whose search maps are replaced by their search plans (e.g. a planned uniform search)."""
+
+    def wrapped(batch: GraphBatch) -> Maps:
+        occupancy, search = method(batch)
+        return occupancy, plan_pairs(np.asarray(search), batch.hidden_room, batch.hidden_class)
+
+    return wrapped
+
+
+@dataclass
+class Values:
+    """Per-method metric values: ``metrics[method][metric]`` per room sample or hidden object, and the
+    hidden objects' classes (index into the class list) in the order of the object metrics."""
+
+    metrics: dict[str, dict[str, list[float]]]
+    object_class: list[int]
+    rooms: int
+
+    @property
+    def objects(self) -> int:
+        return len(self.object_class)
+
+
 def evaluate_methods(
     dataset: HeatmapDataset, samples: NDArray[np.int64], methods: dict[str, Method], batch_size: int = 32
-) -> tuple[dict[str, dict[str, list[float]]], int, int]:
-    """Per-method lists of per-room / per-object metric values; also the rooms and hidden objects seen."""
+) -> Values:
+    """Per-method lists of per-room / per-object metric values over the samples."""
     builder = BatchBuilder(dataset)
     values: dict[str, dict[str, list[float]]] = {name: defaultdict(list) for name in methods}
-    rooms_seen = objects_seen = 0
+    object_class: list[int] = []
+    rooms_seen = 0
     bar = tqdm(total=len(samples), desc="evaluating", unit="sample")
     for start in range(0, len(samples), batch_size):
         chunk = samples[start : start + batch_size]
         batch = builder.build(chunk)
         truth = batch.targets.numpy()
-        predictions = {name: np.asarray(method(batch)) for name, method in methods.items()}
+        predictions = {name: method(batch) for name, method in methods.items()}
         for room in range(batch.num_rooms):
             has_mass = truth[room].any()
             hidden = np.flatnonzero(batch.hidden_room == room)
             rooms_seen += int(has_mass)
-            objects_seen += len(hidden)
-            for name, heatmaps in predictions.items():
+            object_class.extend(batch.hidden_class[hidden].tolist())
+            for name, (occupancy, search) in predictions.items():
                 if has_mass:
-                    for metric, value in room_metrics(truth[room], heatmaps[room]).items():
+                    for metric, value in room_metrics(truth[room], np.asarray(occupancy[room])).items():
                         if value is not None:
                             values[name][metric].append(value)
                 if len(hidden):
-                    per_object = object_metrics(batch.hidden_masks[hidden], heatmaps[room], batch.hidden_class[hidden])
+                    per_object = object_metrics(batch.hidden_masks[hidden], search[room], batch.hidden_class[hidden])
                     for metric, array in per_object.items():
                         values[name][metric].extend(array.tolist())
         bar.update(len(chunk))
     bar.close()
-    return values, rooms_seen, objects_seen
+    return Values(values, object_class, rooms_seen)
+
+
+def per_class_table(values: Values, classes: tuple[str, ...]) -> dict[str, dict[str, dict[str, float]]]:
+    """``{method: {class: {"search_cost": mean, "hit_at_10": mean, "n": count}}}`` over hidden objects."""
+    owner = np.asarray(values.object_class, np.int64)
+    table: dict[str, dict[str, dict[str, float]]] = {}
+    for method, metrics in values.metrics.items():
+        columns = {metric: np.asarray(metrics[metric], np.float64) for metric in PER_CLASS_METRICS}
+        table[method] = {}
+        for c in np.unique(owner):
+            mask = owner == c
+            row: dict[str, float] = {metric: float(column[mask].mean()) for metric, column in columns.items()}
+            row["n"] = int(mask.sum())
+            table[method][classes[int(c)]] = row
+    return table
 
 
 def evaluate_run(run: str | Path | None, data: str | Path, split: str = "test") -> dict[str, Any]:
@@ -78,8 +141,11 @@ def evaluate_run(run: str | Path | None, data: str | Path, split: str = "test") 
     return evaluate_predictor(load_run(run), load_dataset(data), split)
 
 
-def evaluate_predictor(predictor: Predictor, dataset: HeatmapDataset, split: str = "test") -> dict[str, Any]:
-    """The report for a loaded predictor on a dataset split."""
+def evaluate_predictor(
+    predictor: Predictor, dataset: HeatmapDataset, split: str = "test", extra: dict[str, Method] | None = None
+) -> dict[str, Any]:
+    """The report for a loaded predictor on a dataset split; ``extra`` methods are reported beside
+    the model and the baselines (e.g. ``planned`` baselines, for ablations)."""
     data = dataset.path
     if dataset.grid != predictor.grid or dataset.classes != predictor.classes:
         raise BeliefSceneError(
@@ -90,21 +156,23 @@ def evaluate_predictor(predictor: Predictor, dataset: HeatmapDataset, split: str
     samples = dataset.split_samples(split)
     if len(samples) == 0:
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
-    methods: dict[str, Method] = {"model": lambda batch: predictor.predict_batch(batch).numpy()}
+    methods: dict[str, Method] = {"model": model_method(predictor)}
     methods.update(baseline_methods(predictor))
-    values, rooms, objects = evaluate_methods(dataset, samples, methods)  # the model under inference_mode
+    methods.update(extra or {})
+    values = evaluate_methods(dataset, samples, methods)
     report: dict[str, Any] = {
         "split": split,
-        "samples": rooms,
+        "samples": values.rooms,
         "graph_samples": len(samples),
-        "hidden_objects": objects,
+        "hidden_objects": values.objects,
         "grid": dataset.grid,
         "run": predictor.source,
         "data": str(data),
         "methods": {
-            name: {metric: summarise(values[name][metric]) for metric in METRIC_NAMES if values[name][metric]}
-            for name in methods
+            name: {metric: summarise(found[metric]) for metric in METRIC_NAMES if found[metric]}
+            for name, found in values.metrics.items()
         },
+        "per_class": per_class_table(values, dataset.classes),
     }
     return report
 
@@ -128,6 +196,23 @@ def format_tables(report: dict[str, Any]) -> str:
             lines.append(
                 f"  {m:<12}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis"))
             )
+    if report.get("per_class"):
+        lines += ["", format_per_class(report["per_class"])]
+    return "\n".join(lines)
+
+
+def format_per_class(per_class: dict[str, dict[str, dict[str, float]]]) -> str:
+    """The per-class table as text: hidden objects, then mean search cost and hit@10 per method."""
+    methods = list(per_class)
+    classes = sorted(per_class[methods[0]], key=lambda c: -per_class[methods[0]][c]["n"])
+    header = f"{'class':<16}{'n':>6}" + "".join(f"{m + ' cost':>14}" for m in methods)
+    header += "".join(f"{m + ' hit@10':>14}" for m in methods)
+    lines = ["per class (hidden objects; search cost lower is better, hit@10 higher):", header]
+    for c in classes:
+        row = f"{c:<16}{per_class[methods[0]][c]['n']:>6}"
+        row += "".join(f"{per_class[m][c]['search_cost']:>14.3f}" for m in methods)
+        row += "".join(f"{per_class[m][c]['hit_at_10']:>14.3f}" for m in methods)
+        lines.append(row)
     return "\n".join(lines)
 
 

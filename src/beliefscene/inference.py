@@ -22,7 +22,7 @@ from torch import nn
 from beliefscene.checkpoints import load_checkpoint
 from beliefscene.errors import BeliefSceneError
 from beliefscene.graph import GraphBatch, scene_to_batch
-from beliefscene.models import build_model
+from beliefscene.models import ModelOutput, build_model
 from beliefscene.scene import SceneGraph
 
 SHIPPED_MODEL = "resources/model"
@@ -54,9 +54,22 @@ class Predictor:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
             return self.model(batch).float()
 
+    @torch.inference_mode()
+    def predict_outputs(self, batch: GraphBatch) -> ModelOutput:
+        """Occupancy ``L_hat`` and the search distributions, each ``[rooms, C, S, S]``, for a batch."""
+        self.model.eval()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+            occupancy, search = self.model(batch, with_search=True)
+        return ModelOutput(occupancy.float(), search.float())
+
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.float32]:
         """``L_hat`` ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""
         return self.predict_batch(scene_to_batch(scene, self.grid)).numpy()
+
+    def predict_scene_outputs(self, scene: SceneGraph) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Occupancy and search maps ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""
+        occupancy, search = self.predict_outputs(scene_to_batch(scene, self.grid))
+        return occupancy.numpy(), search.numpy()
 
 
 def shipped_model_dir() -> Path:

@@ -223,6 +223,12 @@ def hit_at_k(footprints: NDArray[np.bool_], y_pred: NDArray[np.floating], k: int
     return np.where(free > 0, 1.0 - miss, 0.0)
 
 
+def search_over_half(footprints: NDArray[np.bool_], y_pred: NDArray[np.floating]) -> FloatArray:
+    """1 where the search cost exceeds 0.5 (more than half the room searched first), else 0, ``[h]``:
+    its mean is the share of catastrophic searches."""
+    return (search_cost(footprints, y_pred) > 0.5).astype(np.float64)
+
+
 def hit_at_10(footprints: NDArray[np.bool_], y_pred: NDArray[np.floating]) -> FloatArray:
     """``hit_at_k`` with k = 10."""
     return hit_at_k(footprints, y_pred, 10)
@@ -242,6 +248,7 @@ ROOM_METRICS: dict[str, RoomMetric] = {
 
 OBJECT_METRICS: dict[str, ObjectMetric] = {
     "search_cost": search_cost,
+    "search_over_half": search_over_half,
     "hit_at_10": hit_at_10,
 }
 """Object-level metrics ``f(footprints [h, S, S] bool, y_pred [h, S, S]) -> [h]``."""
@@ -251,6 +258,7 @@ METRIC_NAMES: tuple[str, ...] = (
     "energy_2d",
     "frobenius",
     "search_cost",
+    "search_over_half",
     "hit_at_10",
     "wasserstein_1d",
     "energy_1d",

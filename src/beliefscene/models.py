@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -23,7 +23,36 @@ from beliefscene.graph import COUNT_SCALE, GraphBatch
 OUTPUT_BIAS = -4.0
 """Initial output logit: sigmoid(-4) = 0.018, near the mean occupancy, so training starts calibrated."""
 
+SEARCH_HEDGE = 0.25
+"""Initial weight of the broad per-class map in the search mixture (learnt per class afterwards)."""
+
+BROAD_GRID = 4
+"""The broad per-class search map is learnt on a 4 x 4 grid and upsampled: smooth by construction."""
+
 MODELS: dict[str, Callable[..., nn.Module]] = {}
+
+SHIPPED_ARCHITECTURE = "search"
+"""The architecture of the model shipped in the package, and what ``train`` trains by default."""
+
+
+class ModelOutput(NamedTuple):
+    """Both outputs of a model, each ``[rooms, C, S, S]``.
+
+    ``occupancy``: the paper's ``L_hat`` in [0, 1]. ``search``: for each class, a distribution over
+    the room's cells (sums to 1) of where an object of the class that was *not* seen stands; the
+    ranked search list of a robot. Models without a search head return the occupancy normalised.
+    """
+
+    occupancy: torch.Tensor
+    search: torch.Tensor
+
+
+def normalised_maps(heatmaps: torch.Tensor) -> torch.Tensor:
+    """``[rooms, C, S, S]`` maps rescaled to sum 1 over each map's cells (a zero map becomes uniform)."""
+    flat = heatmaps.clamp(min=0).flatten(2)
+    mass = flat.sum(2, keepdim=True)
+    uniform = torch.full_like(flat, 1.0 / flat.shape[2])
+    return torch.where(mass > 0, flat / mass.clamp(min=1e-12), uniform).view_as(heatmaps)
 
 
 def register(name: str) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
@@ -119,6 +148,13 @@ class CECI(nn.Module):
     that relations between neighbouring cells (a nightstand beside the bed's head, chairs around a
     table) are modelled by translation-equivariant filters instead of the GCN's flattened weights.
 
+    ``search_head`` (ours, the shipped model): a second output, the search distribution of
+    ``ModelOutput``. Its logits are the occupancy logits scaled per class plus C more channels of the
+    spatial branch; the distribution is a mixture ``(1 - w_c) softmax(logits) + w_c B_c`` with a
+    broad per-class map ``B_c`` (a softmax on a 4 x 4 grid, upsampled) and a learnt weight ``w_c``,
+    so that no cell the data make plausible gets near-zero mass. It is trained on where the hidden
+    objects of a sample are (``search_loss``), not on the full-room occupancy.
+
     ``ontology_matrix`` (BASE+ONT, models ``ont`` and ``conv-ont``): Omega ``[T, C]`` (room types x
     classes). The BSG does not say a room's type, so the network infers it: a naive-Bayes room-type
     posterior ``p(t | room) ~ softmax(scale * mean_c log P(present_c | t))`` from which classes the
@@ -141,6 +177,7 @@ class CECI(nn.Module):
         ontology_rooms: list[str] | None = None,
         ontology_source: str = "shipped",
         spatial_channels: int = 0,
+        search_head: bool = False,
     ):
         super().__init__()
         self.num_classes, self.grid, self.residual = num_classes, grid, residual
@@ -162,7 +199,17 @@ class CECI(nn.Module):
         if residual:
             self.skip = nn.Parameter(torch.full((num_classes, 1, 1), 5.0))  # sigmoid(5 - 4) = 0.73 on seen cells
             self.cell_bias = nn.Parameter(torch.full((num_classes, grid, grid), OUTPUT_BIAS))
-        self.spatial = SpatialBranch(2 * num_classes, spatial_channels, num_classes) if spatial_channels else None
+        self.search_head = search_head
+        if search_head and not (residual and spatial_channels):
+            raise ValueError("the search head needs a residual model with a spatial branch (model 'conv')")
+        out_maps = 2 * num_classes if search_head else num_classes
+        self.spatial = SpatialBranch(2 * num_classes, spatial_channels, out_maps) if spatial_channels else None
+        if search_head:
+            self.search_gain = nn.Parameter(torch.ones(num_classes, 1, 1))
+            self.search_skip = nn.Parameter(torch.zeros(num_classes, 1, 1))
+            self.broad_logits = nn.Parameter(torch.zeros(num_classes, BROAD_GRID, BROAD_GRID))
+            hedge = torch.full((num_classes,), SEARCH_HEDGE)
+            self.hedge_logit = nn.Parameter(torch.log(hedge / (1 - hedge)))
 
     def init_from_prior(self, prior: np.ndarray) -> None:
         """Start the per-cell bias at the logit of the training prior ``[C, S, S]`` (residual models)."""
@@ -194,14 +241,47 @@ class CECI(nn.Module):
         sizes = torch.bincount(batch.room_building, minlength=batch.num_graphs).clamp(min=1).unsqueeze(1)
         return torch.cat([batch.node_features(), torch.cat([rooms, sums / sizes], dim=0)], dim=1)
 
-    def forward(self, batch: GraphBatch) -> torch.Tensor:
+    def broad_maps(self) -> torch.Tensor:
+        """``[C, S, S]``: the broad per-class search map ``B_c`` (each sums to 1)."""
+        coarse = torch.softmax(self.broad_logits.flatten(1), dim=1).view_as(self.broad_logits)
+        fine = F.interpolate(coarse[None], size=(self.grid, self.grid), mode="bilinear", align_corners=False)[0]
+        return fine / fine.sum(dim=(1, 2), keepdim=True)
+
+    def forward(self, batch: GraphBatch, with_search: bool = False) -> Any:
+        """``L_hat`` ``[rooms, C, S, S]``; with ``with_search``, a ``ModelOutput`` with both outputs."""
         out = self.gcn(self.features(batch), batch.edge_index)[: batch.num_rooms]
         logits = out.view(-1, self.num_classes, self.grid, self.grid)
         if self.residual:
             logits = logits + self.skip * batch.inputs + self.cell_bias
+        search_logits = None
         if self.spatial is not None:
-            logits = logits + self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
-        return torch.sigmoid(logits)
+            spatial = self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
+            logits = logits + spatial[:, : self.num_classes]
+            if self.search_head:
+                search_logits = (
+                    self.search_gain * logits + self.search_skip * batch.inputs + spatial[:, self.num_classes :]
+                )
+        occupancy = torch.sigmoid(logits)
+        if not with_search:
+            return occupancy
+        if search_logits is None:
+            return ModelOutput(occupancy, normalised_maps(occupancy))
+        cells = torch.softmax(search_logits.flatten(2), dim=2).view_as(search_logits)
+        hedge = torch.sigmoid(self.hedge_logit)[:, None, None]
+        return ModelOutput(occupancy, (1 - hedge) * cells + hedge * self.broad_maps())
+
+
+def search_loss(search: torch.Tensor, batch: GraphBatch) -> torch.Tensor:
+    """Mean over the batch's hidden objects of ``-log q(footprint)``: the negative log probability
+    that one draw from the class's search distribution ``[rooms, C, S, S]`` lands on the object.
+    Zero (with a gradient path) when the batch hides nothing."""
+    if len(batch.hidden_room) == 0:
+        return search.sum() * 0.0
+    rooms = torch.as_tensor(batch.hidden_room, device=search.device)
+    classes = torch.as_tensor(batch.hidden_class, device=search.device)
+    masks = torch.as_tensor(batch.hidden_masks, device=search.device).flatten(1).float()
+    mass = (search[rooms, classes].flatten(1) * masks).sum(1)
+    return -torch.log(mass.clamp(min=1e-12)).mean()
 
 
 @register("base")
@@ -224,6 +304,11 @@ def _res(**params: Any) -> nn.Module:
 @register("conv")
 def _conv(**params: Any) -> nn.Module:
     return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True})
+
+
+@register("search")
+def _search(**params: Any) -> nn.Module:
+    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True, "search_head": True})
 
 
 @register("conv-ont")

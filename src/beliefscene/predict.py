@@ -2,7 +2,8 @@
 
 Outputs, beside each other: the completed BSG ``OUT.json`` (scene JSON with every blind node placed,
 plus a top-level ``"heatmaps"`` naming the heatmap file) and ``OUT.heatmaps.npz`` with keys
-``heatmaps`` (float16 ``[rooms, C, S, S]``, rooms in the JSON's order), ``room_ids``, ``classes`` and
+``heatmaps`` (float16 ``[rooms, C, S, S]`` occupancy, rooms in the JSON's order), ``search`` (the
+same shape: the search distributions, each class map summing to 1), ``room_ids``, ``classes`` and
 ``grid``. See ``docs/composition.md``.
 """
 
@@ -40,16 +41,27 @@ class PredictorLike(Protocol):
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.floating]: ...
 
 
+def predict_maps(predictor: PredictorLike, scene: SceneGraph) -> tuple[NDArray[np.float32], NDArray[np.float32] | None]:
+    """Occupancy and search maps ``[rooms, C, S, S]``; the search maps are None for a predictor
+    without ``predict_scene_outputs`` (composition then ranks cells by the occupancy maps)."""
+    both = getattr(predictor, "predict_scene_outputs", None)
+    if both is None:
+        return np.asarray(predictor.predict_scene(scene), np.float32), None
+    occupancy, search = both(scene)
+    return np.asarray(occupancy, np.float32), np.asarray(search, np.float32)
+
+
 @dataclass(frozen=True)
 class Completion:
     """The result of ``complete_scene``: the scene given to the model (with any proposals), the
-    completed BSG and the predicted heatmaps ``[rooms, C, S, S]``."""
+    completed BSG and the predicted occupancy and search maps ``[rooms, C, S, S]``."""
 
     input: SceneGraph
     completed: SceneGraph
     heatmaps: NDArray[np.float32]
     classes: tuple[str, ...]
     proposed: int
+    search: NDArray[np.float32] | None = None
 
 
 def _load_predictor(run: str | Path | None, bfloat16: bool = False) -> PredictorLike:
@@ -85,12 +97,12 @@ def complete_scene(
     if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):
         scene = propose_blind_nodes(scene, ontology or _default_ontology(), predictor.classes)
     proposed = sum(b.count for room in scene.rooms for b in room.blind) - before
-    heatmaps = np.asarray(predictor.predict_scene(scene), np.float32)
+    heatmaps, search = predict_maps(predictor, scene)
     expected = (len(scene.rooms), len(predictor.classes), predictor.grid, predictor.grid)
-    if heatmaps.shape != expected:
+    if heatmaps.shape != expected or (search is not None and search.shape != expected):
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
-    completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source)
-    return Completion(scene, completed, heatmaps, tuple(predictor.classes), proposed)
+    completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source, search=search)
+    return Completion(scene, completed, heatmaps, tuple(predictor.classes), proposed, search)
 
 
 def heatmaps_path(out: str | Path) -> Path:
@@ -100,11 +112,18 @@ def heatmaps_path(out: str | Path) -> Path:
 
 
 def save_heatmaps(
-    path: str | Path, heatmaps: NDArray[np.floating], room_ids: Sequence[str], classes: Sequence[str]
+    path: str | Path,
+    heatmaps: NDArray[np.floating],
+    room_ids: Sequence[str],
+    classes: Sequence[str],
+    search: NDArray[np.floating] | None = None,
 ) -> None:
-    """Write the compact heatmap file atomically (float16 ``[rooms, C, S, S]``, compressed)."""
+    """Write the compact heatmap file atomically (float16 ``[rooms, C, S, S]``, compressed; the search
+    maps under ``search`` when given)."""
+    extra = {} if search is None else {"search": np.asarray(search, np.float16)}
     atomic_savez(
         path,
+        **extra,
         heatmaps=np.asarray(heatmaps, np.float16),
         room_ids=np.asarray(list(room_ids), dtype=str),
         classes=np.asarray(list(classes), dtype=str),
@@ -134,7 +153,7 @@ def write_completion(completion: Completion, out: str | Path) -> tuple[Path, Pat
     out = Path(out)
     npz = heatmaps_path(out)
     room_ids = [room.id for room in completion.completed.rooms]
-    save_heatmaps(npz, completion.heatmaps, room_ids, completion.classes)
+    save_heatmaps(npz, completion.heatmaps, room_ids, completion.classes, completion.search)
     atomic_write_text(out, json.dumps(completed_to_dict(completion.completed, npz.name), indent=1) + "\n")
     return out, npz
 

@@ -52,11 +52,22 @@ class ObjectNode:
 
 
 @dataclass(frozen=True)
+class Candidate:
+    """One entry of a blind node's ranked search list: a cell centre (metres), its cell and the
+    probability the model's search distribution gives that cell."""
+
+    position: Vec3
+    cell: tuple[int, int]
+    probability: float
+
+
+@dataclass(frozen=True)
 class BlindNode:
     """An expected but unobserved object of a room.
 
     Input blind nodes have a ``count``; after composition each placed instance is one BlindNode
-    with ``count == 1``, a ``position`` (metres) and the heatmap ``cell`` (row, col) it came from.
+    with ``count == 1``, a ``position`` (metres), the heatmap ``cell`` (row, col) it came from and
+    its ``candidates``: the top-k cells of the search list, best first.
     """
 
     label: str
@@ -64,6 +75,7 @@ class BlindNode:
     probability: float | None = None
     position: Vec3 | None = None
     cell: tuple[int, int] | None = None
+    candidates: tuple[Candidate, ...] = ()
 
 
 @dataclass(frozen=True)

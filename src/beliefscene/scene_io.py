@@ -15,7 +15,7 @@ import jsonschema
 from beliefscene.errors import BeliefSceneError, Issues
 from beliefscene.files import atomic_write_text
 from beliefscene.labels import lookup_label
-from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.scene import BlindNode, Bounds, Candidate, ObjectNode, Room, SceneGraph
 
 FORMAT = "beliefscene.scene/1"
 OUTSIDE_TOLERANCE_M = 0.25
@@ -106,6 +106,14 @@ def scene_from_dict(data: dict[str, Any], path: str | Path = "<scene>") -> Scene
                 probability=b.get("probability"),
                 position=_vec3(b["position"]) if "position" in b else None,
                 cell=(int(b["cell"][0]), int(b["cell"][1])) if "cell" in b else None,
+                candidates=tuple(
+                    Candidate(
+                        position=_vec3(c["position"]),
+                        cell=(int(c["cell"][0]), int(c["cell"][1])),
+                        probability=float(c["probability"]),
+                    )
+                    for c in b.get("candidates", [])
+                ),
             )
             for b in r.get("blind", [])
         )
@@ -127,6 +135,7 @@ def scene_from_dict(data: dict[str, Any], path: str | Path = "<scene>") -> Scene
         source=str(building.get("source", "json")),
         rooms=tuple(rooms),
         edges=tuple((str(a), str(b)) for a, b in data.get("edges", [])),
+        meta={"path": str(path)},
     )
 
 
@@ -175,6 +184,12 @@ def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
                 bd["position"] = [round(v, 4) for v in b.position]
             if b.cell is not None:
                 bd["cell"] = list(b.cell)
+            if b.candidates:
+                bd["candidates"] = [
+                    {"position": [round(v, 4) for v in c.position], "cell": list(c.cell),
+                     "probability": round(c.probability, 5)}
+                    for c in b.candidates
+                ]  # fmt: skip
             blinds.append(bd)
         if blinds:
             r["blind"] = blinds
