@@ -8,8 +8,8 @@ the Matterport3D house. ``--samples`` is the number of BSG samples per building 
 ``--samples-per-building``; 4 is its default, more samples give less noisy means). Prints, per
 source and method: mean search cost, its ratio to uniform's, ``search_over_half``, hit@10 and the
 2-D EMD (``--per-class``: then the per-class tables; ``--planned-uniform``: also the uniform map
-searched by the model's search plan, ``unif+plan``, which separates the plan's share of the gain). Skips cleanly (exit 0, a message)
-when the shared data folder is absent. Writes every report to ``--out``.
+searched by the model's search plan, ``unif+plan``, which separates the plan's share of the gain).
+Skips cleanly (exit 0, a message) when the shared data folder is absent. Writes every report to ``--out``.
 """
 
 from __future__ import annotations

@@ -77,8 +77,8 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     report = evaluate_run(run, dataset.path, "all")
     assert set(report["methods"]) == {"model", "prior", "uniform"}
     for method in report["methods"].values():
-        assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "search_over_half", "hit_at_10",
-                               "wasserstein_1d", "energy_1d"}  # fmt: skip
+        assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "search_over_half",
+                               "hit_at_10", "wasserstein_1d", "energy_1d"}  # fmt: skip
         assert set(method["search_cost"]) == {"mean", "variance", "skewness", "kurtosis"}
     # these ten buildings are identical, so the prior is the ground truth and must win
     prior, uniform = report["methods"]["prior"], report["methods"]["uniform"]

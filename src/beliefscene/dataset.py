@@ -349,7 +349,7 @@ def build_from_scenes(
             issues.report(
                 "building without a known object",
                 f"no object of building {scene.id!r} has a known class; building skipped",
-                scene.meta.get("path") if isinstance(scene.meta.get("path"), str) else None,
+                str(scene.meta.get("path", scene.id)),
             )
     jobs = [(scene, seed + i, grid, samples) for i, scene in enumerate(loaded)]
     encoded = _run_jobs(_scene_job, jobs, len(jobs), workers, "rasterising buildings")
