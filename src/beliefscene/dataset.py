@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from beliefscene.errors import BeliefSceneError, Issues
-from beliefscene.files import atomic_savez, atomic_write_text
+from beliefscene.files import atomic_savez, atomic_write_json
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
 from beliefscene.scene import SceneGraph
@@ -229,7 +229,7 @@ def save_dataset(
     atomic_savez(out / "arrays.npz", **arrays)
     dataset = HeatmapDataset(out, meta, arrays)
     meta["summary"] = summarise(dataset)
-    atomic_write_text(out / "meta.json", json.dumps(meta, indent=1) + "\n")
+    atomic_write_json(out / "meta.json", meta)
     return dataset
 
 

@@ -24,6 +24,7 @@ from beliefscene.errors import BeliefSceneError
 from beliefscene.graph import GraphBatch, scene_to_batch
 from beliefscene.models import ModelOutput, build_model
 from beliefscene.scene import SceneGraph
+from beliefscene.scene_io import check_cells
 
 SHIPPED_MODEL = "resources/model"
 
@@ -64,10 +65,12 @@ class Predictor:
 
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.float32]:
         """``L_hat`` ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""
+        check_cells(scene, self.grid)
         return self.predict_batch(scene_to_batch(scene, self.grid)).numpy()
 
     def predict_scene_outputs(self, scene: SceneGraph) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
         """Occupancy and search maps ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""
+        check_cells(scene, self.grid)
         occupancy, search = self.predict_outputs(scene_to_batch(scene, self.grid))
         return occupancy.numpy(), search.numpy()
 
