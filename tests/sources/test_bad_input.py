@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from beliefscene.cli import main
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.scene_io import load_scene
 from beliefscene.sources.mp3d import load_house
@@ -157,3 +159,67 @@ def test_unknown_label_is_kept_and_counted(tmp_path: Path):
     assert [o.label for o in scene.rooms[0].objects] == ["flux capacitor", "flux capacitor", "potted plant", "wall"]
     assert dict(issues.unknown_labels) == {"flux capacitor": 2}
     assert "kept 2 objects with unknown labels (ignored by the model): flux capacitor (2)" in issues.summary()
+
+
+def test_house_cut_off_inside_its_objects_warns_with_the_declared_count(tmp_path: Path):
+    lines = TINY.read_text().splitlines()
+    cut = next(i for i, line in enumerate(lines) if line.startswith("O  4"))
+    path = tmp_path / "cut.house"
+    path.write_text("\n".join(lines[:cut]) + "\nO  4 2 4  1.5")  # the last line is cut too
+    issues = Issues()
+    with pytest.warns(BeliefSceneWarning) as caught:
+        scene = load_house(path, issues)
+    messages = [str(w.message) for w in caught]
+    expected = f"{path} (line 2): the file holds only 5 of the 7 objects its H line declares: cut off or damaged?"
+    assert expected in messages
+    assert issues.counts["truncated file"] == 1 and scene.num_objects == 4
+    with pytest.raises(BeliefSceneError, match=r"cut\.house \(line \d+\): O line has 5 fields"):
+        load_house(path, Issues(strict=True))
+
+
+def test_house_cut_off_before_its_regions_names_every_shortfall(tmp_path: Path):
+    lines = TINY.read_text().splitlines()
+    path = tmp_path / "cut.house"
+    path.write_text("\n".join(lines[:4]) + "\n")  # header, level and the first region only
+    with pytest.warns(BeliefSceneWarning, match=r"holds only 0 of the 8 vertices, 0 of the 2 surfaces, 0 of the 7 "
+                      r"objects, 0 of the 6 categories, 1 of the 3 regions its H line declares"):  # fmt: skip
+        load_house(path)
+
+
+def test_complete_house_gives_no_count_warning():
+    issues = Issues()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BeliefSceneWarning)
+        load_house(TINY, issues)
+    assert "truncated file" not in issues.counts
+
+
+@pytest.mark.parametrize("name", ["scene.json", "house.house", "graph.npz", "graph.sparkdsg", "plain"])
+def test_convert_given_a_folder_is_one_error(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str):
+    folder = tmp_path / name
+    folder.mkdir()
+    assert main(["convert", str(folder), "--out", str(tmp_path / "out.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {folder}: ") and err.count("\n") == 1
+    if name != "plain":
+        assert "is a folder" in err
+
+
+@pytest.mark.parametrize("kind", ["mp3d", "gibson", "scenes"])
+def test_generate_given_a_folder_without_its_files_is_one_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str
+):
+    folder = tmp_path / "data"
+    (folder / "sub.house").mkdir(parents=True)  # a folder named like a file is not a file
+    (folder / "notes.txt").write_text("not data")
+    assert main(["generate", kind, str(folder), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {folder}: folder has no .") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_generate_mp3d_expands_a_folder_of_houses(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    (tmp_path / "data" / "a").mkdir(parents=True)
+    (tmp_path / "data" / "a" / "tiny.house").write_text(TINY.read_text())
+    code = main(["generate", "mp3d", str(tmp_path / "data"), "--out", str(tmp_path / "out"), "--workers", "1"])
+    assert code == 0 and "wrote" in capsys.readouterr().out

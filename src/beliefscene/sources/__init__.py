@@ -59,6 +59,8 @@ def kind_of(path: str | Path) -> str:
 def load_any(path: str | Path, issues: Issues | None = None) -> SceneGraph:
     """Load one file of any supported kind, chosen by its suffix."""
     issues = issues if issues is not None else Issues()
+    if Path(path).is_dir():
+        raise BeliefSceneError("is a folder; convert reads one file (generate takes folders)", path)
     return _loader(kind_of(path))(Path(path), issues)
 
 

@@ -13,7 +13,7 @@ file and line number. ``Issues(strict=True)`` raises instead.
 from __future__ import annotations
 
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +25,9 @@ from beliefscene.sources.common import adjacency_edges, canonical_yaw
 
 FIELDS = {"H": 29, "L": 18, "R": 20, "S": 22, "V": 13, "C": 11, "O": 24}
 """Fields per line (tag included) of the line types that are read; more fields are tolerated."""
+DECLARED = {"V": (5, "vertices"), "S": (6, "surfaces"), "O": (8, "objects"), "C": (9, "categories"),
+            "R": (10, "regions"), "L": (12, "levels")}  # fmt: skip
+"""Line types whose number the ``H`` line declares: (field index in the ``H`` line, what they are)."""
 JUNK_REGION = "Z"
 """Region code of junk regions (mirror reflections, floating points): skipped with their objects."""
 
@@ -46,6 +49,29 @@ class _Parsed:
     categories: dict[int, _Category] = field(default_factory=dict)
     objects: list[tuple[int, int, int, list[float], int]] = field(default_factory=list)
     # (object index, region index, category index, 12 box numbers, line number)
+    declared: dict[str, int] = field(default_factory=dict)  # line tag -> count the H line declares
+    seen: Counter[str] = field(default_factory=Counter)  # line tag -> lines of that tag in the file
+    header_line: int = 2
+
+
+def _declared_counts(tokens: list[str]) -> dict[str, int]:
+    """The line counts an ``H`` line declares (empty when they are not integers)."""
+    try:
+        return {tag: int(tokens[index]) for tag, (index, _what) in DECLARED.items()}
+    except (ValueError, IndexError):
+        return {}
+
+
+def _check_counts(parsed: _Parsed, path: Path, issues: Issues) -> None:
+    """Warn when the file holds fewer lines of a kind than its ``H`` line declares (a file cut off)."""
+    short = [
+        f"{parsed.seen[tag]} of the {parsed.declared[tag]} {what}"
+        for tag, (_index, what) in DECLARED.items()
+        if tag in parsed.declared and parsed.seen[tag] < parsed.declared[tag]
+    ]
+    if short:
+        problem = f"the file holds only {', '.join(short)} its H line declares: cut off or damaged?"
+        issues.report("truncated file", problem, path, f"line {parsed.header_line}")
 
 
 def _numbers(tokens: list[str]) -> list[float]:
@@ -60,6 +86,7 @@ def _parse_line(tokens: list[str], parsed: _Parsed, number: int) -> None:
     tag = tokens[0]
     if tag == "H":
         parsed.name = tokens[1]
+        parsed.declared, parsed.header_line = _declared_counts(tokens), number
     elif tag == "R":
         index, level = int(tokens[1]), int(tokens[2])
         box = _numbers(tokens[9:15])
@@ -95,6 +122,7 @@ def parse_house(path: str | Path, issues: Issues) -> _Parsed:
         tag = line[:1]
         if tag not in FIELDS:
             continue
+        parsed.seen[tag] += 1
         tokens = line.split()
         expected = FIELDS[tag]
         where = f"line {number}"
@@ -105,6 +133,7 @@ def parse_house(path: str | Path, issues: Issues) -> _Parsed:
             _parse_line(tokens, parsed, number)
         except ValueError as error:
             issues.report("malformed line", f"{tag} line: {error}", path, where)
+    _check_counts(parsed, path, issues)
     return parsed
 
 
