@@ -37,6 +37,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_dataset.py
 	$(BIN)/python benchmarks/bench_model.py --model base
 	$(BIN)/python benchmarks/bench_model.py --model conv
+	$(BIN)/python benchmarks/bench_model.py --model search
 	$(BIN)/python benchmarks/bench_metrics.py
 	$(BIN)/python benchmarks/bench_procedural.py
 

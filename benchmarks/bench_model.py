@@ -1,7 +1,8 @@
 """Benchmark: CECI inference latency (a 50-room building, one core, after warm-up; float32 and
-bfloat16 autocast), training throughput and peak memory of training on ~50 000 room samples.
+bfloat16 autocast; both outputs, occupancy and search), the search plan of one blind node,
+training throughput and peak memory of training on ~50 000 room samples.
 
-    python benchmarks/bench_model.py [--model base|res|conv] [--hidden H] [--batches 40]
+    python benchmarks/bench_model.py [--model search|conv|res|base] [--hidden H] [--batches 40]
 
 Prints the numbers and writes them to benchmarks/results/model-MODEL.json.
 """
@@ -43,18 +44,31 @@ def median_inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: boo
     """Median wall time of one forward pass after 5 warm-up passes (milliseconds)."""
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
         for _ in range(5):
-            model(batch)
+            model(batch, with_search=True)
         times = []
         for _ in range(repeats):
             started = time.perf_counter()
-            model(batch)
+            model(batch, with_search=True)
             times.append(time.perf_counter() - started)
+    return 1000 * float(np.median(times))
+
+
+def median_plan_ms(repeats: int = 20) -> float:
+    """Median wall time of the search plan of one class map (one blind node's candidates), milliseconds."""
+    from beliefscene.search import plan_scores
+
+    q = np.random.default_rng(0).random((1, 16, 16))
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        plan_scores(q)
+        times.append(time.perf_counter() - started)
     return 1000 * float(np.median(times))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--model", default="base", help="registry name (base, ont needs an ontology, res, conv)")
+    parser.add_argument("--model", default="search", help="registry name: search, conv, res, base")
     parser.add_argument("--hidden", type=int, default=None, help="default: the model's own (base 256, conv 128)")
     parser.add_argument("--batches", type=int, default=40)
     parser.add_argument("--buildings", type=int, default=1250, help="~50 000 training room samples")
@@ -73,6 +87,9 @@ def main() -> None:
             f"inference, 50-room building, 1 thread, {precision}: median {milliseconds:.1f} ms "
             f"({results['parameters'] / 1e6:.1f} M parameters)"
         )
+
+    results["plan_one_blind_node_ms_median"] = median_plan_ms()
+    print(f"search plan of one blind node: median {results['plan_one_blind_node_ms_median']:.1f} ms")
 
     with tempfile.TemporaryDirectory() as tmp:
         dataset = build_procedural(args.buildings, Path(tmp) / "data", seed=0)

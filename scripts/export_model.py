@@ -2,15 +2,13 @@
 
     python scripts/export_model.py RUN [TARGET]
 
-Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``.
-The shipped model is the ``conv`` run of seed 0 of the README's results (about 6 minutes on 2 cores):
+Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``; the
+config's ``data`` names the command that made the training data. The shipped model (the ``search``
+architecture, about 20 minutes on 2 cores):
 
-    python scripts/experiments.py --out runs/experiments --buildings 300 --seeds 0 1 2 \
-        --variants conv base ont ont-data --epochs 12 --workers 2
-    python scripts/export_model.py runs/experiments/conv-s0
-
-which is the same as ``beliefscene generate procedural --buildings 300 --seed 0 --out D`` and
-``beliefscene train --data D --out R --model conv --preset fast --epochs 12 --seed 0``.
+    beliefscene generate procedural --buildings 2000 --samples-per-building 1 --seed 1 --out D
+    beliefscene train --data D --out R --epochs 10 --seed 0
+    python scripts/export_model.py R
 """
 
 from __future__ import annotations
@@ -22,12 +20,21 @@ from pathlib import Path
 
 import torch
 
+from beliefscene.checkpoints import load_checkpoint
+
 TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "model"
 
 
 def export(run: Path, target: Path = TARGET) -> None:
-    state = torch.load(run / "best.pt", map_location="cpu", weights_only=False)
+    state = load_checkpoint(run / "best.pt", require=("model", "epoch", "val_loss"))
     config = json.loads((run / "config.json").read_text("utf-8"))
+    data = json.loads((Path(config["data"]) / "meta.json").read_text("utf-8"))
+    if data.get("source") == "procedural":
+        plain = " --plain" if not data.get("realism", True) else ""
+        config["data"] = (
+            f"generate procedural --buildings {data['buildings_requested']} --seed {data['seed']}{plain} "
+            f"--samples-per-building {data['summary']['graph_samples'] // data['summary']['buildings']}"
+        )
     config["exported_from"] = {"run": str(run), "epoch": state["epoch"], "val_loss": state["val_loss"]}
     target.mkdir(parents=True, exist_ok=True)
     half = {k: (v.half() if v.is_floating_point() else v) for k, v in state["model"].items()}

@@ -7,8 +7,8 @@ For each of the three Stanford 3D Scene Graph buildings: ``beliefscene generate 
 other two (``--samples`` BSG samples per building) and on the left-out one (``--test-samples``),
 ``beliefscene train`` (fast preset) on the two, ``beliefscene evaluate --split all`` on the left-out
 one. Prints model / prior / uniform per left-out building (mean over seeds) and writes
-``summary.json``. Runs and datasets stay in ``--out`` (a rerun reuses what is finished). Skips cleanly
-when the shared data folder is absent.
+``summary.json``. Runs and datasets stay in ``--out``: a rerun reuses what is finished and resumes
+what was interrupted. Skips cleanly when the shared data folder is absent.
 """
 
 from __future__ import annotations
@@ -65,11 +65,14 @@ def main() -> int:
         per_method: dict[str, dict[str, list[float]]] = {}
         for seed in args.seeds:
             run = args.out / f"run-without-{name}-s{seed}"
-            if not (run / "best.pt").is_file():
-                extra = (["--model", args.model] if args.model else []) + (
-                    ["--epochs", str(args.epochs)] if args.epochs else []
-                )
-                _run(["train", "--data", str(train_data), "--out", str(run), "--seed", str(seed), *extra])
+            if not (run / "done").is_file():
+                epochs = ["--epochs", str(args.epochs)] if args.epochs else []
+                if (run / "last.pt").is_file():  # interrupted: continue
+                    _run(["train", "--data", str(train_data), "--out", str(run), "--resume", *epochs])
+                else:
+                    model = ["--model", args.model] if args.model else []
+                    _run(["train", "--data", str(train_data), "--out", str(run), "--seed", str(seed), *model, *epochs])
+                (run / "done").write_text("ok\n")
             report_path = run / f"report-{name}.json"
             _run(["evaluate", "--run", str(run), "--data", str(test_data), "--split", "all",
                   "--out", str(report_path)])  # fmt: skip

@@ -165,3 +165,17 @@ def test_a_wrong_distribution_never_costs_more_than_half_the_room_for_two_cell_o
     assert search_over_half(footprints, plan).max() == 0.0
     peaked = np.broadcast_to(q, footprints.shape)  # ranking by q itself: the far corner costs most of the room
     assert search_over_half(footprints, peaked).mean() > 0.3
+
+
+def test_train_defaults_to_the_shipped_architecture_and_records_its_sizes(dataset) -> None:
+    import argparse
+
+    from beliefscene.models import SHIPPED_ARCHITECTURE, SIZES
+    from beliefscene.train import make_config
+
+    flags = dict(epochs=None, batch_size=None, lr=None, loss=None, search_weight=None, ontology=None)
+    args = argparse.Namespace(preset="fast", model=None, data=str(dataset.path), seed=0, **flags)
+    config = make_config(args, dataset)
+    assert config.model == SHIPPED_ARCHITECTURE == "search"
+    assert config.model_params == {**SIZES["search"], "num_classes": 35, "grid": 16}
+    assert config.search_weight == 0.1 and config.loss == "bce"

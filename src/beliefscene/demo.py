@@ -22,13 +22,14 @@ from beliefscene.dataset import build_procedural, building_seed, load_dataset
 from beliefscene.evaluate import evaluate_predictor, format_tables
 from beliefscene.files import atomic_write_text
 from beliefscene.inference import Predictor, load_run, shipped_model_dir
+from beliefscene.models import SHIPPED_ARCHITECTURE
 from beliefscene.predict import complete_scene, write_completion, write_figures
 from beliefscene.scene_io import load_scene, save_scene
 from beliefscene.transforms import blind
 
 DEMO_BUILDINGS = 200
 RETRAIN_EPOCHS = 8
-"""``--retrain`` trains ``conv`` with the fast preset for at most 8 epochs (about 3 minutes on 2 cores)."""
+"""``--retrain`` trains the shipped architecture with the fast preset for at most 8 epochs (minutes on 2 cores)."""
 DEMO_SEED = 2026
 """Differs from the seed of the shipped model's training data, so every demo building is unseen."""
 
@@ -49,8 +50,8 @@ def _model(out: Path, retrain: bool) -> Predictor:
     resume = (run / "last.pt").is_file()
     dataset = load_dataset(out / "data")
     config = TrainConfig(
-        data=str((out / "data").resolve()), model="conv", preset="fast", grid=dataset.grid, classes=dataset.classes,
-        model_params={"num_classes": len(dataset.classes), "grid": dataset.grid},
+        data=str((out / "data").resolve()), model=SHIPPED_ARCHITECTURE, preset="fast", grid=dataset.grid,
+        classes=dataset.classes, model_params={"num_classes": len(dataset.classes), "grid": dataset.grid},
         **{**PRESETS["fast"], "epochs": RETRAIN_EPOCHS},
     )  # fmt: skip
     train(config, run, resume=resume)

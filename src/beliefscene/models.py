@@ -284,6 +284,21 @@ def search_loss(search: torch.Tensor, batch: GraphBatch) -> torch.Tensor:
     return -torch.log(mass.clamp(min=1e-12)).mean()
 
 
+SIZES: dict[str, dict[str, Any]] = {
+    "conv": {"spatial_channels": 48, "hidden": 128},
+    "conv-ont": {"spatial_channels": 48, "hidden": 128},
+    # 32 CNN channels keep a 50-room building under 20 ms on one core with both outputs
+    "search": {"spatial_channels": 32, "hidden": 128},
+}
+"""Default sizes of the models of ours; ``train`` writes them into the run's config, so a run never
+depends on these defaults later."""
+
+
+def default_params(name: str) -> dict[str, Any]:
+    """The size parameters a model ``name`` is built with unless its config says otherwise."""
+    return dict(SIZES.get(name, {}))
+
+
 @register("base")
 def _base(**params: Any) -> nn.Module:
     return CECI(**params)
@@ -303,16 +318,16 @@ def _res(**params: Any) -> nn.Module:
 
 @register("conv")
 def _conv(**params: Any) -> nn.Module:
-    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True})
+    return CECI(**{**SIZES["conv"], **params, "residual": True})
 
 
 @register("search")
 def _search(**params: Any) -> nn.Module:
-    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True, "search_head": True})
+    return CECI(**{**SIZES["search"], **params, "residual": True, "search_head": True})
 
 
 @register("conv-ont")
 def _conv_ont(**params: Any) -> nn.Module:
     if params.get("ontology_matrix") is None:
         raise ValueError("model 'conv-ont' needs an ontology matrix")
-    return CECI(**{"spatial_channels": 48, "hidden": 128, **params, "residual": True})
+    return CECI(**{**SIZES["conv-ont"], **params, "residual": True})

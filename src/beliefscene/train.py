@@ -31,7 +31,7 @@ from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
 from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text
 from beliefscene.graph import BatchBuilder
-from beliefscene.models import CECI, SHIPPED_ARCHITECTURE, build_model, search_loss
+from beliefscene.models import CECI, SHIPPED_ARCHITECTURE, build_model, default_params, search_loss
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
         if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
     model = args.model or SHIPPED_ARCHITECTURE
-    params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
+    params: dict[str, Any] = {**default_params(model), "num_classes": len(dataset.classes), "grid": dataset.grid}
     if model in ("ont", "conv-ont"):
         params.update(ontology_params(args.ontology, dataset))
     return TrainConfig(
