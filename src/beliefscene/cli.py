@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
+import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 
@@ -25,8 +28,104 @@ HANDLERS = {
 }
 
 
+MAX_GRID = 1024
+"""Largest ``--grid`` accepted (cells per side; ``scene_io.MAX_GRID``)."""
+OUTPUT_FILES = {"convert", "evaluate", "predict", "ontology build", "ontology export"}
+"""Commands whose ``--out`` is a file; the others (generate, train, demo) write a folder."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line ``error: ...`` (exit 2), as every other failure."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"error: {self.prog}: {message} (see --help)\n")
+
+
+def _integer(text: str, minimum: int, what: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, not {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"must be {what}, not {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer of at least 1."""
+    return _integer(text, 1, "at least 1")
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer of at least 0."""
+    return _integer(text, 0, "0 or more")
+
+
+def grid_size(text: str) -> int:
+    """An argparse type: cells per side, 2 to ``MAX_GRID``."""
+    value = _integer(text, 2, f"between 2 and {MAX_GRID}")
+    if value > MAX_GRID:
+        raise argparse.ArgumentTypeError(f"must be between 2 and {MAX_GRID}, not {value}")
+    return value
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number above 0."""
+    value = _number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be above 0, not {text}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number of at least 0."""
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, not {text}")
+    return value
+
+
+def unit_float(text: str) -> float:
+    """An argparse type: a finite number in [0, 1]."""
+    value = _number(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, not {text}")
+    return value
+
+
+def device_name(text: str) -> str:
+    """An argparse type: ``auto``, ``cpu``, ``cuda``, ``cuda:N`` or ``mps``, and the device must exist."""
+    match = re.fullmatch(r"(auto|cpu|cuda|mps)(?::(\d+))?", text)
+    if match is None or (match.group(2) is not None and match.group(1) != "cuda"):
+        raise argparse.ArgumentTypeError(f"unknown device {text!r} (use auto, cpu, cuda, cuda:N or mps)")
+    if match.group(1) == "cuda":
+        import torch
+
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        index = int(match.group(2) or 0)
+        if index >= count:
+            found = f"only {count} CUDA devices" if count else "no CUDA device (torch.cuda.is_available() is False)"
+            raise argparse.ArgumentTypeError(f"{text} asked for, but this machine has {found}")
+    if match.group(1) == "mps":
+        import torch
+
+        if not torch.backends.mps.is_available():
+            raise argparse.ArgumentTypeError("mps asked for, but this machine has no MPS device")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="beliefscene",
         description="Commonsense scene composition on Belief Scene Graphs: heatmaps and blind-node placement.",
     )
@@ -37,11 +136,13 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("source", choices=["procedural", "mp3d", "gibson", "scenes"])
     gen.add_argument("inputs", nargs="*", help="input files or folders (not for procedural)")
     gen.add_argument("--out", required=True, help="dataset folder to write")
-    gen.add_argument("--buildings", type=int, default=200, help="procedural: number of buildings")
-    gen.add_argument("--seed", type=int, default=0, help="seed of the buildings, augmentations and samples")
-    gen.add_argument("--grid", type=int, default=16, help="heatmap cells per side (S)")
-    gen.add_argument("--samples-per-building", type=int, default=4, help="BSG samples drawn per building")
-    gen.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    gen.add_argument("--buildings", type=positive_int, default=200, help="procedural: number of buildings")
+    gen.add_argument(
+        "--seed", type=non_negative_int, default=0, help="seed of the buildings, augmentations and samples"
+    )
+    gen.add_argument("--grid", type=grid_size, default=16, help="heatmap cells per side (S)")
+    gen.add_argument("--samples-per-building", type=positive_int, default=4, help="BSG samples drawn per building")
+    gen.add_argument("--workers", type=non_negative_int, default=0, help="processes (0 = all cores)")
     gen.add_argument("--strict", action="store_true", help="stop at the first bad object instead of skipping")
     gen.add_argument(
         "--plain",
@@ -68,18 +169,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     presets = "fast: Adam 1e-3, batch 32, BCE, <= 60 epochs; paper: Adam 1e-5, batch 12, MSE, 5000 epochs"
     train.add_argument("--preset", default="fast", choices=["fast", "paper"], help=presets)
-    train.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the preset's)")
-    train.add_argument("--batch-size", type=int, default=None, help="building samples per batch (default: preset)")
-    train.add_argument("--lr", type=float, default=None, help="learning rate (default: the preset's)")
-    train.add_argument("--loss", choices=["mse", "bce"], default=None, help="training loss (default: the preset's)")
-    train.add_argument("--seed", type=int, default=0, help="seed of the initialisation and batch order")
+    train.add_argument("--epochs", type=positive_int, default=None, help="maximum epochs (default: the preset's)")
     train.add_argument(
-        "--search-weight", type=float, default=None, help="weight of the search loss (models with a search head; 0.1)"
+        "--batch-size", type=positive_int, default=None, help="building samples per batch (default: preset)"
+    )
+    train.add_argument("--lr", type=positive_float, default=None, help="learning rate (default: the preset's)")
+    train.add_argument("--loss", choices=["mse", "bce"], default=None, help="training loss (default: the preset's)")
+    train.add_argument("--seed", type=non_negative_int, default=0, help="seed of the initialisation and batch order")
+    train.add_argument(
+        "--search-weight",
+        type=non_negative_float,
+        default=None,
+        help="weight of the search loss (models with a search head; 0.1)",
     )
     ontology = "ontology JSON for ont / conv-ont, or 'data' for the training split's (default: shipped)"
     train.add_argument("--ontology", default=None, help=ontology)
     train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
-    train.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:N")
+    train.add_argument("--device", default="auto", type=device_name, help="auto, cpu, cuda, cuda:N")
 
     ev = sub.add_parser("evaluate", help="evaluate a run against the prior and uniform baselines")
     ev.add_argument("--run", required=True)
@@ -92,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     pred.add_argument("scene")
     pred.add_argument("--out", required=True, help="completed scene JSON")
     pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
-    pred.add_argument("--threshold", type=float, default=None, help="layout 'empty' threshold")
+    pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     pred.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
                       help="propose blind nodes when the scene has none")  # fmt: skip
     pred.add_argument("--bf16", action="store_true",
@@ -127,12 +233,30 @@ def _handler_key(args: argparse.Namespace) -> str:
     return str(args.command)
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Fail before any work when an output cannot be written (a folder where a file goes, below a file,
+    read-only): ``--out`` of every command and ``predict --figures``."""
+    from beliefscene.files import check_output_file, check_output_folder
+
+    out = getattr(args, "out", None)
+    if out is not None:
+        is_file = _handler_key(args) in OUTPUT_FILES
+        check: Callable[[str], object] = check_output_file if is_file else check_output_folder
+        check(out)
+    if getattr(args, "figures", None):
+        check_output_folder(args.figures)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, --version and argument errors (already printed)
+        return stop.code if isinstance(stop.code, int) else 2
     module_name, function_name = HANDLERS[_handler_key(args)].split(":")
     warnings.simplefilter("default", BeliefSceneWarning)
     warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {message}\n"
     try:
+        check_outputs(args)
         handler = getattr(importlib.import_module(module_name), function_name)
         return int(handler(args))
     except BeliefSceneError as error:

@@ -1,0 +1,147 @@
+"""The command line's edge (issue 9): bad arguments and unwritable outputs are one line ``error: ...`` and
+exit 2, checked before any work starts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from beliefscene import files
+from beliefscene.cli import main
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+def _one_error_line(err: str) -> str:
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("argv", "problem"),
+    [
+        (["generate", "procedural", "--workers", "-1"], "argument --workers: must be 0 or more, not -1"),
+        (["generate", "procedural", "--seed", "-1"], "argument --seed: must be 0 or more, not -1"),
+        (["generate", "procedural", "--buildings", "0"], "argument --buildings: must be at least 1, not 0"),
+        (["generate", "procedural", "--buildings", "many"], "argument --buildings: expected a whole number"),
+        (["generate", "procedural", "--samples-per-building", "0"], "--samples-per-building: must be at least 1"),
+        (["generate", "procedural", "--grid", "1"], "argument --grid: must be between 2 and 1024, not 1"),
+        (["generate", "procedural", "--grid", "100000"], "argument --grid: must be between 2 and 1024"),
+        (["train", "--data", "DATA", "--batch-size", "0"], "argument --batch-size: must be at least 1, not 0"),
+        (["train", "--data", "DATA", "--batch-size", "-4"], "argument --batch-size: must be at least 1, not -4"),
+        (["train", "--data", "DATA", "--epochs", "0"], "argument --epochs: must be at least 1, not 0"),
+        (["train", "--data", "DATA", "--lr", "nan"], "argument --lr: must be a finite number, not nan"),
+        (["train", "--data", "DATA", "--lr", "-0.001"], "argument --lr: must be above 0"),
+        (["train", "--data", "DATA", "--lr", "inf"], "argument --lr: must be a finite number"),
+        (["train", "--data", "DATA", "--search-weight", "-1"], "argument --search-weight: must be 0 or more"),
+        (["train", "--data", "DATA", "--seed", "-1"], "argument --seed: must be 0 or more, not -1"),
+        (["train", "--data", "DATA", "--device", "bogus"], "argument --device: unknown device 'bogus'"),
+        (["train", "--data", "DATA", "--device", "cuda:x"], "argument --device: unknown device 'cuda:x'"),
+        (["train", "--data", "DATA", "--device", "cpu:0"], "argument --device: unknown device 'cpu:0'"),
+        (["train", "--data", "DATA", "--device", "cuda:99"], "argument --device: cuda:99 asked for, but this machine"),
+        (["predict", "SCENE.json", "--threshold", "nan"], "argument --threshold: must be a finite number"),
+        (["predict", "SCENE.json", "--threshold", "1.5"], "argument --threshold: must be between 0 and 1"),
+    ],
+)
+def test_bad_arguments_are_one_line_and_exit_2_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], problem: str
+) -> None:
+    out = tmp_path / "out"
+    code, err = _run([*argv, "--out", str(out)], capsys)
+    assert code == 2 and problem in _one_error_line(err)
+    assert not out.exists()
+
+
+def test_cuda_without_cuda_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    code, err = _run(["train", "--data", "DATA", "--out", str(tmp_path / "run"), "--device", "cuda"], capsys)
+    assert code == 2 and "argument --device: cuda asked for, but this machine has no CUDA device" in err
+    _one_error_line(err)
+
+
+def test_unknown_command_and_missing_argument_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["frobnicate"], capsys)[0] == 2
+    code, err = _run(["convert", "x.json"], capsys)
+    assert code == 2 and "the following arguments are required: --out" in _one_error_line(err)
+
+
+def test_help_still_exits_0(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["generate", "--help"]) == 0
+    assert "--workers" in capsys.readouterr().out
+
+
+def _scene(tmp_path: Path) -> Path:
+    room = {"id": "r0", "bounds": {"min": [0, 0, 0], "max": [4, 3, 2.5]}}
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps({"rooms": [room]}))
+    return path
+
+
+def test_output_file_that_is_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "done.json").mkdir()
+    code, err = _run(["convert", str(_scene(tmp_path)), "--out", str(tmp_path / "done.json")], capsys)
+    assert (
+        code == 2
+        and _one_error_line(err) == f"error: {tmp_path / 'done.json'}: is a folder; expected a file name to write\n"
+    )
+
+
+def test_output_below_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "plain").write_text("a file")
+    out = tmp_path / "plain" / "sub" / "done.json"
+    code, err = _run(["convert", str(_scene(tmp_path)), "--out", str(out)], capsys)
+    assert code == 2 and f"cannot write here: {tmp_path / 'plain'} is a file, not a folder" in _one_error_line(err)
+
+
+def test_output_folder_that_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "data").write_text("a file")
+    code, err = _run(["generate", "procedural", "--buildings", "1", "--out", str(tmp_path / "data")], capsys)
+    assert code == 2 and "data: is a file; expected a folder to write" in _one_error_line(err)
+
+
+def test_evaluate_checks_its_output_before_the_work(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "report.json").mkdir()
+    argv = ["evaluate", "--run", str(tmp_path / "no-run"), "--data", str(tmp_path / "no-data")]
+    code, err = _run([*argv, "--out", str(tmp_path / "report.json")], capsys)
+    assert code == 2 and "report.json: is a folder" in _one_error_line(err)
+
+
+def test_predict_checks_its_figures_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "figures").write_text("a file")
+    argv = [
+        "predict",
+        str(_scene(tmp_path)),
+        "--out",
+        str(tmp_path / "done.json"),
+        "--figures",
+        str(tmp_path / "figures"),
+    ]
+    code, err = _run(argv, capsys)
+    assert code == 2 and "figures: is a file; expected a folder" in _one_error_line(err)
+    assert not (tmp_path / "done.json").exists()
+
+
+def test_read_only_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(files.os, "access", lambda path, mode: False)  # tests may run as root
+    code, err = _run(["convert", str(_scene(tmp_path)), "--out", str(tmp_path / "new" / "done.json")], capsys)
+    assert code == 2 and f"cannot write here: folder {tmp_path} is not writable" in _one_error_line(err)
+
+
+def test_a_failing_write_is_one_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def full(*_args: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(files.os, "replace", full)
+    with pytest.raises(files.BeliefSceneError, match=r"out\.json: cannot write: No space left on device"):
+        files.atomic_write_text(tmp_path / "out.json", "{}")
+    assert list(tmp_path.iterdir()) == []
