@@ -1,5 +1,7 @@
 import json
+import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,3 +109,112 @@ def test_a_building_without_known_objects_is_skipped_and_counted(tmp_path, capsy
     assert load_dataset(tmp_path / "d").num_buildings == 1
     with pytest.warns(BeliefSceneWarning):
         assert main(["generate", "scenes", str(tmp_path / "s0.json"), "--out", str(tmp_path / "e")]) == 2
+
+
+# ------------------------------------------------------------------------ damaged dataset folders (issue 9)
+
+
+@pytest.fixture(scope="module")
+def pristine(tmp_path_factory):
+    """One small dataset, copied by each damage test."""
+    out = tmp_path_factory.mktemp("pristine") / "data"
+    build_from_scenes(iter([house(f"h{i}") for i in range(4)]), out, "test", seed=1, workers=1, samples=2)
+    return out
+
+
+def _copy(pristine, tmp_path):
+    return Path(shutil.copytree(pristine, tmp_path / "data"))
+
+
+def _rewrite_meta(folder, change):
+    meta = json.loads((folder / "meta.json").read_text())
+    (folder / "meta.json").write_text(json.dumps(change(meta)))
+
+
+def _rewrite_arrays(folder, change):
+    with np.load(folder / "arrays.npz") as data:
+        arrays = {key: data[key] for key in data.files}
+    change(arrays)
+    np.savez_compressed(folder / "arrays.npz", **arrays)
+
+
+def _without(key):
+    return lambda meta: {k: v for k, v in meta.items() if k != key}
+
+
+def _with(key, value):
+    return lambda meta: {**meta, key: value}
+
+
+META_DAMAGE = {
+    "empty": (lambda f: (f / "meta.json").write_text(""), r"meta\.json \(line 1\): not valid JSON"),
+    "truncated": (lambda f: (f / "meta.json").write_text((f / "meta.json").read_text()[:50]), "not valid JSON"),
+    "a list": (lambda f: (f / "meta.json").write_text("[1, 2]"), "meta.json must be a JSON object, not list"),
+    "binary": (lambda f: (f / "meta.json").write_bytes(b"\x00\x01\x02"), "a binary file"),
+    "no grid": (lambda f: _rewrite_meta(f, _without("grid")), "meta.json has no 'grid'"),
+    "no classes": (lambda f: _rewrite_meta(f, _without("classes")), "meta.json has no 'classes'"),
+    "grid a string": (lambda f: _rewrite_meta(f, _with("grid", "16")), "meta.json 'grid' is str"),
+    "grid true": (lambda f: _rewrite_meta(f, _with("grid", True)), "meta.json 'grid' is bool"),
+    "grid huge": (lambda f: _rewrite_meta(f, _with("grid", 10**9)), "grid 1000000000 is not between 2 and 1024"),
+    "classes empty": (lambda f: _rewrite_meta(f, _with("classes", [])), "'classes' must be a non-empty list"),
+    "classes numbers": (lambda f: _rewrite_meta(f, _with("classes", [1, 2])), "'classes' must be a non-empty list"),
+    "other format": (lambda f: _rewrite_meta(f, _with("format", "x/9")), "unsupported dataset format 'x/9'"),
+    "other grid": (lambda f: _rewrite_meta(f, _with("grid", 8)), "object_footprint has shape"),
+}
+
+ARRAY_DAMAGE = {
+    "empty": (lambda f: (f / "arrays.npz").write_bytes(b""), r"arrays\.npz: damaged dataset: cannot read"),
+    "truncated": (
+        lambda f: (f / "arrays.npz").write_bytes((f / "arrays.npz").read_bytes()[:2000]),
+        "damaged dataset: cannot read arrays.npz",
+    ),
+    "text": (lambda f: (f / "arrays.npz").write_text("not a zip"), "damaged dataset: cannot read arrays.npz"),
+    "missing array": (lambda f: _rewrite_arrays(f, lambda a: a.pop("room_ids")), "arrays.npz lacks room_ids"),
+    "short bounds": (
+        lambda f: _rewrite_arrays(f, lambda a: a.update(room_bounds=a["room_bounds"][:-1])),
+        r"room_bounds has shape \[\d+, 6\], the other arrays say",
+    ),
+    "bad offsets": (
+        lambda f: _rewrite_arrays(f, lambda a: a.update(building_room_start=a["building_room_start"][::-1].copy())),
+        "building_room_start is not a list of offsets",
+    ),
+    "class out of range": (
+        lambda f: _rewrite_arrays(f, lambda a: a["object_class"].__setitem__(0, 99)),
+        r"object_class holds an index outside \[0, 35\)",
+    ),
+    "float indices": (
+        lambda f: _rewrite_arrays(f, lambda a: a.update(sample_hidden=a["sample_hidden"].astype(np.float32))),
+        "sample_hidden holds float32, expected integers",
+    ),
+    "nan bounds": (
+        lambda f: _rewrite_arrays(f, lambda a: a["room_bounds"].__setitem__((0, 0), np.nan)),
+        "room_bounds holds NaN",
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(META_DAMAGE) + [f"arrays: {name}" for name in ARRAY_DAMAGE])
+def test_a_damaged_dataset_is_one_error_naming_the_file(pristine, tmp_path, capsys, damage) -> None:
+    folder = _copy(pristine, tmp_path)
+    name = damage.removeprefix("arrays: ")
+    hurt, problem = ARRAY_DAMAGE[name] if damage.startswith("arrays: ") else META_DAMAGE[name]
+    hurt(folder)
+    with pytest.raises(BeliefSceneError, match=problem) as caught:
+        load_dataset(folder)
+    assert str(caught.value).startswith(str(folder))
+    assert main(["info", str(folder), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {folder}") and err.count("\n") == 1
+
+
+def test_arrays_of_another_build_are_noticed(pristine, tmp_path, capsys) -> None:
+    folder = _copy(pristine, tmp_path)
+    other = tmp_path / "other"
+    build_from_scenes(iter([house(f"h{i}") for i in range(6)]), other, "test", seed=1, workers=1, samples=2)
+    shutil.copy(other / "arrays.npz", folder / "arrays.npz")  # generate stopped between the two files
+    with pytest.raises(BeliefSceneError, match=r"meta\.json counts 4 buildings, arrays\.npz holds 6 .*two builds"):
+        load_dataset(folder)
+
+
+def test_the_pristine_copy_loads(pristine, tmp_path) -> None:
+    assert load_dataset(_copy(pristine, tmp_path)).num_buildings == 4

@@ -12,6 +12,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import zipfile
+import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -24,7 +26,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from beliefscene.errors import BeliefSceneError, Issues
-from beliefscene.files import atomic_savez, atomic_write_json
+from beliefscene.files import atomic_savez, atomic_write_json, one_line, read_json
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
 from beliefscene.scene import SceneGraph
@@ -233,19 +235,113 @@ def save_dataset(
     return dataset
 
 
+META_TYPES: dict[str, type | tuple[type, ...]] = {"format": str, "grid": int, "classes": list, "room_types": list}
+"""Keys every ``meta.json`` holds, with their types."""
+ARRAYS = ("building_ids", "building_split", "building_room_start", "room_ids", "room_bounds", "room_type",
+          "room_counts", "room_object_start", "object_class", "object_footprint", "gt_room", "gt_class", "gt_values",
+          "edges", "sample_building", "sample_hidden_start", "sample_hidden")  # fmt: skip
+"""The arrays of ``arrays.npz`` (see ``save_dataset``)."""
+SUMMARY_COUNTS = {"buildings": "building_ids", "rooms": "room_ids", "objects": "object_class",
+                  "graph_samples": "sample_building"}  # fmt: skip
+"""``meta.json`` summary counts and the array whose length each one is (a mismatch: arrays of another build)."""
+
+
+def _read_meta(path: Path) -> dict[str, Any]:
+    """``meta.json``, checked for the keys and types a dataset needs."""
+    file = path / "meta.json"
+    meta = read_json(file, "meta.json")
+    if not isinstance(meta, dict):
+        raise BeliefSceneError(f"damaged dataset: meta.json must be a JSON object, not {type(meta).__name__}", file)
+    if meta.get("format") != FORMAT:
+        raise BeliefSceneError(f"unsupported dataset format {meta.get('format')!r} (expected {FORMAT})", file)
+    for key, kind in META_TYPES.items():
+        if key not in meta:
+            raise BeliefSceneError(f"damaged dataset: meta.json has no {key!r}", file)
+        if not isinstance(meta[key], kind) or isinstance(meta[key], bool):
+            raise BeliefSceneError(f"damaged dataset: meta.json {key!r} is {type(meta[key]).__name__}", file)
+    if not 2 <= meta["grid"] <= 1024:
+        raise BeliefSceneError(f"damaged dataset: meta.json grid {meta['grid']} is not between 2 and 1024", file)
+    for key in ("classes", "room_types"):
+        if not meta[key] or not all(isinstance(name, str) for name in meta[key]):
+            raise BeliefSceneError(f"damaged dataset: meta.json {key!r} must be a non-empty list of names", file)
+    return meta
+
+
+def _read_arrays(path: Path) -> dict[str, NDArray[Any]]:
+    """Every array of ``arrays.npz`` (no pickles); a truncated or empty file is one error."""
+    file = path / "arrays.npz"
+    try:
+        with np.load(file, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as error:
+        problem = one_line(str(error)) or type(error).__name__
+        raise BeliefSceneError(f"damaged dataset: cannot read arrays.npz ({problem})", file) from None
+
+
+def _shapes(meta: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> dict[str, tuple[int, ...]]:
+    """The shape every array must have, from the lengths it is indexed by."""
+    grid, classes = meta["grid"], len(meta["classes"])
+    b, r, n = len(arrays["building_ids"]), len(arrays["room_ids"]), len(arrays["object_class"])
+    p, m, h = len(arrays["gt_room"]), len(arrays["sample_building"]), len(arrays["sample_hidden"])
+    return {
+        "building_split": (b,), "building_room_start": (b + 1,), "room_bounds": (r, 6), "room_type": (r,),
+        "room_counts": (r, classes), "room_object_start": (r + 1,), "object_footprint": (n, (grid * grid + 7) // 8),
+        "gt_class": (p,), "gt_values": (p, grid, grid), "edges": (len(arrays["edges"]), 2),
+        "sample_hidden_start": (m + 1,), "sample_hidden": (h,),
+    }  # fmt: skip
+
+
+def _check_offsets(name: str, start: NDArray[Any], end: int, file: Path) -> None:
+    """An offsets array: 0 first, never decreasing, ``end`` last."""
+    if start[0] != 0 or start[-1] != end or bool((np.diff(start) < 0).any()):
+        raise BeliefSceneError(f"damaged dataset: {name} is not a list of offsets from 0 to {end}", file)
+
+
+def _check_indices(name: str, values: NDArray[Any], end: int, file: Path) -> None:
+    """An index array: integers in ``[0, end)``."""
+    if not np.issubdtype(values.dtype, np.integer):
+        raise BeliefSceneError(f"damaged dataset: {name} holds {values.dtype}, expected integers", file)
+    if len(values) and (int(values.min()) < 0 or int(values.max()) >= end):
+        raise BeliefSceneError(f"damaged dataset: {name} holds an index outside [0, {end})", file)
+
+
+def check_dataset(meta: dict[str, Any], arrays: dict[str, NDArray[Any]], path: Path) -> None:
+    """Raise one clear error when the arrays are missing, of the wrong shape, out of range or disagree
+    with each other or with ``meta.json`` (e.g. the arrays of another build)."""
+    file = path / "arrays.npz"
+    missing = [key for key in ARRAYS if key not in arrays]
+    if missing:
+        raise BeliefSceneError(f"damaged dataset: arrays.npz lacks {', '.join(missing)}", file)
+    for name, shape in _shapes(meta, arrays).items():
+        if arrays[name].shape != shape:
+            got = list(arrays[name].shape)
+            raise BeliefSceneError(f"damaged dataset: {name} has shape {got}, the other arrays say {list(shape)}", file)
+    rooms, objects = len(arrays["room_ids"]), len(arrays["object_class"])
+    _check_offsets("building_room_start", arrays["building_room_start"], rooms, file)
+    _check_offsets("room_object_start", arrays["room_object_start"], objects, file)
+    _check_offsets("sample_hidden_start", arrays["sample_hidden_start"], len(arrays["sample_hidden"]), file)
+    for name, end in (("building_split", len(SPLITS)), ("object_class", len(meta["classes"])),
+                      ("gt_room", rooms), ("gt_class", len(meta["classes"])), ("edges", rooms),
+                      ("sample_building", len(arrays["building_ids"])), ("sample_hidden", objects)):  # fmt: skip
+        _check_indices(name, arrays[name].reshape(-1), end, file)
+    if not np.isfinite(arrays["room_bounds"]).all():
+        raise BeliefSceneError("damaged dataset: room_bounds holds NaN or infinite values", file)
+    summary = meta.get("summary")
+    for key, name in SUMMARY_COUNTS.items():
+        if isinstance(summary, dict) and summary.get(key, len(arrays[name])) != len(arrays[name]):
+            problem = f"meta.json counts {summary[key]} {key}, arrays.npz holds {len(arrays[name])}"
+            raise BeliefSceneError(f"damaged dataset: {problem} (files of two builds?)", path)
+
+
 def load_dataset(path: str | Path) -> HeatmapDataset:
-    """Open a dataset folder written by ``save_dataset``; one clear error if it is not one."""
+    """Open a dataset folder written by ``save_dataset``, checking its format version and that its files are
+    whole and agree (``check_dataset``); one clear error naming the file if not."""
     path = Path(path)
     if not (path / "meta.json").is_file() or not (path / "arrays.npz").is_file():
         raise BeliefSceneError("not a beliefscene dataset (meta.json and arrays.npz expected)", path)
-    try:
-        meta = json.loads((path / "meta.json").read_text("utf-8"))
-        with np.load(path / "arrays.npz") as data:
-            arrays = {key: data[key] for key in data.files}
-    except (OSError, ValueError) as error:
-        raise BeliefSceneError(f"cannot read dataset: {error}", path) from None
-    if meta.get("format") != FORMAT:
-        raise BeliefSceneError(f"unsupported dataset format {meta.get('format')!r} (expected {FORMAT})", path)
+    meta = _read_meta(path)
+    arrays = _read_arrays(path)
+    check_dataset(meta, arrays, path)
     return HeatmapDataset(path, meta, arrays)
 
 

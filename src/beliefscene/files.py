@@ -1,8 +1,11 @@
 """Atomic file output: every file is written to a temporary name beside it and renamed, so a
-crash or Ctrl-C never leaves a half-written output (DESIGN: never lose work)."""
+crash or Ctrl-C never leaves a half-written output (DESIGN: never lose work). Outputs are checked
+before the work (``check_output_file``); JSON input is read with one clear error for any bad file
+(``read_json``)."""
 
 from __future__ import annotations
 
+import codecs
 import io
 import json
 import os
@@ -11,6 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from beliefscene.errors import BeliefSceneError
+
+MAX_DEPTH = 64
+"""Deepest nesting of JSON arrays and objects accepted in input files (scene JSON itself needs 6)."""
 
 
 def _umask() -> int:
@@ -112,3 +118,73 @@ def atomic_savez(path: str | Path, **arrays: Any) -> Path:
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     return atomic_write_bytes(path, buffer.getvalue())
+
+
+def one_line(text: str, limit: int = 200) -> str:
+    """One line of at most ``limit`` characters (schema messages quote the bad value whole)."""
+    line = " ".join(text.split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _depth(data: Any) -> int:
+    """Nesting depth of JSON arrays and objects (without recursion; stops counting past ``MAX_DEPTH``)."""
+    deepest, stack = 0, [(data, 1)]
+    while stack:
+        item, level = stack.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, level)
+            if level > MAX_DEPTH:
+                return level
+            stack.extend((value, level + 1) for value in (item.values() if isinstance(item, dict) else item))
+    return deepest
+
+
+def _looks_utf16(head: bytes) -> bool:
+    """ASCII text in UTF-16 without a BOM: every other byte is 0, the others are not."""
+    even, odd = head[0::2], head[1::2]
+    return len(head) >= 8 and ((even.count(0) > len(even) // 2 and odd.count(0) == 0) or
+                               (odd.count(0) > len(odd) // 2 and even.count(0) == 0))  # fmt: skip
+
+
+def _decode(raw: bytes, path: Path, what: str) -> str:
+    """UTF-8 text of a JSON file (a UTF-8 BOM is allowed); one clear error for UTF-16/32 and binary files."""
+    boms = (codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE, codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)
+    if raw.startswith(boms):
+        raise BeliefSceneError(f"UTF-16 or UTF-32 text; {what} must be UTF-8", path)
+    head = raw[:4096]
+    if b"\x00" in head:
+        problem = (
+            "UTF-16 text without a byte order mark" if _looks_utf16(head) else "a binary file (it holds NUL bytes)"
+        )
+        raise BeliefSceneError(f"{problem}; {what} must be UTF-8 text", path)
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        problem = f"not UTF-8 text (byte 0x{raw[error.start]:02x} at offset {error.start}); a binary file?"
+        raise BeliefSceneError(problem, path) from None
+
+
+def read_json(path: str | Path, what: str = "JSON") -> Any:
+    """Parse a UTF-8 JSON file; every failure (missing, a folder, binary, UTF-16, too deep) is one
+    BeliefSceneError naming the file. ``what`` names the expected file in messages."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise BeliefSceneError("file not found", path) from None
+    except IsADirectoryError:
+        raise BeliefSceneError(f"is a folder, expected a {what} file", path) from None
+    except OSError as error:
+        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    text = _decode(raw, path, what)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise BeliefSceneError(f"not valid JSON: {error.msg}", path, f"line {error.lineno}") from None
+    except RecursionError:
+        raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path) from None
+    except ValueError as error:  # e.g. an integer of more than 4300 digits
+        raise BeliefSceneError(f"not valid JSON: {one_line(str(error))}", path) from None
+    if _depth(data) > MAX_DEPTH:
+        raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path)
+    return data

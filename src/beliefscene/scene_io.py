@@ -16,7 +16,6 @@ A room id may appear once; a repeated room is skipped with a warning. Output JSO
 
 from __future__ import annotations
 
-import codecs
 import json
 import math
 from dataclasses import replace
@@ -28,7 +27,7 @@ from typing import Any
 import jsonschema
 
 from beliefscene.errors import BeliefSceneError, Issues
-from beliefscene.files import atomic_write_json
+from beliefscene.files import MAX_DEPTH, atomic_write_json, one_line, read_json
 from beliefscene.labels import lookup_label
 from beliefscene.scene import BlindNode, Bounds, Candidate, ObjectNode, Room, SceneGraph
 
@@ -47,8 +46,6 @@ MAX_BLIND_PER_ROOM = 256
 """Most blind instances (the sum of ``count``) of one room; the counts past it are capped with a warning."""
 MAX_GRID = 1024
 """Largest heatmap grid (cells per side); a blind ``cell`` index lies in ``[0, MAX_GRID)``."""
-MAX_DEPTH = 64
-"""Deepest nesting of JSON arrays and objects accepted (the format itself needs 6)."""
 
 
 @lru_cache(maxsize=1)
@@ -285,7 +282,7 @@ def scene_from_dict(data: dict[str, Any], path: str | Path = "<scene>") -> Scene
         jsonschema.validate(data, scene_schema())
     except jsonschema.ValidationError as error:
         where = "/".join(str(p) for p in error.absolute_path) or "top level"
-        raise BeliefSceneError(f"invalid scene JSON: {_short(error.message)}", path, where) from None
+        raise BeliefSceneError(f"invalid scene JSON: {one_line(error.message)}", path, where) from None
     except RecursionError:
         raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path) from None
     building = data.get("building", {})
@@ -296,68 +293,6 @@ def scene_from_dict(data: dict[str, Any], path: str | Path = "<scene>") -> Scene
         edges=tuple((str(a), str(b)) for a, b in data.get("edges", [])),
         meta={"path": str(path)},
     )
-
-
-def _short(text: str, limit: int = 200) -> str:
-    """One line of at most ``limit`` characters (schema messages quote the bad value whole)."""
-    line = " ".join(text.split())
-    return line if len(line) <= limit else line[: limit - 3] + "..."
-
-
-def _depth(data: Any) -> int:
-    """Nesting depth of JSON arrays and objects (without recursion; stops counting past ``MAX_DEPTH``)."""
-    deepest, stack = 0, [(data, 1)]
-    while stack:
-        item, level = stack.pop()
-        if isinstance(item, (dict, list)):
-            deepest = max(deepest, level)
-            if level > MAX_DEPTH:
-                return level
-            stack.extend((value, level + 1) for value in (item.values() if isinstance(item, dict) else item))
-    return deepest
-
-
-def _decode(raw: bytes, path: Path) -> str:
-    """UTF-8 text of a JSON file (a UTF-8 BOM is allowed); one clear error for UTF-16/32 and binary files."""
-    boms = (codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE, codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)
-    if raw.startswith(boms):
-        raise BeliefSceneError("UTF-16 or UTF-32 text; scene JSON must be UTF-8", path)
-    if b"\x00" in raw[:4096]:
-        head = raw[:4096]
-        utf16 = head[1::2].count(0) > len(head) // 4 or head[0::2].count(0) > len(head) // 4
-        problem = "UTF-16 text without a byte order mark" if utf16 else "a binary file (it holds NUL bytes)"
-        raise BeliefSceneError(f"{problem}; scene JSON must be UTF-8 text", path)
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        problem = f"not UTF-8 text (byte 0x{raw[error.start]:02x} at offset {error.start}); a binary file?"
-        raise BeliefSceneError(problem, path) from None
-
-
-def read_json(path: str | Path, what: str = "JSON") -> Any:
-    """Parse a UTF-8 JSON file; every failure (missing, a folder, binary, UTF-16, too deep) is one
-    BeliefSceneError naming the file. ``what`` names the expected file in messages."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise BeliefSceneError("file not found", path) from None
-    except IsADirectoryError:
-        raise BeliefSceneError(f"is a folder, expected a {what} file", path) from None
-    except OSError as error:
-        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
-    text = _decode(raw, path)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise BeliefSceneError(f"not valid JSON: {error.msg}", path, f"line {error.lineno}") from None
-    except RecursionError:
-        raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path) from None
-    except ValueError as error:  # e.g. an integer of more than 4300 digits
-        raise BeliefSceneError(f"not valid JSON: {_short(str(error))}", path) from None
-    if _depth(data) > MAX_DEPTH:
-        raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path)
-    return data
 
 
 def load_scene(path: str | Path, issues: Issues | None = None) -> SceneGraph:
