@@ -21,6 +21,7 @@ from pathlib import Path
 import torch
 
 from beliefscene.checkpoints import load_checkpoint
+from beliefscene.models import default_params
 
 TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "model"
 
@@ -28,6 +29,7 @@ TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resource
 def export(run: Path, target: Path = TARGET) -> None:
     state = load_checkpoint(run / "best.pt", require=("model", "epoch", "val_loss"))
     config = json.loads((run / "config.json").read_text("utf-8"))
+    config["model_params"] = {**default_params(config["model"]), **config["model_params"]}
     data = json.loads((Path(config["data"]) / "meta.json").read_text("utf-8"))
     if data.get("source") == "procedural":
         plain = " --plain" if not data.get("realism", True) else ""

@@ -114,8 +114,8 @@ def test_damaged_checkpoint(run: Path):
 @pytest.mark.parametrize(
     ("model", "params", "problem"),
     [
-        ("conv", {"num_classes": 20, "grid": 16}, r"\(another grid or class set\?\): \S+ has shape \[.*20"),
-        ("conv", {"num_classes": 35, "grid": 8}, r"\(another grid or class set\?\)"),
+        ("search", {"num_classes": 20, "grid": 16}, r"\(another grid or class set\?\): \S+ has shape \[.*20"),
+        ("search", {"num_classes": 35, "grid": 8}, r"\(another grid or class set\?\)"),
         ("base", {"num_classes": 35, "grid": 16}, r"\(another model\?\): parameters \d+ missing"),
     ],
     ids=["classes", "grid", "model"],

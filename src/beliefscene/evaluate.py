@@ -204,15 +204,19 @@ def format_tables(report: dict[str, Any]) -> str:
 def format_per_class(per_class: dict[str, dict[str, dict[str, float]]]) -> str:
     """The per-class table as text: hidden objects, then mean search cost and hit@10 per method."""
     methods = list(per_class)
+    width = max(12, *(len(m) + 2 for m in methods))
     classes = sorted(per_class[methods[0]], key=lambda c: -per_class[methods[0]][c]["n"])
-    header = f"{'class':<16}{'n':>6}" + "".join(f"{m + ' cost':>14}" for m in methods)
-    header += "".join(f"{m + ' hit@10':>14}" for m in methods)
-    lines = ["per class (hidden objects; search cost lower is better, hit@10 higher):", header]
+    lines = [
+        "per class (hidden objects; search cost, lower is better | hit@10, higher is better):",
+        f"{'class':<16}{'n':>6}  " + "".join(f"{m:>{width}}" for m in methods) + "  |"
+        + "".join(f"{m:>{width}}" for m in methods),
+    ]  # fmt: skip
     for c in classes:
-        row = f"{c:<16}{per_class[methods[0]][c]['n']:>6}"
-        row += "".join(f"{per_class[m][c]['search_cost']:>14.3f}" for m in methods)
-        row += "".join(f"{per_class[m][c]['hit_at_10']:>14.3f}" for m in methods)
-        lines.append(row)
+        rows = [per_class[m][c] for m in methods]
+        lines.append(
+            f"{c:<16}{rows[0]['n']:>6}  " + "".join(f"{r['search_cost']:>{width}.3f}" for r in rows) + "  |"
+            + "".join(f"{r['hit_at_10']:>{width}.3f}" for r in rows)
+        )  # fmt: skip
     return "\n".join(lines)
 
 
