@@ -72,7 +72,7 @@ def main() -> int:
         ax.set_xticks([])
         ax.set_yticks([])
     fig.suptitle(
-        f"hidden {name} (pink cells): found after {cost_plan:.0%} of the room with the plan, "
+        f"hidden {name} (cyan cells): found after {cost_plan:.0%} of the room with the plan, "
         f"{cost_uniform:.0%} with a uniform search (expected)"
     )
     fig.tight_layout()
