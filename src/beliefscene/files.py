@@ -25,19 +25,23 @@ def _umask() -> int:
     return mask
 
 
-def check_output_file(path: str | Path) -> Path:
-    """Raise one clear error, before any work, when ``path`` cannot become a file: it is a folder, a
-    folder above it is a file, or its nearest existing folder is not writable."""
-    path = Path(path)
-    if path.is_dir():
-        raise BeliefSceneError("is a folder; expected a file name to write", path)
-    folder = path.parent
+def _check_writable_below(folder: Path, path: Path) -> None:
+    """Raise unless the nearest existing folder at or above ``folder`` is a writable folder."""
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
     if not folder.is_dir():
         raise BeliefSceneError(f"cannot write here: {folder} is a file, not a folder", path)
     if not os.access(folder, os.W_OK | os.X_OK):
         raise BeliefSceneError(f"cannot write here: folder {folder} is not writable", path)
+
+
+def check_output_file(path: str | Path) -> Path:
+    """Raise one clear error, before any work, when ``path`` cannot become a file: it is a folder, a
+    folder above it is a file, or its nearest existing folder is not writable."""
+    path = Path(path)
+    if path.is_dir():
+        raise BeliefSceneError("is a folder; expected a file name to write", path)
+    _check_writable_below(path.parent, path)
     return path
 
 
@@ -46,13 +50,7 @@ def check_output_folder(path: str | Path) -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BeliefSceneError("is a file; expected a folder to write", path)
-    folder = path
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir():
-        raise BeliefSceneError(f"cannot write here: {folder} is a file, not a folder", path)
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise BeliefSceneError(f"cannot write here: folder {folder} is not writable", path)
+    _check_writable_below(path, path)
     return path
 
 
