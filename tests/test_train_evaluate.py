@@ -124,3 +124,29 @@ def test_aggregate_first_gcn_layer_equals_gcnconv() -> None:
     fast.load_state_dict(reference.state_dict())
     x, edges = torch.randn(12, 16), torch.randint(0, 12, (2, 40))
     assert torch.allclose(reference(x, edges), fast(x, edges), atol=1e-5)
+
+
+def test_resume_honours_a_moved_dataset_and_names_ignored_flags(dataset, tmp_path, capsys) -> None:
+    import shutil
+
+    data = tmp_path / "moved"
+    shutil.copytree(dataset.path, data)
+    run = tmp_path / "run"
+    train(_config(dataset, data=str(data), epochs=1), run, quiet=True)
+    moved = tmp_path / "moved-again"
+    data.rename(moved)
+    args = ["train", "--data", str(moved), "--out", str(run), "--resume", "--epochs", "2", "--lr", "0.5"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "--lr ignored" in out
+    config = json.loads((run / "config.json").read_text())
+    assert config["data"] == str(moved.resolve()) and config["epochs"] == 2 and config["lr"] == 3e-3
+    assert [h["epoch"] for h in json.loads((run / "history.json").read_text())] == [0, 1]
+
+
+def test_resume_refuses_data_of_another_grid(dataset, tmp_path, capsys) -> None:
+    run = tmp_path / "run"
+    train(_config(dataset, epochs=1), run, quiet=True)
+    other = build_from_scenes(iter([house("x0"), house("x1")]), tmp_path / "g8", "test", grid=8, workers=1)
+    assert main(["train", "--data", str(other.path), "--out", str(run), "--resume"]) == 2
+    assert "not the data this run was trained on" in capsys.readouterr().err

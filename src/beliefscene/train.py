@@ -16,7 +16,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ from tqdm import tqdm
 from beliefscene.checkpoints import LAST_KEYS, load_checkpoint
 from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
-from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text
+from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text, read_json
 from beliefscene.graph import BatchBuilder
 from beliefscene.models import CECI, SHIPPED_ARCHITECTURE, build_model, default_params, search_loss
 
@@ -241,8 +241,6 @@ def to_device(batch: Any, device: torch.device) -> Any:
     """Move a GraphBatch's tensors to ``device`` (numpy fields stay)."""
     if device.type == "cpu":
         return batch
-    from dataclasses import replace
-
     fields = {k: v.to(device) for k, v in vars(batch).items() if isinstance(v, torch.Tensor)}
     return replace(batch, **fields)
 
@@ -347,16 +345,47 @@ def train(
     return {"epochs": len(history), "best_epoch": best_epoch, "best_val_loss": best_val}
 
 
+RUN_FLAGS = ("model", "batch_size", "lr", "loss", "search_weight", "ontology")
+"""Flags whose value a resumed run takes from its config.json (given anyway, they are ignored, and said so)."""
+
+
+def resume_config(args: Any, run: Path) -> TrainConfig:
+    """The config of an interrupted run: its config.json, with ``--epochs`` and ``--data`` honoured
+    (a moved dataset; it must have the run's grid and classes); other training flags are reported
+    as ignored."""
+    path = run / "config.json"
+    if not path.is_file():
+        raise BeliefSceneError("nothing to resume: no config.json in the run folder", run)
+    saved = read_json(path, "run config")
+    if not isinstance(saved, dict) or not isinstance(saved.get("classes"), list):
+        raise BeliefSceneError("not a run config: expected an object with 'classes'", path)
+    try:
+        config = TrainConfig(**{**saved, "classes": tuple(saved["classes"])})
+    except TypeError as error:
+        raise BeliefSceneError(f"not a run config of this version: {error}", path) from None
+    dataset = load_dataset(args.data)
+    if dataset.grid != config.grid or dataset.classes != config.classes:
+        raise BeliefSceneError(
+            f"grid/classes ({dataset.grid}, {len(dataset.classes)}) differ from the run's "
+            f"({config.grid}, {len(config.classes)}): not the data this run was trained on",
+            args.data,
+        )
+    ignored = [
+        f"--{flag.replace('_', '-')}"
+        for flag in RUN_FLAGS
+        if getattr(args, flag, None) is not None and getattr(args, flag) != getattr(config, flag, None)
+    ]
+    if ignored:
+        print(f"resuming {run}: {', '.join(ignored)} ignored, taken from its config.json (--epochs and --data apply)")
+    epochs = config.epochs if args.epochs is None else args.epochs
+    return replace(config, data=str(Path(args.data).resolve()), epochs=epochs)
+
+
 def cli_train(args: Any) -> int:
     """``beliefscene train --data D --out R [--model M] [--preset P] ...``."""
     run = Path(args.out)
     if args.resume:
-        if not (run / "config.json").is_file():
-            raise BeliefSceneError("nothing to resume: no config.json in the run folder", run)
-        saved = json.loads((run / "config.json").read_text("utf-8"))
-        if args.epochs is not None:
-            saved["epochs"] = args.epochs
-        config = TrainConfig(**{**saved, "classes": tuple(saved["classes"])})
+        config = resume_config(args, run)
     else:
         if (run / "config.json").is_file():
             raise BeliefSceneError("a run already exists here; use --resume to continue or another --out", run)
