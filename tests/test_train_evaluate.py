@@ -150,3 +150,32 @@ def test_resume_refuses_data_of_another_grid(dataset, tmp_path, capsys) -> None:
     other = build_from_scenes(iter([house("x0"), house("x1")]), tmp_path / "g8", "test", grid=8, workers=1)
     assert main(["train", "--data", str(other.path), "--out", str(run), "--resume"]) == 2
     assert "not the data this run was trained on" in capsys.readouterr().err
+
+
+def test_a_run_killed_mid_training_resumes_with_a_consistent_history(dataset, tmp_path) -> None:
+    """``train`` killed with SIGKILL (no clean-up at all) continues from last.pt with ``--resume``."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "beliefscene.cli", "train", "--data", str(dataset.path), "--out", str(run),
+               "--model", "base", "--epochs", "200"]  # fmt: skip
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            history = run / "history.json"
+            if history.is_file() and len(json.loads(history.read_text() or "[]")) >= 2:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("training wrote no history within 120 s")
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+    done = len(json.loads((run / "history.json").read_text()))
+    assert main(["train", "--data", str(dataset.path), "--out", str(run), "--resume", "--epochs", str(done + 2)]) == 0
+    epochs = [h["epoch"] for h in json.loads((run / "history.json").read_text())]
+    assert epochs == list(range(len(epochs))) and done + 1 <= len(epochs) <= done + 2

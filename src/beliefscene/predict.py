@@ -159,14 +159,18 @@ def write_completion(completion: Completion, out: str | Path) -> tuple[Path, Pat
 
 
 def write_figures(completion: Completion, folder: str | Path, threshold: float | None = None) -> list[Path]:
-    """Per-room composition PNGs, the completed floor plan PNG and the 3D scene graph HTML."""
+    """Per-room composition PNGs, the completed floor plan PNG and the 3D scene graph HTML (a progress
+    bar over the rooms: about a second per room)."""
+    from tqdm import tqdm
+
     from beliefscene.figures.layout import plot_completed_floorplan, plot_room_composition
     from beliefscene.figures.scene3d import plot_scene3d
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for i, room in enumerate(completion.completed.rooms):
+    rooms = completion.completed.rooms
+    for i, room in enumerate(tqdm(rooms, desc="figures", unit="room", disable=len(rooms) < 4)):
         path = folder / f"room_{_safe(room.id)}.png"
         plot_room_composition(room, completion.heatmaps[i], path, threshold=threshold, classes=completion.classes)
         paths.append(path)
