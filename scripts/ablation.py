@@ -25,9 +25,8 @@ from typing import Any
 import numpy as np
 
 from beliefscene.dataset import build_procedural, load_dataset
-from beliefscene.evaluate import Maps, Method, evaluate_predictor
-from beliefscene.graph import GraphBatch
-from beliefscene.inference import Predictor, load_run
+from beliefscene.evaluate import evaluate_predictor, model_outputs
+from beliefscene.inference import load_run
 from beliefscene.train import PRESETS, TrainConfig, train
 
 VARIANTS = {"conv, plain data": ("conv", "plain"), "conv, randomised": ("conv", "real"), "search": ("search", "real")}
@@ -48,16 +47,6 @@ def _train(job: tuple[str, str, str, int, int]) -> str:
         train(config, Path(run), resume=Path(run, "last.pt").is_file(), quiet=True)
         Path(run, "done").write_text("ok\n")
     return run
-
-
-def unplanned(predictor: Predictor) -> Method:
-    """The model's search maps ranked as they are (no search plan)."""
-
-    def method(batch: GraphBatch) -> Maps:
-        occupancy, search = predictor.predict_outputs(batch)
-        return occupancy.numpy(), search.numpy()
-
-    return method
 
 
 def main() -> int:
@@ -94,7 +83,7 @@ def main() -> int:
         for source, path in targets.items():
             split = "test" if source == "procedural test" else "all"
             report: dict[str, Any] = evaluate_predictor(
-                predictor, load_dataset(path), split, {"no plan": unplanned(predictor)}
+                predictor, load_dataset(path), split, {"no plan": model_outputs(predictor)}
             )
             uniform = report["methods"]["uniform"]["search_cost"]["mean"]
             for method in ("model", "no plan", "uniform", "prior"):

@@ -165,31 +165,35 @@ def _pick_cell(
     return int(rows[order[0]]), int(cols[order[0]])
 
 
-def search_candidates(
-    distribution: NDArray[np.floating],
-    inside: NDArray[np.bool_],
-    xs: NDArray[np.floating],
-    ys: NDArray[np.floating],
-    z: float,
-    k: int = CANDIDATES,
-) -> tuple[Candidate, ...]:
-    """The first ``k`` cells of the search plan (``search.plan_scores``) of one class's search
-    distribution ``[S, S]`` over the cells inside the room, as candidates at the cell centres
-    (``xs``/``ys``: centre coordinates, ``z``: height), with the distribution's probability of each cell."""
+def plan_cells(
+    distribution: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The first ``k`` cells (flat indices) of the search plan (``search.plan_scores``) of one class's
+    search distribution ``[S, S]`` over the cells inside the room, and the distribution's probability
+    of each (renormalised over the inside cells)."""
     q = np.where(inside, np.clip(np.asarray(distribution, np.float64), 0.0, None), 0.0)
     total = q.sum()
     q = q / total if total > 0 else inside / inside.sum()
     scores = plan_scores(q[None])[0].ravel()
-    grid = q.shape[1]
     order = np.argsort(-scores, kind="stable")[: min(k, int(inside.sum()))]
+    return order, q.ravel()[order]
+
+
+def candidates_at(
+    cells: tuple[NDArray[np.int64], NDArray[np.float64]],
+    xs: NDArray[np.floating],
+    ys: NDArray[np.floating],
+    z: float,
+) -> tuple[Candidate, ...]:
+    """``plan_cells``' cells as candidates at the cell centres (``xs``/``ys``: centre coordinates,
+    ``z``: height), best first."""
+    order, probabilities = cells
+    grid = len(xs)
     return tuple(
-        Candidate(
-            position=(float(xs[i % grid]), float(ys[i // grid]), z),
-            cell=(int(i // grid), int(i % grid)),
-            probability=float(q.ravel()[i]),
-        )
-        for i in order
-    )
+        Candidate(position=(float(xs[i % grid]), float(ys[i // grid]), z), cell=(int(i // grid), int(i % grid)),
+                  probability=float(p))
+        for i, p in zip(order, probabilities, strict=True)
+    )  # fmt: skip
 
 
 def place_blind_nodes(
@@ -235,6 +239,7 @@ def place_blind_nodes(
         if node.cell is not None:
             taken[node.cell] = True
     placed_at: dict[int, list[tuple[int, int]]] = {}
+    plans: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}  # one search plan per class
     out: list[BlindNode] = []
     for node in room.blind:
         label = map_label(node.label)
@@ -265,8 +270,11 @@ def place_blind_nodes(
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label, cell, masks)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
-            ranked = search_candidates(scores, inside, xs, ys, z)
-            out.append(replace(node, count=1, position=position, cell=cell, candidates=ranked))
+            if c not in plans:
+                plans[c] = plan_cells(scores, inside)
+            out.append(
+                replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
+            )
     return replace(room, blind=tuple(out))
 
 

@@ -3,9 +3,9 @@
 Every metric of ``metrics.py`` is computed per room sample (room metrics, on the occupancy maps;
 rooms without any ground-truth mass are skipped) or per hidden object (search cost, search cost
 over half, hit@10, on the search maps: for the model, the search plans of its search output,
-``search.plan_scores``; the baselines rank cells by their maps, as defined), then
-summarised by mean, variance, skewness and kurtosis, as in the paper's Tables I-III, and per class
-(``per_class``: mean search cost and hit@10 of the hidden objects of each class). ``prior`` is the mean heatmap per
+``search.plan_scores``; the baselines rank cells by their maps, as defined), then summarised by
+mean, variance, skewness and kurtosis, as in the paper's Tables I-III, and per class (``per_class``:
+mean search cost and hit@10 of the hidden objects of each class). ``prior`` is the mean heatmap per
 class over the training split of the run's data (stored with the run); ``uniform`` spreads each
 class evenly over the room at the class's mean level.
 """
@@ -53,19 +53,19 @@ def baseline_methods(predictor: Predictor) -> dict[str, Method]:
     return {"prior": constant(prior), "uniform": constant(uniform)}
 
 
-def model_method(predictor: Predictor) -> Method:
-    """The trained model as a method: its occupancy output, and its search output turned into search
-    plans (``search.plan_scores``) for the hidden objects' classes."""
+def model_outputs(predictor: Predictor) -> Method:
+    """The trained model's two outputs as they are (occupancy, search distributions)."""
 
     def method(batch: GraphBatch) -> Maps:
         occupancy, search = predictor.predict_outputs(batch)
-        return occupancy.numpy(), plan_pairs(search.numpy(), batch.hidden_room, batch.hidden_class)
+        return occupancy.numpy(), search.numpy()
 
     return method
 
 
 def planned(method: Method) -> Method:
-    """A method whose search maps are replaced by their search plans (e.g. a planned uniform search)."""
+    """A method whose search maps are replaced by their search plans (``search.plan_scores``) for the
+    hidden objects' classes: the model's ranking, or a planned baseline for ablations."""
 
     def wrapped(batch: GraphBatch) -> Maps:
         occupancy, search = method(batch)
@@ -156,7 +156,7 @@ def evaluate_predictor(
     samples = dataset.split_samples(split)
     if len(samples) == 0:
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
-    methods: dict[str, Method] = {"model": model_method(predictor)}
+    methods: dict[str, Method] = {"model": planned(model_outputs(predictor))}
     methods.update(baseline_methods(predictor))
     methods.update(extra or {})
     values = evaluate_methods(dataset, samples, methods)
