@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     conv = sub.add_parser("convert", help="convert a .house / .npz / scene JSON to scene JSON")
     conv.add_argument("input", help=".house, .npz, .json or spark_dsg file")
-    conv.add_argument("--out", required=True, help="scene JSON to write")
+    conv.add_argument("--out", required=True, help="scene JSON to write (.sparkdsg: a spark_dsg graph)")
     conv.add_argument("--strict", action="store_true", help="stop at the first bad object instead of skipping")
 
     info = sub.add_parser("info", help="summarise a dataset")
@@ -196,7 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     pred = sub.add_parser("predict", help="complete a scene graph: heatmaps and blind-node positions")
     pred.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     pred.add_argument("scene")
-    pred.add_argument("--out", required=True, help="completed scene JSON")
+    pred.add_argument("--out", required=True,
+                      help="completed scene JSON (.sparkdsg: a spark_dsg graph; docs/dsg.md)")  # fmt: skip
     pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
     pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     pred.add_argument("--propose", choices=["auto", "always", "never"], default="auto",

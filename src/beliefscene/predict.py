@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.composition import OntologyLike, compose_scene, count_placed, propose_blind_nodes
+from beliefscene.dsg_write import is_dsg_file, writes_dsg
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.files import atomic_savez, atomic_write_text
 from beliefscene.scene import SceneGraph
@@ -82,7 +83,7 @@ def has_blind_nodes(scene: SceneGraph) -> bool:
 
 def complete_scene(
     scene: SceneGraph,
-    predictor: PredictorLike,
+    predictor: PredictorLike | None = None,
     threshold: float | None = None,
     propose: str = "auto",
     ontology: OntologyLike | None = None,
@@ -90,9 +91,10 @@ def complete_scene(
 ) -> Completion:
     """Propose blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the
     heatmaps from the scene with its blind nodes, and place every blind node (``source``: the scene's
-    file, named in warnings)."""
+    file, named in warnings; ``predictor`` None: the shipped model)."""
     if propose not in ("auto", "always", "never"):
         raise ValueError(f"propose must be auto, always or never, not {propose!r}")
+    predictor = _load_predictor(None) if predictor is None else predictor
     before = sum(b.count for room in scene.rooms for b in room.blind)
     if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):
         scene = propose_blind_nodes(scene, ontology or _default_ontology(), predictor.classes)
@@ -186,19 +188,32 @@ def _safe(name: str) -> str:
 def cli_predict(args: argparse.Namespace) -> int:
     """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
     issues = Issues()
-    scene = load_scene(args.scene, issues)
+    graph = None  # the input spark_dsg graph, kept to write a completed graph (issue 11)
+    if is_dsg_file(args.scene):
+        from beliefscene.dsg_write import load_graph
+        from beliefscene.sources.dsg import from_dsg
+
+        graph = load_graph(args.scene)
+        scene = from_dsg(graph, Path(args.scene).stem, args.scene, issues)
+    else:
+        scene = load_scene(args.scene, issues)
     if issues.unknown_labels:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     predictor = _load_predictor(args.run, args.bf16)
     completion = complete_scene(scene, predictor, args.threshold, args.propose, source=args.scene)
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
-    out, npz = write_completion(completion, args.out)
+    if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
+        from beliefscene.dsg_write import write_dsg_completion
+
+        out, npz = write_dsg_completion(completion, args.out, graph)
+    else:
+        out, npz = write_completion(completion, args.out)
     placed, unplaced = count_placed(completion.completed)
     rooms = len(completion.completed.rooms)
     proposed = f" ({completion.proposed} proposed)" if completion.proposed else ""
     print(f"completed {rooms} rooms: placed {placed} blind nodes{proposed}, {unplaced} left unplaced")
-    print(f"scene -> {out}\nheatmaps -> {npz}")
+    print(f"{'graph' if writes_dsg(args.out, args.scene) else 'scene'} -> {out}\nheatmaps -> {npz}")
     if args.figures:
         figures = write_figures(completion, args.figures, args.threshold)
         print(f"figures -> {args.figures} ({len(figures)} files)")

@@ -112,12 +112,21 @@ def describe(scene: SceneGraph) -> list[str]:
 
 
 def cli_convert(args: Any) -> int:
-    """``beliefscene convert INPUT --out SCENE.json [--strict]``: any source -> scene JSON."""
+    """``beliefscene convert INPUT --out SCENE.json [--strict]``: any source -> scene JSON; ``--out
+    GRAPH.sparkdsg``: -> a spark_dsg graph (``dsg_write.scene_to_dsg``; the placed blind nodes of a
+    completed scene become predicted objects)."""
     from beliefscene.scene_io import save_scene
 
     issues = Issues(strict=bool(getattr(args, "strict", False)))
     scene = load_any(args.input, issues)
-    save_scene(scene, args.out)
+    if Path(args.out).suffix.lower() == SUFFIXES["dsg"]:
+        from beliefscene.dsg_write import add_predictions, save_dsg, scene_to_dsg
+
+        graph, rooms = scene_to_dsg(scene)
+        add_predictions(graph, scene, rooms=rooms)
+        save_dsg(graph, args.out)
+    else:
+        save_scene(scene, args.out)
     for line in describe(scene):
         print(line)
     if issues.summary():

@@ -6,7 +6,9 @@ a direct room -> object edge works too); an object without one goes to the room 
 it, else it is skipped with a warning. A room's box is its bounding box when valid, else the box
 around its descendants (places and objects) grown by ``ROOM_MARGIN_M``. Labels come from the layer's
 labelspace (``semantic_label`` -> category name) and fall back to the node's ``name``. Room-room edges
-are the ROOMS layer's own edges, or computed from the boxes when it has none.
+are the ROOMS layer's own edges, or computed from the boxes when it has none. Objects with
+``is_predicted`` set (the nodes ``beliefscene predict`` adds, ``dsg_write``) are not observations and
+are left out.
 """
 
 from __future__ import annotations
@@ -133,6 +135,8 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
     rooms_key = graph.get_layer(spark.DsgLayers.ROOMS).key
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
     for node in graph.get_layer(spark.DsgLayers.OBJECTS).nodes:
+        if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
+            continue
         obj = _object(graph, spark, node)
         room = _room_of(graph, node, rooms_key)
         if room not in rooms:
