@@ -22,6 +22,7 @@ HANDLERS = {
     "train": "beliefscene.train:cli_train",
     "evaluate": "beliefscene.evaluate:cli_evaluate",
     "predict": "beliefscene.predict:cli_predict",
+    "live": "beliefscene.live:cli_live",
     "ontology build": "beliefscene.ontology.cli:cli_build",
     "ontology export": "beliefscene.ontology.cli:cli_export",
     "demo": "beliefscene.demo:cli_demo",
@@ -204,6 +205,17 @@ def build_parser() -> argparse.ArgumentParser:
                       help="propose blind nodes when the scene has none")  # fmt: skip
     pred.add_argument("--bf16", action="store_true",
                       help="run the model in bfloat16 (about 2x faster on CPUs with AMX or AVX-512 BF16)")  # fmt: skip
+
+    live = sub.add_parser("live", help="complete a robot's spark_dsg graphs as they stream in (ZMQ, Hydra)")
+    live.add_argument("--sub", required=True, help="ZMQ URL to receive graphs from (connects), e.g. tcp://HOST:PORT")
+    live.add_argument("--pub", required=True, help="ZMQ URL to publish completed graphs on (binds)")
+    live.add_argument("--run", default=None, help="run folder (default: the shipped model)")
+    live.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
+    live.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
+    live.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
+                      help="propose blind nodes when a graph has none")  # fmt: skip
+    live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")
+    live.add_argument("--max-versions", type=positive_int, default=None, help="stop after N messages")
 
     onto = sub.add_parser("ontology", help="spatial ontology (room type x class matrix)")
     onto_sub = onto.add_subparsers(dest="ontology_command", required=True, metavar="ACTION")

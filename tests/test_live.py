@@ -1,0 +1,151 @@
+"""``beliefscene live`` as a real process on 127.0.0.1: graphs in with spark_dsg's sender (and raw
+garbage), completed graphs out with spark_dsg's receiver, SIGTERM at the end. One process serves the
+tests of this module (starting it loads torch and the model: seconds); every wait is bounded."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+spark_dsg = pytest.importorskip("spark_dsg")
+zmq = pytest.importorskip("zmq")
+
+from spark_dsg.zmq import DsgReceiver, DsgSender  # noqa: E402
+
+from beliefscene.dsg_write import predicted_nodes, scene_to_dsg  # noqa: E402
+from dsg_graphs import L, hydra_graph, room_boxes  # noqa: E402
+
+START_TIMEOUT_S = 60.0
+ANSWER_TIMEOUT_S = 20.0
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+@dataclass
+class Live:
+    process: subprocess.Popen[str]
+    sub_port: int  # the test publishes here (binds), live connects
+    receiver: Any  # spark_dsg receiver connected to live's --pub
+    log: Path  # live's stdout and stderr
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
+    sub_port, pub_port = _free_port(), _free_port()
+    log = tmp_path_factory.mktemp("live") / "stdout.txt"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    command = [sys.executable, "-m", "beliefscene.cli", "live", "--sub", f"tcp://127.0.0.1:{sub_port}",
+               "--pub", f"tcp://127.0.0.1:{pub_port}", "--threads", "1"]  # fmt: skip
+    with log.open("w") as out:
+        process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True, env=env)
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while "live: ready" not in log.read_text():
+        assert process.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, "live did not start in time"
+        time.sleep(0.1)
+    receiver = DsgReceiver(f"tcp://127.0.0.1:{pub_port}")
+    try:
+        yield Live(process, sub_port, receiver, log)
+    finally:
+        process.send_signal(signal.SIGTERM)
+        try:
+            code = process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            raise
+        text = log.read_text()
+        receiver._socket.close(linger=0)
+        assert code == 0 and "stopped after" in text, text
+        assert "Traceback" not in text, text
+
+
+def _answer(live: Live, send: Callable[[], None], accept: Callable[[Any], bool]) -> Any:
+    """Send (repeatedly: a new subscriber misses the first messages) until an accepted graph comes back."""
+    deadline = time.monotonic() + ANSWER_TIMEOUT_S
+    while time.monotonic() < deadline:
+        send()
+        if live.receiver.recv(300) and accept(live.receiver.graph):
+            return live.receiver.graph.clone()
+    raise AssertionError("no accepted answer from live in time")
+
+
+def _check_inside(graph: Any, expected_rooms: int) -> list[dict[str, Any]]:
+    assert len(list(graph.get_layer(L.ROOMS).nodes)) == expected_rooms
+    boxes = room_boxes(graph)
+    nodes = predicted_nodes(graph)
+    assert nodes
+    for node in nodes:
+        symbol = spark_dsg.NodeSymbol(node["id"][0], int(node["id"][1:]))
+        parent = graph.get_node(symbol).get_parent()
+        assert parent in boxes and boxes[parent].contains(np.asarray(node["position"], dtype=np.float64))
+        assert graph.get_node(symbol).attributes.is_predicted
+    return nodes
+
+
+def _rooms(count: int) -> Callable[[Any], bool]:
+    return lambda graph: len(list(graph.get_layer(L.ROOMS).nodes)) == count and bool(predicted_nodes(graph))
+
+
+def test_garbage_then_a_good_graph(live: Live) -> None:
+    context = zmq.Context.instance()
+    raw = context.socket(zmq.PUB)
+    raw.setsockopt(zmq.LINGER, 0)
+    raw.bind(f"tcp://127.0.0.1:{live.sub_port}")
+    good = hydra_graph(3).to_binary()
+    bad = [b"\x00garbage", good[: len(good) // 2]]  # not a graph; a cut-off graph
+    deadline = time.monotonic() + ANSWER_TIMEOUT_S
+    try:
+        while live.log.read_text().count("not a Spark-DSG graph message") < 2:
+            assert time.monotonic() < deadline, "live never reported the bad messages"
+            for message in bad:
+                raw.send(message)
+                time.sleep(0.1)
+        graph = _answer(live, lambda: raw.send(good), _rooms(3))
+    finally:
+        raw.close(linger=0)  # the next test binds the same port: live reconnects to a new sender
+    _check_inside(graph, 3)
+    text = live.log.read_text()
+    assert "placed" in text and text.count("not a Spark-DSG graph message") == 2  # each distinct warning once
+
+
+def test_matterport_house_graph_from_a_reconnected_sender(live: Live, shared_data: Path) -> None:
+    from beliefscene.sources.mp3d import load_house
+
+    house = shared_data / "mp3d" / "17DRP5sb8fy.house"
+    if not house.is_file():
+        pytest.skip("the Matterport house is not present")
+    graph, _ = scene_to_dsg(load_house(house))
+    rooms = len(list(graph.get_layer(L.ROOMS).nodes))
+    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    try:
+        answer = _answer(live, lambda: sender.send(graph), _rooms(rooms))
+    finally:
+        sender._socket.close(linger=0)
+    nodes = _check_inside(answer, rooms)
+    assert answer.num_nodes() == graph.num_nodes() + len(nodes)
+
+
+def test_rooms_that_vanish_between_versions(live: Live) -> None:
+    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    try:
+        _answer(live, lambda: sender.send(hydra_graph(4)), _rooms(4))
+        answer = _answer(live, lambda: sender.send(hydra_graph(1)), _rooms(1))
+    finally:
+        sender._socket.close(linger=0)
+    assert {n["room"] for n in _check_inside(answer, 1)} == {"R0"}
+    assert "rooms R1, R2, R3 vanished" in live.log.read_text()
