@@ -148,8 +148,8 @@ def test_predict_names_the_file_for_unknown_labels(shipped_model: None, tmp_path
     data["rooms"][0]["blind"][0]["label"] = "warp core"
     scene = tmp_path / "odd.json"
     scene.write_text(json.dumps(data))
-    with pytest.warns(BeliefSceneWarning) as record:
-        assert main(["predict", str(scene), "--out", str(tmp_path / "done.json")]) == 0
+    with pytest.warns(BeliefSceneWarning) as record:  # --strict-labels: no open vocabulary (tests/test_vocabulary.py)
+        assert main(["predict", str(scene), "--out", str(tmp_path / "done.json"), "--strict-labels"]) == 0
     messages = [str(w.message) for w in record]
     assert any(m.startswith(str(scene)) and "flux capacitor (1)" in m for m in messages)
     assert any(m.startswith(str(scene)) and "'warp core' is not a known class" in m for m in messages)

@@ -203,6 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
     pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     pred.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
                       help="propose blind nodes when the scene has none")  # fmt: skip
+    pred.add_argument("--strict-labels", action="store_true",
+                      help="ignore labels outside the synonym table (do not map them by meaning)")  # fmt: skip
     pred.add_argument("--bf16", action="store_true",
                       help="run the model in bfloat16 (about 2x faster on CPUs with AMX or AVX-512 BF16)")  # fmt: skip
 

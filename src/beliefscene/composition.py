@@ -55,6 +55,14 @@ CLASS_HEIGHT_M: dict[str, float] = {
 """Typical centre height above the floor (metres) of an object of each class standing where it usually
 stands (floor, counter, wall)."""
 
+OTHER = "other"
+"""Label of a blind node that maps to no class (``beliefscene.vocabulary``): placed by ``OTHER_CLASSES``."""
+
+OTHER_CLASSES = ("vase", "book", "plant", "lamp", "cushion", "towel")
+"""The small-object classes whose mean search map places an ``other`` blind node: a label that is no
+class (a bottle, a teddy bear, a fire extinguisher) is most often a small loose thing, found where
+small things stand (tables, counters, shelves, beds), not where the big furniture is."""
+
 TABLETOP_HALF_HEIGHT_M: dict[str, float] = {
     "lamp": 0.25, "vase": 0.15, "book": 0.03, "microwave": 0.15, "tv": 0.3, "plant": 0.2, "clock": 0.1,
 }  # fmt: skip
@@ -246,15 +254,17 @@ def place_blind_nodes(
         if node.position is not None:
             out.append(node)
             continue
-        if label is None or label not in index:
+        others = [index[name] for name in OTHER_CLASSES if name in index] if node.label == OTHER else []
+        if (label is None or label not in index) and not others:
             problem = BeliefSceneError(
                 f"blind node label {node.label!r} is not a known class; kept unplaced", source, f"room {room.id}"
             )
             warnings.warn(str(problem), BeliefSceneWarning, stacklevel=2)
             out.append(node)
             continue
-        c = index[label]
-        scores = np.asarray(heatmaps[c] if search is None else search[c], np.float64)
+        maps = heatmaps if search is None else search
+        c = index[label] if label is not None and label in index else EMPTY  # EMPTY: ``other``, by OTHER_CLASSES
+        scores = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
         open_space = (room_layout == c) | (room_layout == EMPTY)
         for _ in range(max(1, node.count)):
             near = np.zeros((size, size), bool)
@@ -268,7 +278,7 @@ def place_blind_nodes(
             cell = _pick_cell(scores, eligible, occupied, open_space, similar_fraction)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
-            z = placement_height(room, label, cell, masks)
+            z = placement_height(room, label or OTHER, cell, masks)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
             if c not in plans:
                 plans[c] = plan_cells(scores, inside)

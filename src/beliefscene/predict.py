@@ -197,7 +197,15 @@ def cli_predict(args: argparse.Namespace) -> int:
         scene = from_dsg(graph, Path(args.scene).stem, args.scene, issues)
     else:
         scene = load_scene(args.scene, issues)
-    if issues.unknown_labels:
+    mapped = 0
+    if not getattr(args, "strict_labels", False):  # open vocabulary (issue 10): unknown labels mapped by meaning
+        from beliefscene.vocabulary import report_lines, resolve_labels
+
+        scene, matches = resolve_labels(scene, source=args.scene)
+        mapped = len(matches)
+        for line in report_lines(matches):
+            print(line)
+    if issues.unknown_labels and not mapped:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     predictor = _load_predictor(args.run, args.bf16)
     completion = complete_scene(scene, predictor, args.threshold, args.propose, source=args.scene)

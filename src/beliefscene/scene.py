@@ -41,6 +41,8 @@ class ObjectNode:
 
     ``size`` is the full extent (dx, dy, dz) in the object's frame, rotated by ``yaw`` (radians,
     about z); None means a small object whose footprint is the cell of its position.
+    ``class_similarity`` is set when ``label`` was mapped from ``raw_label`` by meaning
+    (``beliefscene.vocabulary``; ``label`` is then a class or ``"other"``).
     """
 
     id: str
@@ -49,6 +51,7 @@ class ObjectNode:
     size: Vec3 | None = None
     yaw: float = 0.0
     raw_label: str | None = None
+    class_similarity: float | None = None
 
 
 @dataclass(frozen=True)
@@ -67,7 +70,8 @@ class BlindNode:
 
     Input blind nodes have a ``count``; after composition each placed instance is one BlindNode
     with ``count == 1``, a ``position`` (metres), the heatmap ``cell`` (row, col) it came from and
-    its ``candidates``: the top-k cells of the search list, best first.
+    its ``candidates``: the top-k cells of the search list, best first. ``raw_label`` and
+    ``class_similarity`` are set when ``label`` was mapped by meaning (as for ``ObjectNode``).
     """
 
     label: str
@@ -76,6 +80,8 @@ class BlindNode:
     position: Vec3 | None = None
     cell: tuple[int, int] | None = None
     candidates: tuple[Candidate, ...] = ()
+    raw_label: str | None = None
+    class_similarity: float | None = None
 
 
 @dataclass(frozen=True)

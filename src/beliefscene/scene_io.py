@@ -235,20 +235,34 @@ def _cell(values: list[int]) -> tuple[int, int]:
     return (int(values[0]), int(values[1]))
 
 
+def _by_meaning(d: dict[str, Any]) -> tuple[str, str | None, float | None]:
+    """(label, raw_label, class_similarity) of an entry; an entry whose ``class`` was mapped by meaning
+    (``class`` and ``class_similarity`` present) reads back as ``label = class``, ``raw_label = label``."""
+    target, similarity = d.get("class"), d.get("class_similarity")
+    if isinstance(target, str) and isinstance(similarity, (int, float)) and not isinstance(similarity, bool):
+        return target, d["label"], _float(similarity)
+    return d["label"], d.get("raw_label"), None
+
+
 def _object(o: dict[str, Any]) -> ObjectNode:
+    label, raw_label, similarity = _by_meaning(o)
     return ObjectNode(
         id=str(o["id"]),
-        label=o["label"],
+        label=label,
         position=_vec3(o["position"]),
         size=_vec3(o["size"]) if "size" in o else None,
         yaw=_float(o.get("yaw", 0.0)),
-        raw_label=o.get("raw_label"),
+        raw_label=raw_label,
+        class_similarity=similarity,
     )
 
 
 def _blind(b: dict[str, Any]) -> BlindNode:
+    label, raw_label, similarity = _by_meaning(b)
     return BlindNode(
-        label=b["label"],
+        label=label,
+        raw_label=raw_label,
+        class_similarity=similarity,
         count=int(b.get("count", 1)),
         probability=_float(b["probability"]) if b.get("probability") is not None else None,
         position=_vec3(b["position"]) if "position" in b else None,
@@ -303,6 +317,14 @@ def load_scene(path: str | Path, issues: Issues | None = None) -> SceneGraph:
     return validate_scene(scene_from_dict(data, path), path, issues)
 
 
+def _meaning_fields(given: str, target: str, similarity: float | None) -> dict[str, Any]:
+    """``label`` as given, plus ``class`` and ``class_similarity`` where it was mapped by meaning (DESIGN 8)."""
+    fields: dict[str, Any] = {"label": given, "class": target}
+    if similarity is not None:
+        fields["class_similarity"] = round(float(similarity), 4)
+    return fields
+
+
 def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
     """The scene as JSON-ready data (optional fields only where set)."""
     rooms = []
@@ -321,13 +343,17 @@ def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
                 d["size"] = [round(v, 4) for v in o.size]
             if o.yaw:
                 d["yaw"] = round(o.yaw, 5)
-            if o.raw_label is not None and o.raw_label != o.label:
+            if o.class_similarity is not None and o.raw_label is not None:
+                d.update(_meaning_fields(o.raw_label, o.label, o.class_similarity))
+            elif o.raw_label is not None and o.raw_label != o.label:
                 d["raw_label"] = o.raw_label
             objs.append(d)
         r["objects"] = objs
         blinds = []
         for b in room.blind:
             bd: dict[str, Any] = {"label": b.label, "count": b.count}
+            if b.raw_label is not None:
+                bd.update(_meaning_fields(b.raw_label, b.label, b.class_similarity))
             if b.probability is not None:
                 bd["probability"] = round(float(b.probability), 4)
             if b.position is not None:
