@@ -4,10 +4,10 @@
 
 Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``; the
 config's ``data`` names the command that made the training data. The shipped model (the ``search``
-architecture, about 20 minutes on 2 cores):
+architecture, about 8 minutes on 2 cores):
 
-    beliefscene generate procedural --buildings 2000 --samples-per-building 1 --seed 1 --out D
-    beliefscene train --data D --out R --epochs 10 --seed 0
+    beliefscene generate procedural --buildings 3000 --samples-per-building 1 --seed 1 --out D
+    beliefscene train --data D --out R --epochs 8 --seed 0
     python scripts/export_model.py R
 """
 

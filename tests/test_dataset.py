@@ -218,3 +218,29 @@ def test_arrays_of_another_build_are_noticed(pristine, tmp_path, capsys) -> None
 
 def test_the_pristine_copy_loads(pristine, tmp_path) -> None:
     assert load_dataset(_copy(pristine, tmp_path)).num_buildings == 4
+
+
+def test_a_generate_stopped_while_writing_leaves_the_old_dataset_whole(pristine, tmp_path, monkeypatch) -> None:
+    folder = _copy(pristine, tmp_path)
+    before = {name: (folder / name).read_bytes() for name in ("meta.json", "arrays.npz")}
+
+    def stopped(*args, **kwargs):  # arrays.npz is written, then the process dies before meta.json
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("beliefscene.dataset.atomic_write_json", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        build_from_scenes(iter([house(f"h{i}") for i in range(6)]), folder, "test", seed=1, workers=1, samples=2)
+    assert {name: (folder / name).read_bytes() for name in before} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [folder.name]  # no half-written folder left beside it
+    assert load_dataset(folder).num_buildings == 4
+
+
+def test_generate_replaces_a_dataset_but_not_a_folder_of_other_files(pristine, tmp_path, capsys) -> None:
+    folder = _copy(pristine, tmp_path)
+    assert main(["generate", "procedural", "--buildings", "3", "--out", str(folder), "--workers", "1"]) == 0
+    assert load_dataset(folder).num_buildings == 3
+    (folder / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main(["generate", "procedural", "--buildings", "3", "--out", str(folder), "--workers", "1"]) == 2
+    assert "holds other files (notes.txt)" in capsys.readouterr().err
+    assert (folder / "notes.txt").read_text() == "mine"

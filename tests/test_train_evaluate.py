@@ -114,16 +114,47 @@ def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
     assert (run / "best.pt").is_file() and result.stdout.count("run ") == 1  # only rank 0 reports
 
 
-def test_aggregate_first_gcn_layer_equals_gcnconv() -> None:
+@pytest.mark.parametrize("widths", [(16, 300), (300, 16)])
+def test_the_gcn_layers_equal_pyg_gcnconv(widths) -> None:
     from torch_geometric.nn import GCNConv
+    from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
-    from beliefscene.models import AggregateFirstGCNConv
+    from beliefscene.models import NormalisedGCNConv
 
     torch.manual_seed(0)
-    reference, fast = GCNConv(16, 300), AggregateFirstGCNConv(16, 300)
+    reference, fast = GCNConv(*widths), NormalisedGCNConv(*widths)
     fast.load_state_dict(reference.state_dict())
-    x, edges = torch.randn(12, 16), torch.randint(0, 12, (2, 40))
-    assert torch.allclose(reference(x, edges), fast(x, edges), atol=1e-5)
+    x, edges = torch.randn(12, widths[0]), torch.randint(0, 12, (2, 40))
+    normalised, weight = gcn_norm(edges, None, 12, add_self_loops=True)
+    assert torch.allclose(reference(x, edges), fast(x, normalised, weight), atol=1e-5)
+
+
+def test_the_spatial_branch_equals_plain_convolutions() -> None:
+    from beliefscene.models import SpatialBranch
+
+    torch.manual_seed(0)
+    branch = SpatialBranch(2 * 5, 8, 6, separable=True)
+    for parameter in branch.parameters():  # the head starts at zero: give it weights to compare
+        torch.nn.init.normal_(parameter, std=0.3)
+    maps, features = torch.randn(3, 5, 16, 16), torch.randn(3, 5)
+    broadcast = torch.cat([maps, features[:, :, None, None].expand(-1, -1, 16, 16)], dim=1)
+    with torch.no_grad():
+        expected = branch.net(broadcast)
+        got = branch(maps, features) + branch.head_bias()
+    assert got.is_contiguous() and torch.allclose(got, expected, atol=1e-4)
+
+
+def test_runs_from_before_a_size_parameter_existed_load_with_its_old_value(dataset, tmp_path) -> None:
+    from beliefscene.inference import load_run
+
+    run = tmp_path / "run"
+    params = {**TINY, "spatial_channels": 8, "separable": False}
+    train(_config(dataset, model="search", model_params=params, epochs=1), run, quiet=True)
+    config = json.loads((run / "config.json").read_text())
+    del config["model_params"]["separable"]  # written before the parameter existed
+    (run / "config.json").write_text(json.dumps(config))
+    predictor = load_run(run)
+    assert not any(module.groups > 1 for module in predictor.model.modules() if isinstance(module, torch.nn.Conv2d))
 
 
 def test_resume_honours_a_moved_dataset_and_names_ignored_flags(dataset, tmp_path, capsys) -> None:

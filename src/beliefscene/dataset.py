@@ -26,7 +26,14 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from beliefscene.errors import BeliefSceneError, Issues
-from beliefscene.files import atomic_savez, atomic_write_json, one_line, read_json
+from beliefscene.files import (
+    atomic_savez,
+    atomic_write_json,
+    check_replaceable_folder,
+    one_line,
+    read_json,
+    write_folder_atomically,
+)
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
 from beliefscene.scene import SceneGraph
@@ -183,7 +190,8 @@ def _concat(parts: Sequence[NDArray[Any]], dtype: Any, tail: tuple[int, ...] = (
 def save_dataset(
     buildings: Sequence[EncodedBuilding], out: str | Path, grid: int, seed: int, meta_extra: dict[str, Any]
 ) -> HeatmapDataset:
-    """Concatenate encoded buildings into global arrays and write ``out`` atomically."""
+    """Concatenate encoded buildings into global arrays and write ``out`` atomically (as a whole folder:
+    ``meta.json`` and ``arrays.npz`` always of the same build)."""
     out = Path(out)
     if not buildings:
         raise BeliefSceneError("no buildings to write: every input was empty or invalid", out)
@@ -227,12 +235,14 @@ def save_dataset(
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         **meta_extra,
     }
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_savez(out / "arrays.npz", **arrays)
-    dataset = HeatmapDataset(out, meta, arrays)
-    meta["summary"] = summarise(dataset)
-    atomic_write_json(out / "meta.json", meta)
-    return dataset
+
+    def write(folder: Path) -> None:
+        atomic_savez(folder / "arrays.npz", **arrays)
+        meta["summary"] = {**summarise(HeatmapDataset(folder, meta, arrays)), "path": str(out)}
+        atomic_write_json(folder / "meta.json", meta)
+
+    write_folder_atomically(out, write)
+    return HeatmapDataset(out, meta, arrays)
 
 
 META_TYPES: dict[str, type | tuple[type, ...]] = {"format": str, "grid": int, "classes": list, "room_types": list}
@@ -244,6 +254,10 @@ ARRAYS = ("building_ids", "building_split", "building_room_start", "room_ids", "
 SUMMARY_COUNTS = {"buildings": "building_ids", "rooms": "room_ids", "objects": "object_class",
                   "graph_samples": "sample_building"}  # fmt: skip
 """``meta.json`` summary counts and the array whose length each one is (a mismatch: arrays of another build)."""
+
+
+DATASET_FILES = ("meta.json", "arrays.npz")
+"""What a dataset folder holds (``generate`` replaces a folder holding only these)."""
 
 
 def _read_meta(path: Path) -> dict[str, Any]:
@@ -464,6 +478,7 @@ def cli_generate(args: Any) -> int:
     """``beliefscene generate SOURCE ...``: build and write a dataset, print its summary."""
     if args.grid < 2:
         raise BeliefSceneError("--grid must be at least 2")
+    check_replaceable_folder(args.out, DATASET_FILES)
     if args.source == "procedural":
         if args.inputs:
             raise BeliefSceneError("generate procedural takes no input files (use --buildings)")

@@ -9,11 +9,15 @@ import codecs
 import io
 import json
 import os
+import shutil
 import tempfile
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from beliefscene.errors import BeliefSceneError
+
+T = TypeVar("T")
 
 MAX_DEPTH = 64
 """Deepest nesting of JSON arrays and objects accepted in input files (scene JSON itself needs 6)."""
@@ -52,6 +56,49 @@ def check_output_folder(path: str | Path) -> Path:
         raise BeliefSceneError("is a file; expected a folder to write", path)
     _check_writable_below(path, path)
     return path
+
+
+def check_replaceable_folder(path: str | Path, owned: Iterable[str]) -> Path:
+    """``check_output_folder`` for a folder that ``write_folder_atomically`` replaces as a whole: an
+    existing one may hold only the ``owned`` file names (an earlier output of the same kind), so
+    that replacing it never deletes anything else."""
+    path = check_output_folder(path)
+    if path.is_dir():
+        others = sorted(entry.name for entry in path.iterdir() if entry.name not in set(owned))
+        if others:
+            listed = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+            raise BeliefSceneError(f"holds other files ({listed}); write to a new or empty folder", path)
+    return path
+
+
+def write_folder_atomically(path: str | Path, write: Callable[[Path], T]) -> T:
+    """Run ``write(folder)`` on a new hidden folder beside ``path``, then put it in ``path``'s place:
+    a crash or Ctrl-C leaves ``path`` as it was (old or absent), never a mix of old and new files.
+    An existing ``path`` is moved aside and deleted after the swap (the two renames are the only
+    window; the old folder stays beside it as ``.NAME.old-*`` if a crash hits it)."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fresh = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    except OSError as error:
+        raise BeliefSceneError(f"cannot write: {error.strerror or error}", path) from None
+    try:
+        result = write(fresh)
+        os.chmod(fresh, 0o777 & ~_umask())
+        old = None
+        if path.exists():
+            old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
+            os.replace(path, old / path.name)
+        os.replace(fresh, path)
+    except OSError as error:
+        shutil.rmtree(fresh, ignore_errors=True)
+        raise BeliefSceneError(f"cannot write: {error.strerror or error}", path) from None
+    except BaseException:
+        shutil.rmtree(fresh, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return result
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

@@ -22,7 +22,7 @@ from torch import nn
 from beliefscene.checkpoints import load_checkpoint
 from beliefscene.errors import BeliefSceneError
 from beliefscene.graph import GraphBatch, scene_to_batch
-from beliefscene.models import ModelOutput, build_model
+from beliefscene.models import PARAMS_ADDED_LATER, ModelOutput, build_model
 from beliefscene.scene import SceneGraph
 from beliefscene.scene_io import check_cells
 
@@ -109,7 +109,7 @@ def _read_config(path: Path) -> dict[str, Any]:
 def _build(config: dict[str, Any], path: Path) -> nn.Module:
     """The model ``config`` describes; BeliefSceneError naming ``path`` when it cannot be built."""
     try:
-        return build_model(config["model"], **(config.get("model_params") or {}))
+        return build_model(config["model"], **{**PARAMS_ADDED_LATER, **(config.get("model_params") or {})})
     except BeliefSceneError as error:
         if error.path is not None:
             raise

@@ -72,18 +72,23 @@ def build_model(name: str, **params: Any) -> nn.Module:
     return MODELS[name](**params)
 
 
-class AggregateFirstGCNConv(GCNConv):
-    """GCNConv computed as ``(A_hat x) W + b`` instead of ``A_hat (x W) + b`` — the same function
-    and parameters, but for a wide output (the last layer: C*S*S = 8 960 channels) the messages carry
-    the narrow input, which makes inference several times cheaper."""
+class NormalisedGCNConv(GCNConv):
+    """GCNConv taking the edges already normalised (``gcn_norm``, self loops added; computed once per
+    forward for all layers) and computed in the cheaper order: ``A_hat (x W) + b`` when the layer
+    narrows, ``(A_hat x) W + b`` when it widens (the last layer: C*S*S = 8 960 channels), so the
+    messages always carry the narrow side. The same function and parameters as GCNConv."""
 
     def forward(
-        self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor | None = None
+        self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor
     ) -> torch.Tensor:
-        edge_index, weight = gcn_norm(edge_index, edge_weight, x.size(0), add_self_loops=True, dtype=x.dtype)
-        aggregated = torch.zeros_like(x).index_add_(0, edge_index[1], x[edge_index[0]] * weight.unsqueeze(1))
-        out = self.lin(aggregated)
-        return out + self.bias if self.bias is not None else out
+        def aggregate(h: torch.Tensor) -> torch.Tensor:
+            messages = h[edge_index[0]] * edge_weight.to(h.dtype).unsqueeze(1)
+            return torch.zeros_like(h).index_add_(0, edge_index[1], messages)
+
+        if self.in_channels > self.out_channels:
+            out = aggregate(self.lin(x))
+            return out + self.bias if self.bias is not None else out
+        return F.linear(aggregate(x), self.lin.weight, self.bias)
 
 
 class GCNStack(nn.Module):
@@ -92,27 +97,36 @@ class GCNStack(nn.Module):
     def __init__(self, in_dim: int, hidden: int, out_dim: int, layers: int, dropout: float):
         super().__init__()
         dims = [in_dim] + [hidden] * (layers - 1) + [out_dim]
-        convs: list[GCNConv] = [GCNConv(a, b) for a, b in itertools.pairwise(dims[:-1])]
-        self.convs = nn.ModuleList([*convs, AggregateFirstGCNConv(dims[-2], dims[-1])])
+        self.convs = nn.ModuleList(NormalisedGCNConv(a, b) for a, b in itertools.pairwise(dims))
         self.norms = nn.ModuleList(nn.BatchNorm1d(hidden) for _ in range(layers - 1))
         self.dropout = nn.Dropout(dropout)
 
     def forward(self, x: torch.Tensor, edge_index: torch.Tensor) -> torch.Tensor:
+        edges, weight = gcn_norm(edge_index, None, x.size(0), add_self_loops=True, dtype=x.dtype)
         for conv, norm in zip(self.convs[:-1], self.norms, strict=False):
-            x = self.dropout(torch.relu(norm(conv(x, edge_index))))
-        return self.convs[-1](x, edge_index)
+            x = self.dropout(torch.relu(norm(conv(x, edges, weight))))
+        return self.convs[-1](x, edges, weight)
 
 
 class SpatialBranch(nn.Module):
     """Per-room CNN: maps ``[rooms, M, S, S]`` and per-room features ``[rooms, F]`` (as if broadcast
-    over the cells) -> ``[rooms, out, S, S]``. A 1x1 convolution in (``in_channels = M + F``), three
-    dilated 3x3 (receptive field 15 cells), a 1x1 out initialised to zero (the branch starts as a no-op)."""
+    over the cells) -> ``[rooms, out, S, S]``, contiguous and without the output bias (``head_bias``).
+    A 1x1 convolution in (``in_channels = M + F``), three dilated 3x3 (receptive field 15 cells), a
+    1x1 out initialised to zero (the branch starts as a no-op). ``separable``: each 3x3 is a
+    per-channel 3x3 followed by a 1x1 (about 1/7 of the multiply-adds at 32 channels)."""
 
-    def __init__(self, in_channels: int, channels: int, out_channels: int):
+    def __init__(self, in_channels: int, channels: int, out_channels: int, separable: bool = False):
         super().__init__()
         layers: list[nn.Module] = [nn.Conv2d(in_channels, channels, 1), nn.ReLU(inplace=True)]
         for dilation in (1, 2, 4):
-            layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation), nn.ReLU(inplace=True)]
+            if separable:
+                layers += [
+                    nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation, groups=channels),
+                    nn.Conv2d(channels, channels, 1),
+                ]
+            else:
+                layers += [nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation)]
+            layers += [nn.ReLU(inplace=True)]
         head = nn.Conv2d(channels, out_channels, 1)
         nn.init.zeros_(head.weight)
         assert head.bias is not None
@@ -120,14 +134,26 @@ class SpatialBranch(nn.Module):
         self.net = nn.Sequential(*layers, head)
 
     def forward(self, maps: torch.Tensor, room_features: torch.Tensor) -> torch.Tensor:
-        first = self.net[0]
-        assert isinstance(first, nn.Conv2d) and first.bias is not None
-        m = maps.shape[1]
-        # channels-last lets oneDNN pick its fast convolution kernels on CPU (about 1.5x here); the
-        # features constant over a room's cells enter as a per-room bias instead of broadcast channels
-        x = F.conv2d(maps.contiguous(memory_format=torch.channels_last), first.weight[:, :m])
-        x = x + (room_features @ first.weight[:, m:, 0, 0].T + first.bias)[:, :, None, None]
-        return self.net[1:](x)
+        first, head = self.net[0], self.net[-1]
+        assert isinstance(first, nn.Conv2d) and isinstance(head, nn.Conv2d)
+        assert first.bias is not None and head.bias is not None
+        rooms, m, size = maps.shape[0], maps.shape[1], maps.shape[2]
+        # the 1x1 convolutions in and out are batched matrix products that read and write the default
+        # layout while the 3x3s run channels-last (oneDNN's fast kernels on CPU): no layout copies.
+        # The features constant over a room's cells enter as a per-room bias, not broadcast channels.
+        bias = room_features @ first.weight[:, m:, 0, 0].T + first.bias  # [rooms, channels]
+        x = maps.flatten(2).transpose(1, 2) @ first.weight[:, :m, 0, 0].T + bias[:, None]  # [rooms, S*S, ch]
+        x = x.view(rooms, size, size, -1).permute(0, 3, 1, 2)  # [rooms, ch, S, S], channels-last
+        x = self.net[1:-1](x).permute(0, 2, 3, 1).reshape(rooms, size * size, -1)
+        weight = head.weight[:, :, 0, 0].expand(rooms, -1, -1)  # a batched product reads it without copies
+        return torch.bmm(weight, x.transpose(1, 2)).view(rooms, -1, size, size)
+
+    def head_bias(self) -> torch.Tensor:
+        """``[out, 1, 1]``: the output bias that ``forward`` leaves out, for the caller to fold into a
+        per-channel term it adds anyway (one more sum over all cells costs as much as the product)."""
+        bias = self.net[-1].bias
+        assert isinstance(bias, torch.Tensor)
+        return bias[:, None, None]
 
 
 class CECI(nn.Module):
@@ -177,6 +203,7 @@ class CECI(nn.Module):
         ontology_rooms: list[str] | None = None,
         ontology_source: str = "shipped",
         spatial_channels: int = 0,
+        separable: bool = False,
         search_head: bool = False,
     ):
         super().__init__()
@@ -203,7 +230,9 @@ class CECI(nn.Module):
         if search_head and not (residual and spatial_channels):
             raise ValueError("the search head needs a residual model with a spatial branch (model 'conv')")
         out_maps = 2 * num_classes if search_head else num_classes
-        self.spatial = SpatialBranch(2 * num_classes, spatial_channels, out_maps) if spatial_channels else None
+        self.spatial = (
+            SpatialBranch(2 * num_classes, spatial_channels, out_maps, separable) if spatial_channels else None
+        )
         if search_head:
             self.search_gain = nn.Parameter(torch.ones(num_classes, 1, 1))
             self.search_skip = nn.Parameter(torch.zeros(num_classes, 1, 1))
@@ -251,16 +280,18 @@ class CECI(nn.Module):
         """``L_hat`` ``[rooms, C, S, S]``; with ``with_search``, a ``ModelOutput`` with both outputs."""
         out = self.gcn(self.features(batch), batch.edge_index)[: batch.num_rooms]
         logits = out.view(-1, self.num_classes, self.grid, self.grid)
-        if self.residual:
-            logits = logits + self.skip * batch.inputs + self.cell_bias
         search_logits = None
-        if self.spatial is not None:
-            spatial = self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
-            logits = logits + spatial[:, : self.num_classes]
+        if self.residual:
+            cell_bias: torch.Tensor = self.cell_bias
+            if self.spatial is not None:
+                spatial = self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
+                logits = logits + spatial[:, : self.num_classes]
+                cell_bias = cell_bias + self.spatial.head_bias()[: self.num_classes]
+            logits = torch.addcmul(logits + cell_bias, self.skip, batch.inputs)
             if self.search_head:
-                search_logits = (
-                    self.search_gain * logits + self.search_skip * batch.inputs + spatial[:, self.num_classes :]
-                )
+                # the search channels' output bias is constant over a room's cells: the softmax cancels it
+                search_logits = torch.addcmul(spatial[:, self.num_classes :], self.search_gain, logits)
+                search_logits = torch.addcmul(search_logits, self.search_skip, batch.inputs)
         occupancy = torch.sigmoid(logits)
         if not with_search:
             return occupancy
@@ -287,11 +318,16 @@ def search_loss(search: torch.Tensor, batch: GraphBatch) -> torch.Tensor:
 SIZES: dict[str, dict[str, Any]] = {
     "conv": {"spatial_channels": 48, "hidden": 128},
     "conv-ont": {"spatial_channels": 48, "hidden": 128},
-    # 32 CNN channels (not 48): both outputs of a 50-room building 1.8x faster than conv's occupancy alone
-    "search": {"spatial_channels": 32, "hidden": 128},
+    # separable 3x3s and a 64-wide GCN: both outputs of a 50-room building in under 20 ms on one core
+    "search": {"spatial_channels": 32, "hidden": 64, "separable": True},
 }
 """Default sizes of the models of ours; ``train`` writes them into the run's config, so a run never
 depends on these defaults later."""
+
+
+PARAMS_ADDED_LATER: dict[str, Any] = {"separable": False}
+"""Size parameters added after runs were first written, with the value every earlier run used: a
+run whose config lacks one is built with it (not with today's default of ``SIZES``)."""
 
 
 def default_params(name: str) -> dict[str, Any]:

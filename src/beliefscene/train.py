@@ -31,7 +31,14 @@ from beliefscene.dataset import HeatmapDataset, load_dataset
 from beliefscene.errors import BeliefSceneError
 from beliefscene.files import atomic_save_figure, atomic_savez, atomic_torch_save, atomic_write_text, read_json
 from beliefscene.graph import BatchBuilder
-from beliefscene.models import CECI, SHIPPED_ARCHITECTURE, build_model, default_params, search_loss
+from beliefscene.models import (
+    CECI,
+    PARAMS_ADDED_LATER,
+    SHIPPED_ARCHITECTURE,
+    build_model,
+    default_params,
+    search_loss,
+)
 
 
 @dataclass(frozen=True)
@@ -266,9 +273,14 @@ def train(
     val_samples = dataset.split_samples("val")
     if len(val_samples) == 0:
         val_samples = train_samples[: max(1, len(train_samples) // 10)]
+    # a new run records every size it is built with; a resumed one was written by an earlier version
+    # maybe, before some parameters existed (they keep the value runs then had)
+    defaults = PARAMS_ADDED_LATER if resume else default_params(config.model)
+    params = {**defaults, **(config.model_params or {})}
+    config = replace(config, model_params=params)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    model = build_model(config.model, **(config.model_params or {})).to(device)
+    model = build_model(config.model, **params).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     history: list[dict[str, float]] = []
     best_val, best_epoch, start_epoch = math.inf, -1, 0
