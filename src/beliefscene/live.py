@@ -55,7 +55,8 @@ class LiveState:
     seen: set[str] = field(default_factory=set)
 
     def warn(self, message: str) -> None:
-        """Print a warning the first time it occurs."""
+        """Print a warning the first time it occurs (messages carry no version number, so a problem that
+        repeats in every version is printed once)."""
         if message in self.seen:
             return
         if len(self.seen) >= MAX_REMEMBERED_WARNINGS:
@@ -82,7 +83,7 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
     try:
         graph = spark_dsg.DynamicSceneGraph.from_binary(message)
     except (ValueError, RuntimeError) as error:
-        state.warn(f"{source}: version {version}: not a Spark-DSG graph message, skipped ({error})")
+        state.warn(f"{source}: not a Spark-DSG graph message, skipped ({error})")
         return None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -90,7 +91,7 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
             completed, completion = complete_dsg(graph, predictor, threshold, propose, "live", source)
         except BeliefSceneError as error:
             completed, completion = graph, None
-            state.warn(f"version {version}: published unchanged: {error}")
+            state.warn(f"a version published unchanged: {error}")
     for warning in caught:
         state.warn(str(warning.message))
     state.last_message, state.last_answer = message, completed
@@ -100,7 +101,7 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
     rooms = {room.id for room in completion.completed.rooms}
     vanished = sorted(state.rooms - rooms)
     if vanished:
-        state.warn(f"version {version}: rooms {', '.join(vanished)} vanished; their predictions are gone")
+        state.warn(f"rooms {', '.join(vanished)} vanished; their predictions are gone")
     state.rooms = rooms
     placed = sum(1 for room in completion.completed.rooms for b in room.blind if b.position is not None)
     objects = completion.input.num_objects
