@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import warnings
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Protocol
@@ -173,18 +173,58 @@ def _pick_cell(
     return int(rows[order[0]]), int(cols[order[0]])
 
 
-def plan_cells(
-    distribution: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES
-) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+Plan = tuple[NDArray[np.int64], NDArray[np.float64]]
+"""A class's search plan in a room (``plan_cells``): the first cells (flat indices) and their probabilities."""
+
+
+def ranking_class(node: BlindNode, index: Mapping[str, int]) -> int | None:
+    """The class index (in ``index``: class name -> index) whose map ranks the cells of a blind node:
+    its class, ``EMPTY`` for an ``other`` node (the mean map of ``OTHER_CLASSES``), None for a label
+    that is no class (it stays unplaced)."""
+    label = map_label(node.label)
+    if label is not None and label in index:
+        return index[label]
+    if node.label == OTHER and any(name in index for name in OTHER_CLASSES):
+        return EMPTY
+    return None
+
+
+def ranking_maps(
+    room: Room, maps: NDArray[np.floating], classes: Sequence[str] = CLASSES
+) -> dict[int, NDArray[np.float64]]:
+    """The map ``[S, S]`` that ranks the cells of the room's unplaced blind nodes, per ``ranking_class``
+    (``maps`` ``[C, S, S]``: the room's search maps, else its occupancy maps), in blind-node order."""
+    index = {name: i for i, name in enumerate(classes)}
+    others = [index[name] for name in OTHER_CLASSES if name in index]
+    out: dict[int, NDArray[np.float64]] = {}
+    for node in room.blind:
+        if node.position is None and (c := ranking_class(node, index)) is not None and c not in out:
+            out[c] = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
+    return out
+
+
+def plan_cells(distribution: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES) -> Plan:
     """The first ``k`` cells (flat indices) of the search plan (``search.plan_scores``) of one class's
     search distribution ``[S, S]`` over the cells inside the room, and the distribution's probability
     of each (renormalised over the inside cells)."""
-    q = np.where(inside, np.clip(np.asarray(distribution, np.float64), 0.0, None), 0.0)
-    total = q.sum()
-    q = q / total if total > 0 else inside / inside.sum()
-    scores = plan_scores(q[None])[0].ravel()
-    order = np.argsort(-scores, kind="stable")[: min(k, int(inside.sum()))]
-    return order, q.ravel()[order]
+    return plan_cells_batch(np.asarray(distribution)[None], np.asarray(inside)[None], k)[0]
+
+
+def plan_cells_batch(distributions: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES) -> list[Plan]:
+    """``plan_cells`` of M distributions ``[M, S, S]`` with their rooms' inside cells ``[M, S, S]``, in
+    one ``plan_scores`` call (the same cells and probabilities as one by one, several times faster)."""
+    m = len(distributions)
+    if m == 0:
+        return []
+    inside = np.asarray(inside, bool)
+    q = np.where(inside, np.clip(np.asarray(distributions, np.float64), 0.0, None), 0.0)
+    total = q.reshape(m, -1).sum(1)[:, None, None]
+    counts = inside.reshape(m, -1).sum(1)
+    q = np.where(total > 0, q / np.where(total > 0, total, 1.0), inside / counts[:, None, None])
+    scores = plan_scores(q).reshape(m, -1)
+    order = np.argsort(-scores, axis=1, kind="stable")
+    flat = q.reshape(m, -1)
+    return [(order[i, : min(k, int(counts[i]))], flat[i, order[i, : min(k, int(counts[i]))]]) for i in range(m)]
 
 
 def candidates_at(
@@ -214,6 +254,7 @@ def place_blind_nodes(
     similar_fraction: float = SIMILAR_FRACTION,
     source: str | Path | None = None,
     search: NDArray[np.floating] | None = None,
+    plans: Mapping[int, Plan] | None = None,
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
     ``count=1``, a ``position`` (x, y, z), a ``cell`` (row, col) and its ``candidates`` (the top cells
@@ -230,11 +271,14 @@ def place_blind_nodes(
     better than every free one by more than that margin. Within the similar free cells, cells that the
     layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
     the highest probability. Unknown labels warn (naming ``source``, the scene's file, when given)
-    and stay unplaced; placed input nodes are kept.
+    and stay unplaced; placed input nodes are kept. ``plans``: the search plans (``plan_cells``) of
+    the classes of ``ranking_maps``, when already computed (``compose_scene`` plans all rooms at once).
     """
     size = heatmaps.shape[-1]
     if grid is not None and grid != size:
         raise ValueError(f"grid {grid} does not match heatmaps of {size} x {size} cells")
+    if all(node.position is not None for node in room.blind):  # nothing to place (most rooms)
+        return replace(room, blind=tuple(room.blind))
     index = {name: i for i, name in enumerate(classes)}
     masks = object_masks(room, size)
     occupied: NDArray[np.bool_] = np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
@@ -246,25 +290,26 @@ def place_blind_nodes(
     for node in room.blind:
         if node.cell is not None:
             taken[node.cell] = True
+    ranking = ranking_maps(room, heatmaps if search is None else search, classes)
+    if plans is None:  # one search plan per class, all of the room's in one call
+        maps = np.stack(list(ranking.values())) if ranking else np.zeros((0, size, size))
+        plans = dict(zip(ranking, plan_cells_batch(maps, np.broadcast_to(inside, maps.shape)), strict=True))
     placed_at: dict[int, list[tuple[int, int]]] = {}
-    plans: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}  # one search plan per class
     out: list[BlindNode] = []
     for node in room.blind:
-        label = map_label(node.label)
         if node.position is not None:
             out.append(node)
             continue
-        others = [index[name] for name in OTHER_CLASSES if name in index] if node.label == OTHER else []
-        if (label is None or label not in index) and not others:
+        c = ranking_class(node, index)  # EMPTY: ``other``, by OTHER_CLASSES
+        if c is None:
             problem = BeliefSceneError(
                 f"blind node label {node.label!r} is not a known class; kept unplaced", source, f"room {room.id}"
             )
             warnings.warn(str(problem), BeliefSceneWarning, stacklevel=2)
             out.append(node)
             continue
-        maps = heatmaps if search is None else search
-        c = index[label] if label is not None and label in index else EMPTY  # EMPTY: ``other``, by OTHER_CLASSES
-        scores = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
+        label = map_label(node.label)
+        scores = ranking[c]
         open_space = (room_layout == c) | (room_layout == EMPTY)
         for _ in range(max(1, node.count)):
             near = np.zeros((size, size), bool)
@@ -280,8 +325,6 @@ def place_blind_nodes(
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
-            if c not in plans:
-                plans[c] = plan_cells(scores, inside)
             out.append(
                 replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
             )
@@ -305,10 +348,20 @@ def compose_scene(
         raise ValueError(f"{heatmaps.shape[1]} heatmap classes for {len(classes)} class names")
     if search is not None and search.shape != heatmaps.shape:
         raise ValueError(f"search maps {search.shape} do not match the heatmaps {heatmaps.shape}")
+    size = heatmaps.shape[-1]
+    rankings = [ranking_maps(room, maps if search is None else search[r], classes)
+                for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))]  # fmt: skip
+    pairs = [(r, c) for r, ranking in enumerate(rankings) for c in ranking]
+    plans: list[dict[int, Plan]] = [{} for _ in scene.rooms]
+    if pairs:  # the search plans of every room and class, in one call
+        inside = {r: inside_mask(scene.rooms[r], size) for r, _ in pairs}
+        batch = plan_cells_batch(np.stack([rankings[r][c] for r, c in pairs]), np.stack([inside[r] for r, _ in pairs]))
+        for (r, c), plan in zip(pairs, batch, strict=True):
+            plans[r][c] = plan
     rooms = tuple(
         place_blind_nodes(
             room, maps, threshold=threshold, classes=classes, source=source,
-            search=None if search is None else search[r],
+            search=None if search is None else search[r], plans=plans[r],
         )
         for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))
     )  # fmt: skip

@@ -21,6 +21,8 @@ than half the room by a factor of eight; mixing ``q`` with the uniform map made 
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -31,24 +33,31 @@ STRICT_FRACTION = 0.25
 """Share of the room's cells the plan orders; the rest are tied (random order)."""
 
 
-def _box_sums(p: NDArray[np.float64], halves: NDArray[np.int64]) -> NDArray[np.float64]:
-    """For maps ``[M, K, S, S]`` (one per half-size), the sum over the square of half-size
-    ``halves[k]`` around every cell, ``[M, K, S, S]``, via 2-D prefix sums."""
-    m, k, s, _ = p.shape
-    prefix = np.zeros((m, k, s + 1, s + 1))
-    prefix[:, :, 1:, 1:] = p.cumsum(2).cumsum(3)
+PlanTables = tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]
+"""What ``_plan_tables`` returns."""
+
+
+@lru_cache(maxsize=4)
+def _plan_tables(s: int) -> PlanTables:
+    """Constants of the plans of an S x S grid: the flat indices, into the padded prefix sums
+    ``[K, S + 1, S + 1]`` of one map, of the four corners of the square of every (half-size, cell)
+    (``[K * S * S]`` each: bottom-right, top-right, bottom-left, top-left), and ``near`` ``[S, K, S]``:
+    whether rows (or columns) i and j are at most ``HALF_SIZES[k]`` apart, ``near[i, k, j]``."""
+    halves = HALF_SIZES
+    k = len(halves)
     idx = np.arange(s)
     lo = np.clip(idx[None, :] - halves[:, None], 0, s)  # [K, S]
     hi = np.clip(idx[None, :] + halves[:, None] + 1, 0, s)
-    kk = np.arange(k)[:, None, None]
-    rows_hi, rows_lo = hi[:, :, None], lo[:, :, None]
-    cols_hi, cols_lo = hi[:, None, :], lo[:, None, :]
-    return (
-        prefix[:, kk, rows_hi, cols_hi]
-        - prefix[:, kk, rows_lo, cols_hi]
-        - prefix[:, kk, rows_hi, cols_lo]
-        + prefix[:, kk, rows_lo, cols_lo]
-    )
+    base = (np.arange(k) * (s + 1) * (s + 1))[:, None, None]
+
+    def corner(rows: NDArray[np.int64], cols: NDArray[np.int64]) -> NDArray[np.intp]:
+        return np.asarray(base + rows[:, :, None] * (s + 1) + cols[:, None, :], np.intp).reshape(-1)
+
+    near = np.abs(idx[:, None, None] - idx[None, None, :]) <= halves[None, :, None]
+    tables = (corner(hi, hi), corner(lo, hi), corner(hi, lo), corner(lo, lo), near)
+    for table in tables:
+        table.setflags(write=False)
+    return tables
 
 
 def plan_scores(distribution: NDArray[np.floating], strict_fraction: float = STRICT_FRACTION) -> NDArray[np.float64]:
@@ -56,34 +65,46 @@ def plan_scores(distribution: NDArray[np.floating], strict_fraction: float = STR
 
     The first ``ceil(strict_fraction * S * S)`` cells of each plan score ``S*S, S*S - 1, ...`` in
     visiting order; all other cells score 0 (one tie group). Ranking cells by these scores is the plan.
+    The M plans are independent: planning maps together or one by one gives the same scores, and
+    together is much faster (one pass of array operations per step for all of them).
     """
     q = np.clip(np.asarray(distribution, np.float64), 0.0, None)
     if q.ndim != 3 or q.shape[1] != q.shape[2]:
         raise ValueError(f"expected search distributions [M, S, S], got {q.shape}")
     m, s, _ = q.shape
     n = s * s
+    k = len(HALF_SIZES)
     mass = q.reshape(m, n).sum(1)[:, None, None]
     q = np.where(mass > 0, q / np.where(mass > 0, mass, 1.0), 1.0 / n)
-    halves = HALF_SIZES
-    p = np.repeat(q[:, None] / len(halves), len(halves), axis=1)  # [M, K, S, S] joint over (size, centre)
+    corner_hh, corner_lh, corner_hl, corner_ll, near = _plan_tables(s)
+    p = np.repeat(q[:, None] / k, k, axis=1)  # [M, K, S, S] joint over (size, centre)
+    prefix = np.zeros((m, k, s + 1, s + 1))  # 2-D prefix sums of p, a zero row and column first
+    flat_prefix = prefix.reshape(m, -1)
+    row_sums = np.empty((m, k, s, s))
     scores = np.zeros((m, n))
     visited = np.zeros((m, n), bool)
-    rows, cols = np.divmod(np.arange(n), s)
     strict = int(np.ceil(strict_fraction * n))
     tie_break = 1e-9 * q.reshape(m, n)  # equal chances: the more likely centre first
+    plans = np.arange(m)
+    rows, cols = np.divmod(np.arange(n), s)
     for step in range(strict):
-        found = _box_sums(p, halves).sum(1).reshape(m, n) + tie_break
+        # probability of finding the object at each cell: the mass of every square covering it
+        np.cumsum(p, axis=2, out=row_sums)
+        np.cumsum(row_sums, axis=3, out=prefix[:, :, 1:, 1:])
+        box = flat_prefix.take(corner_hh, axis=1)
+        box -= flat_prefix.take(corner_lh, axis=1)
+        box -= flat_prefix.take(corner_hl, axis=1)
+        box += flat_prefix.take(corner_ll, axis=1)
+        found = box.reshape(m, k, n).sum(1)
+        found += tie_break
         found[visited] = -np.inf
         cell = found.argmax(1)  # [M]
-        visited[np.arange(m), cell] = True
-        scores[np.arange(m), cell] = n - step
-        r, c = rows[cell], cols[cell]
-        # a miss at (r, c) rules out every square of half-size h centred within h of it
-        near_r = np.abs(rows[None, None, :] - r[:, None, None]) <= halves[None, :, None]  # [M, K, N]
-        near_c = np.abs(cols[None, None, :] - c[:, None, None]) <= halves[None, :, None]
-        p = np.where((near_r & near_c).reshape(m, len(halves), s, s), 0.0, p)
+        visited[plans, cell] = True
+        scores[plans, cell] = n - step
+        # a miss at the cell rules out every square of half-size h centred within h of it
+        p[near[rows[cell]][:, :, :, None] & near[cols[cell]][:, :, None, :]] = 0.0
         total = p.reshape(m, -1).sum(1)
-        p = p / np.where(total > 0, total, 1.0)[:, None, None, None]
+        p /= np.where(total > 0, total, 1.0)[:, None, None, None]
     return scores.reshape(m, s, s)
 
 

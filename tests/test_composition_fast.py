@@ -1,0 +1,232 @@
+"""The fast paths of search plans and placement (issue 11) give exactly what the straightforward
+computation gives: the same plan scores, placements, candidates and maps, on hand-made and model scenes.
+
+The reference functions below are the straightforward versions the fast ones replaced: a plan per map,
+box sums by fancy indexing, and a plan per class computed when its first instance is placed."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from beliefscene.composition import (
+    EMPTY,
+    MIN_DISTANCE_M,
+    OTHER,
+    OTHER_CLASSES,
+    SIMILAR_FRACTION,
+    _pick_cell,
+    candidates_at,
+    compose_scene,
+    inside_mask,
+    layout,
+    object_masks,
+    place_blind_nodes,
+    placement_height,
+)
+from beliefscene.heatmaps import cell_centres
+from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.search import HALF_SIZES, STRICT_FRACTION, plan_scores
+from scenes import house
+
+
+def _box_sums_reference(p: np.ndarray, halves: np.ndarray) -> np.ndarray:
+    m, k, s, _ = p.shape
+    prefix = np.zeros((m, k, s + 1, s + 1))
+    prefix[:, :, 1:, 1:] = p.cumsum(2).cumsum(3)
+    idx = np.arange(s)
+    lo = np.clip(idx[None, :] - halves[:, None], 0, s)
+    hi = np.clip(idx[None, :] + halves[:, None] + 1, 0, s)
+    kk = np.arange(k)[:, None, None]
+    rows_hi, rows_lo = hi[:, :, None], lo[:, :, None]
+    cols_hi, cols_lo = hi[:, None, :], lo[:, None, :]
+    return (
+        prefix[:, kk, rows_hi, cols_hi]
+        - prefix[:, kk, rows_lo, cols_hi]
+        - prefix[:, kk, rows_hi, cols_lo]
+        + prefix[:, kk, rows_lo, cols_lo]
+    )
+
+
+def plan_scores_reference(distribution: np.ndarray, strict_fraction: float = STRICT_FRACTION) -> np.ndarray:
+    q = np.clip(np.asarray(distribution, np.float64), 0.0, None)
+    m, s, _ = q.shape
+    n = s * s
+    mass = q.reshape(m, n).sum(1)[:, None, None]
+    q = np.where(mass > 0, q / np.where(mass > 0, mass, 1.0), 1.0 / n)
+    halves = HALF_SIZES
+    p = np.repeat(q[:, None] / len(halves), len(halves), axis=1)
+    scores = np.zeros((m, n))
+    visited = np.zeros((m, n), bool)
+    rows, cols = np.divmod(np.arange(n), s)
+    tie_break = 1e-9 * q.reshape(m, n)
+    for step in range(int(np.ceil(strict_fraction * n))):
+        found = _box_sums_reference(p, halves).sum(1).reshape(m, n) + tie_break
+        found[visited] = -np.inf
+        cell = found.argmax(1)
+        visited[np.arange(m), cell] = True
+        scores[np.arange(m), cell] = n - step
+        r, c = rows[cell], cols[cell]
+        near_r = np.abs(rows[None, None, :] - r[:, None, None]) <= halves[None, :, None]
+        near_c = np.abs(cols[None, None, :] - c[:, None, None]) <= halves[None, :, None]
+        p = np.where((near_r & near_c).reshape(m, len(halves), s, s), 0.0, p)
+        total = p.reshape(m, -1).sum(1)
+        p = p / np.where(total > 0, total, 1.0)[:, None, None, None]
+    return scores.reshape(m, s, s)
+
+
+def plan_cells_reference(distribution: np.ndarray, inside: np.ndarray, k: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    q = np.where(inside, np.clip(np.asarray(distribution, np.float64), 0.0, None), 0.0)
+    total = q.sum()
+    q = q / total if total > 0 else inside / inside.sum()
+    scores = plan_scores_reference(q[None])[0].ravel()
+    order = np.argsort(-scores, kind="stable")[: min(k, int(inside.sum()))]
+    return order, q.ravel()[order]
+
+
+def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None) -> Room:
+    """The placement loop as it was: a plan per class, computed when its first instance is placed."""
+    size = heatmaps.shape[-1]
+    index = {name: i for i, name in enumerate(CLASSES)}
+    masks = object_masks(room, size)
+    occupied = masks.any(axis=0) if len(masks) else np.zeros((size, size), bool)
+    inside = inside_mask(room, size)
+    room_layout = layout(heatmaps)
+    xs, ys = cell_centres(room.bounds, size)
+    px, py = np.meshgrid(xs, ys)
+    taken = np.zeros((size, size), bool)
+    for node in room.blind:
+        if node.cell is not None:
+            taken[node.cell] = True
+    placed_at: dict[int, list[tuple[int, int]]] = {}
+    plans: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    out = []
+    for node in room.blind:
+        label = map_label(node.label)
+        if node.position is not None:
+            out.append(node)
+            continue
+        others = [index[name] for name in OTHER_CLASSES if name in index] if node.label == OTHER else []
+        if (label is None or label not in index) and not others:
+            out.append(node)
+            continue
+        maps = heatmaps if search is None else search
+        c = index[label] if label is not None and label in index else EMPTY
+        scores = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
+        open_space = (room_layout == c) | (room_layout == EMPTY)
+        for _ in range(max(1, node.count)):
+            near = np.zeros((size, size), bool)
+            for r, q in placed_at.get(c, []):
+                near |= np.hypot(px - px[r, q], py - py[r, q]) < MIN_DISTANCE_M - 1e-9
+            eligible = inside & ~taken & ~near
+            if not eligible.any():
+                eligible = inside & ~taken
+            if not eligible.any():
+                eligible = inside.copy()
+            cell = _pick_cell(scores, eligible, occupied, open_space, SIMILAR_FRACTION)
+            taken[cell] = True
+            placed_at.setdefault(c, []).append(cell)
+            z = placement_height(room, label or OTHER, cell, masks)
+            if c not in plans:
+                plans[c] = plan_cells_reference(scores, inside)
+            position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
+            out.append(
+                replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
+            )
+    return replace(room, blind=tuple(out))
+
+
+def compose_reference(scene: SceneGraph, heatmaps: np.ndarray, search: np.ndarray | None) -> SceneGraph:
+    rooms = tuple(place_reference(room, heatmaps[r], None if search is None else search[r])
+                  for r, room in enumerate(scene.rooms))  # fmt: skip
+    return replace(scene, rooms=rooms)
+
+
+def _ties(m: int, s: int) -> np.ndarray:
+    """Maps full of exact ties: uniform, all zero (uniform after normalisation), symmetric blocks."""
+    out = np.zeros((m, s, s))
+    out[0] = 1.0
+    if m > 2:
+        out[2, : s // 2, : s // 2] = 1.0
+        out[2, s // 2 :, s // 2 :] = 1.0
+    for i in range(3, m):
+        out[i, i % s, :] = 0.5
+        out[i, :, (2 * i) % s] = 0.5
+    return out
+
+
+@pytest.mark.parametrize("s", [4, 8, 16])
+def test_plan_scores_equal_the_straightforward_plans_exactly(s: int) -> None:
+    rng = np.random.default_rng(s)
+    maps = [rng.random((7, s, s)), rng.random((5, s, s)) ** 12, (rng.random((4, s, s)) > 0.9) * 1.0,
+            rng.random((6, s, s)).astype(np.float32), _ties(6, s), rng.normal(size=(3, s, s))]  # fmt: skip
+    for q in maps:
+        assert np.array_equal(plan_scores(q), plan_scores_reference(q))
+        assert np.array_equal(plan_scores(q, 0.6), plan_scores_reference(q, 0.6))
+    together = np.concatenate(maps)
+    one_by_one = np.concatenate([plan_scores(q[None]) for q in together])
+    assert np.array_equal(plan_scores(together), one_by_one)
+
+
+def _random_scene(seed: int, rooms: int = 6, s: int = 16) -> tuple[SceneGraph, np.ndarray, np.ndarray]:
+    """Rooms with objects, polygons, repeated, ``other``, unknown and already placed blind nodes."""
+    rng = np.random.default_rng(seed)
+    labels = ["lamp", "chair", "plant", "book", OTHER, "spaceship", "bed", "fridge", "towel"]
+    out = []
+    for i in range(rooms):
+        x0 = 5.0 * i
+        bounds = Bounds((x0, 0.0, 0.0), (x0 + 4.0, 3.5, 2.5))
+        objects = tuple(
+            ObjectNode(f"o{i}_{j}", str(rng.choice(["table", "bed", "counter", "sofa", "shelf"])),
+                       (x0 + float(rng.uniform(0.5, 3.5)), float(rng.uniform(0.5, 3.0)), 0.4), (1.0, 0.6, 0.8))
+            for j in range(int(rng.integers(0, 4)))
+        )  # fmt: skip
+        blind = [BlindNode(str(rng.choice(labels)), int(rng.integers(1, 4))) for _ in range(int(rng.integers(0, 4)))]
+        if i == 1:
+            blind.append(BlindNode("lamp", 1, position=(x0 + 1.0, 1.0, 0.8), cell=(4, 4)))
+        polygon = ((x0, 0.0), (x0 + 4.0, 0.0), (x0 + 4.0, 2.0), (x0 + 2.0, 3.5), (x0, 3.5)) if i % 2 else None
+        out.append(Room(f"r{i}", bounds, objects=objects, blind=tuple(blind), polygon=polygon))
+    heatmaps = rng.random((rooms, len(CLASSES), s, s)).astype(np.float32) ** 3
+    search = rng.random((rooms, len(CLASSES), s, s)).astype(np.float32)
+    search[0] = 1.0 / (s * s)  # uniform search maps: ties everywhere
+    search[-1, CLASS_INDEX["lamp"]] = 0.0
+    return SceneGraph(f"random{seed}", tuple(out)), heatmaps, search
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_compose_scene_equals_the_straightforward_placement(seed: int) -> None:
+    scene, heatmaps, search = _random_scene(seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert compose_scene(scene, heatmaps, search=search) == compose_reference(scene, heatmaps, search)
+        assert compose_scene(scene, heatmaps) == compose_reference(scene, heatmaps, None)
+        for r, room in enumerate(scene.rooms):  # placing one room alone plans it alone: the same
+            assert place_blind_nodes(room, heatmaps[r], search=search[r]) == place_reference(
+                room, heatmaps[r], search[r]
+            )
+
+
+def _shifted(room: Room, dx: float, room_id: str) -> Room:
+    def move(point: tuple[float, float, float]) -> tuple[float, float, float]:
+        return (point[0] + dx, point[1], point[2])
+
+    objects = tuple(replace(o, position=move(o.position)) for o in room.objects)
+    return replace(room, id=room_id, bounds=Bounds(move(room.bounds.min), move(room.bounds.max)), objects=objects)
+
+
+def test_completion_with_the_shipped_model_equals_the_straightforward_placement() -> None:
+    from beliefscene.inference import load_predictor
+    from beliefscene.predict import complete_scene
+
+    rooms = tuple(_shifted(room, 8.0 * k, f"{room.id}_{k}") for k in range(4) for room in house().rooms)
+    scene = SceneGraph("houses", rooms)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        completion = complete_scene(scene, load_predictor(None), propose="always")
+    assert sum(len(room.blind) for room in completion.completed.rooms) > 4
+    reference = compose_reference(completion.input, completion.heatmaps, completion.search)
+    assert completion.completed == reference
