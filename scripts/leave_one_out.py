@@ -1,12 +1,13 @@
 """In-domain check on real rooms: train on two Gibson buildings, evaluate on the third, for each.
 
     python scripts/leave_one_out.py --out runs/loo [--shared ../shared/data] [--model search]
-        [--samples 64] [--epochs 60] [--seeds 0 1 2]
+        [--samples 64] [--epochs 60] [--seeds 0 1 2] [--init shipped]
 
 For each of the three Stanford 3D Scene Graph buildings: ``beliefscene generate gibson`` on the
 other two (``--samples`` BSG samples per building) and on the left-out one (``--test-samples``),
-``beliefscene train`` (fast preset) on the two, ``beliefscene evaluate --split all`` on the left-out
-one. Prints model / prior / uniform per left-out building (mean over seeds) and writes
+``beliefscene train`` (fast preset) on the two, from scratch or (``--init shipped``) fine-tuned from
+the shipped model (trained on procedural data only), ``beliefscene evaluate --split all`` on the
+left-out one. Prints model / prior / uniform per left-out building (mean over seeds) and writes
 ``summary.json``. Runs and datasets stay in ``--out``: a rerun reuses what is finished and resumes
 what was interrupted. Skips cleanly when the shared data folder is absent.
 """
@@ -46,6 +47,7 @@ def main() -> int:
     parser.add_argument("--test-samples", type=int, default=40, help="BSG samples of the left-out building")
     parser.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the fast preset's)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--init", default=None, help="fine-tune from this run, or 'shipped' (train --init)")
     args = parser.parse_args()
     files = sorted(args.shared.glob("gibson3dsg/3DSceneGraph_*.npz"))
     if len(files) < 2:
@@ -71,7 +73,9 @@ def main() -> int:
                     _run(["train", "--data", str(train_data), "--out", str(run), "--resume", *epochs])
                 else:
                     model = ["--model", args.model] if args.model else []
-                    _run(["train", "--data", str(train_data), "--out", str(run), "--seed", str(seed), *model, *epochs])
+                    init = ["--init", args.init] if args.init else []
+                    _run(["train", "--data", str(train_data), "--out", str(run), "--seed", str(seed),
+                          *model, *init, *epochs])  # fmt: skip
                 (run / "done").write_text("ok\n")
             report_path = run / f"report-{name}.json"
             _run(["evaluate", "--run", str(run), "--data", str(test_data), "--split", "all",

@@ -4,6 +4,7 @@ Hypothesis profiles of the fuzz harness (``tests/test_fuzz.py``): ``default`` ru
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -17,7 +18,8 @@ except ImportError:  # pragma: no cover
 else:
     _FUZZ = settings(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     settings.register_profile("default", _FUZZ, max_examples=25)
-    settings.register_profile("long", _FUZZ, max_examples=20_000)  # 6 fuzz tests: 120 000 cases
+    # 6 fuzz tests: 120 000 cases; BELIEFSCENE_FUZZ_EXAMPLES sets another number per test
+    settings.register_profile("long", _FUZZ, max_examples=int(os.environ.get("BELIEFSCENE_FUZZ_EXAMPLES", 20_000)))
     settings.load_profile("default")
 
 
@@ -27,3 +29,13 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip("../shared/data is not present")
     return SHARED_DATA
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache_folder(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """Tests (and the processes they start) write caches, such as the open-vocabulary label cache,
+    into a folder of the test session, never into the user's ``~/.cache``."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("cache")))
+    yield
+    patch.undo()

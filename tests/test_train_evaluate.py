@@ -210,3 +210,18 @@ def test_a_run_killed_mid_training_resumes_with_a_consistent_history(dataset, tm
     assert main(["train", "--data", str(dataset.path), "--out", str(run), "--resume", "--epochs", str(done + 2)]) == 0
     epochs = [h["epoch"] for h in json.loads((run / "history.json").read_text())]
     assert epochs == list(range(len(epochs))) and done + 1 <= len(epochs) <= done + 2
+
+
+def test_fine_tuning_starts_from_the_shipped_weights(dataset, tmp_path, capsys) -> None:
+    run = tmp_path / "tuned"
+    args = ["train", "--data", str(dataset.path), "--out", str(run), "--init", "shipped", "--epochs", "1"]
+    assert main([*args, "--lr", "1e-12"]) == 0  # a step too small to move the weights
+    config = json.loads((run / "config.json").read_text())
+    shipped = load_run(None)
+    assert config["init"] == "shipped" and config["model"] == shipped.config["model"]
+    tuned = dict(load_run(run).model.named_parameters())  # (batch-norm statistics do move in training)
+    assert all(torch.allclose(tuned[k], v, atol=1e-6) for k, v in shipped.model.named_parameters())
+    coarse = build_from_scenes(iter([house(f"g{i}") for i in range(3)]), tmp_path / "grid8", "test", grid=8, workers=1)
+    capsys.readouterr()
+    assert main(["train", "--data", str(coarse.path), "--out", str(tmp_path / "r8"), "--init", "shipped"]) == 2
+    assert "--init has grid/classes (16, 35), the data (8, 35)" in capsys.readouterr().err

@@ -185,6 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ontology = "ontology JSON for ont / conv-ont, or 'data' for the training split's (default: shipped)"
     train.add_argument("--ontology", default=None, help=ontology)
+    train.add_argument(
+        "--init",
+        default=None,
+        help="fine-tune: start from the weights of this run folder, or 'shipped' (the packaged model); "
+        "the model and its sizes are that run's",
+    )
     train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     train.add_argument("--device", default="auto", type=device_name, help="auto, cpu, cuda, cuda:N")
 

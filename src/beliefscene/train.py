@@ -59,6 +59,7 @@ class TrainConfig:
     seed: int = 0
     grid: int = 16
     classes: tuple[str, ...] = ()
+    init: str | None = None  # a run whose weights start the training ("shipped": the packaged model)
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -77,11 +78,16 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
     for key in ("epochs", "batch_size", "lr", "loss", "search_weight"):
         if getattr(args, key, None) is not None:
             values[key] = getattr(args, key)
-    model = args.model or SHIPPED_ARCHITECTURE
-    params: dict[str, Any] = {**default_params(model), "num_classes": len(dataset.classes), "grid": dataset.grid}
-    if model in ("ont", "conv-ont"):
-        params.update(ontology_params(args.ontology, dataset))
+    init = getattr(args, "init", None)
+    if init is not None:
+        model, params = init_model(init, args.model, dataset)
+    else:
+        model = args.model or SHIPPED_ARCHITECTURE
+        params = {**default_params(model), "num_classes": len(dataset.classes), "grid": dataset.grid}
+        if model in ("ont", "conv-ont"):
+            params.update(ontology_params(args.ontology, dataset))
     return TrainConfig(
+        init=init if init in (None, "shipped") else str(Path(init).resolve()),
         data=str(Path(args.data).resolve()),
         model=model,
         model_params=params,
@@ -91,6 +97,27 @@ def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
         classes=dataset.classes,
         **values,
     )
+
+
+def _init_predictor(init: str) -> Any:
+    from beliefscene.inference import load_run
+
+    return load_run(None if init == "shipped" else init)
+
+
+def init_model(init: str, model: str | None, dataset: HeatmapDataset) -> tuple[str, dict[str, Any]]:
+    """The architecture and sizes of the run ``init`` (``"shipped"``: the packaged model) whose weights
+    start a fine-tuning; its grid and classes must be the dataset's, ``model`` (if given) its model."""
+    config = _init_predictor(init).config
+    if model is not None and model != config["model"]:
+        raise BeliefSceneError(f"--model {model} differs from the model of --init ({config['model']})", init)
+    if int(config["grid"]) != dataset.grid or tuple(config["classes"]) != dataset.classes:
+        raise BeliefSceneError(
+            f"--init has grid/classes ({config['grid']}, {len(config['classes'])}), the data "
+            f"({dataset.grid}, {len(dataset.classes)}): regenerate the data with its grid",
+            init,
+        )
+    return str(config["model"]), {**PARAMS_ADDED_LATER, **config["model_params"]}
 
 
 def ontology_params(source: str | None, dataset: HeatmapDataset) -> dict[str, Any]:
@@ -295,7 +322,9 @@ def train(
             atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
     else:
         prior, uniform = compute_prior(builder, train_samples)
-        if isinstance(model, CECI):
+        if config.init is not None:  # fine-tuning: the other run's weights (same model, checked)
+            model.load_state_dict(_init_predictor(config.init).model.state_dict())
+        elif isinstance(model, CECI):
             model.init_from_prior(prior)
         if rank == 0:
             run.mkdir(parents=True, exist_ok=True)
@@ -357,7 +386,7 @@ def train(
     return {"epochs": len(history), "best_epoch": best_epoch, "best_val_loss": best_val}
 
 
-RUN_FLAGS = ("model", "batch_size", "lr", "loss", "search_weight", "ontology")
+RUN_FLAGS = ("model", "batch_size", "lr", "loss", "search_weight", "ontology", "init")
 """Flags whose value a resumed run takes from its config.json (given anyway, they are ignored, and said so)."""
 
 
