@@ -18,6 +18,7 @@ from beliefscene.composition import (
     OTHER,
     OTHER_CLASSES,
     SIMILAR_FRACTION,
+    _aligned_matrix,
     _pick_cell,
     candidates_at,
     compose_scene,
@@ -26,9 +27,12 @@ from beliefscene.composition import (
     object_masks,
     place_blind_nodes,
     placement_height,
+    propose_blind_nodes,
+    propose_room,
 )
 from beliefscene.heatmaps import cell_centres
 from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.ontology import Ontology, default_ontology
 from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.search import HALF_SIZES, STRICT_FRACTION, plan_scores
 from scenes import house
@@ -170,6 +174,9 @@ def test_plan_scores_equal_the_straightforward_plans_exactly(s: int) -> None:
     together = np.concatenate(maps)
     one_by_one = np.concatenate([plan_scores(q[None]) for q in together])
     assert np.array_equal(plan_scores(together), one_by_one)
+    full = plan_scores_reference(together)
+    for limit in (0, 1, 8, 100):  # the first cells of a plan are the full plan's first cells
+        assert np.array_equal(plan_scores(together, limit=limit), np.where(full > s * s - limit, full, 0.0))
 
 
 def _random_scene(seed: int, rooms: int = 6, s: int = 16) -> tuple[SceneGraph, np.ndarray, np.ndarray]:
@@ -230,3 +237,25 @@ def test_completion_with_the_shipped_model_equals_the_straightforward_placement(
     assert sum(len(room.blind) for room in completion.completed.rooms) > 4
     reference = compose_reference(completion.input, completion.heatmaps, completion.search)
     assert completion.completed == reference
+
+
+def _aligned_matrix_reference(ontology: Ontology, classes: tuple[str, ...]) -> np.ndarray:
+    source = {name: j for j, name in enumerate(ontology.classes)}
+    out = np.zeros((len(ontology.rooms), len(classes)))
+    for j, name in enumerate(classes):
+        if name in source:
+            out[:, j] = np.asarray(ontology.matrix, np.float64)[:, source[name]]
+    return np.clip(out, 0.0, 1.0)
+
+
+def test_proposals_equal_room_by_room_proposals() -> None:
+    ontology = default_ontology()
+    classes = (*CLASSES[:20], "unicorn", *CLASSES[20:])
+    assert np.array_equal(_aligned_matrix(ontology, classes), _aligned_matrix_reference(ontology, classes))
+    scene, _, _ = _random_scene(3, rooms=8)
+    scene = replace(scene, rooms=(*scene.rooms, *(replace(room, blind=()) for room in scene.rooms), *house().rooms))
+    proposed = propose_blind_nodes(scene, ontology)
+    assert proposed.rooms == tuple(
+        replace(room, blind=room.blind + propose_room(room, ontology)) for room in scene.rooms
+    )
+    assert any(len(a.blind) > len(b.blind) for a, b in zip(proposed.rooms, scene.rooms, strict=True))

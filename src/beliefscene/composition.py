@@ -221,7 +221,7 @@ def plan_cells_batch(distributions: NDArray[np.floating], inside: NDArray[np.boo
     total = q.reshape(m, -1).sum(1)[:, None, None]
     counts = inside.reshape(m, -1).sum(1)
     q = np.where(total > 0, q / np.where(total > 0, total, 1.0), inside / counts[:, None, None])
-    scores = plan_scores(q).reshape(m, -1)
+    scores = plan_scores(q, limit=k).reshape(m, -1)  # the first k cells of the plan are all it needs
     order = np.argsort(-scores, axis=1, kind="stable")
     flat = q.reshape(m, -1)
     return [(order[i, : min(k, int(counts[i]))], flat[i, order[i, : min(k, int(counts[i]))]]) for i in range(m)]
@@ -409,9 +409,8 @@ def _aligned_matrix(ontology: OntologyLike, classes: Sequence[str]) -> NDArray[n
     source = {name: j for j, name in enumerate(ontology.classes)}
     matrix = np.asarray(ontology.matrix, np.float64)
     out = np.zeros((len(ontology.rooms), len(classes)), np.float64)
-    for j, name in enumerate(classes):
-        if name in source:
-            out[:, j] = matrix[:, source[name]]
+    known = [j for j, name in enumerate(classes) if name in source]
+    out[:, known] = matrix[:, [source[classes[j]] for j in known]]
     return np.clip(out, 0.0, 1.0)
 
 
@@ -421,12 +420,14 @@ def room_type_posterior(
     classes: Sequence[str] = CLASSES,
     room_type: str | None = None,
     epsilon: float = PROPOSAL_EPSILON,
+    omega: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """P(room type | observed classes) ``[R]``.
 
     A known ``room_type`` of the ontology gives a one-hot posterior. Otherwise a uniform prior times,
     per distinct observed class c, the likelihood ``epsilon + Omega[t, c]`` (presence only: in a
-    partial scene an unseen class is not an absent one).
+    partial scene an unseen class is not an absent one). ``omega``: ``_aligned_matrix(ontology, classes)``
+    when the caller has it already.
     """
     rooms = list(ontology.rooms)
     mapped = map_room_type(room_type) if room_type else None
@@ -434,7 +435,7 @@ def room_type_posterior(
         post = np.zeros(len(rooms), np.float64)
         post[rooms.index(mapped)] = 1.0
         return post
-    omega = _aligned_matrix(ontology, classes)
+    omega = _aligned_matrix(ontology, classes) if omega is None else omega
     index = {name: j for j, name in enumerate(classes)}
     cols = sorted({index[c] for c in observed if c in index})
     log_post = np.log(epsilon + omega[:, cols]).sum(axis=1) if cols else np.zeros(len(rooms))
@@ -449,15 +450,18 @@ def propose_room(
     min_probability: float = PROPOSAL_PROBABILITY,
     max_per_room: int = MAX_PROPOSALS,
     use_room_type: bool = True,
+    omega: NDArray[np.float64] | None = None,
 ) -> tuple[BlindNode, ...]:
-    """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``."""
+    """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``
+    (``omega``: as for ``room_type_posterior``)."""
     counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
     blinded: Counter[str] = Counter()
     for b in room.blind:
         if (c := map_label(b.label)) is not None:
             blinded[c] += b.count
-    post = room_type_posterior(list(counts), ontology, classes, room.type if use_room_type else None)
-    expected = post @ _aligned_matrix(ontology, classes)  # [C] presence probability
+    omega = _aligned_matrix(ontology, classes) if omega is None else omega
+    post = room_type_posterior(list(counts), ontology, classes, room.type if use_room_type else None, omega=omega)
+    expected = post @ omega  # [C] presence probability
     index = {name: j for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
     for j, name in enumerate(classes):
@@ -491,10 +495,12 @@ def propose_blind_nodes(
     (count = the shortfall); the ``max_per_room`` most probable, each with ``probability = q_c``.
     Classes the room already has as blind nodes count as seen; doors and windows are never proposed.
     """
+    omega = _aligned_matrix(ontology, classes)  # once for all rooms
     rooms = tuple(
         replace(
             room,
-            blind=room.blind + propose_room(room, ontology, classes, min_probability, max_per_room, use_room_type),
+            blind=room.blind
+            + propose_room(room, ontology, classes, min_probability, max_per_room, use_room_type, omega=omega),
         )
         for room in scene.rooms
     )

@@ -139,7 +139,7 @@ def remove_predictions(graph: Any) -> int:
 
 
 def _map(values: NDArray[np.floating]) -> list[list[float]]:
-    return [[round(float(v), MAP_DECIMALS) for v in row] for row in np.asarray(values, np.float64)]
+    return [[round(v, MAP_DECIMALS) for v in row] for row in np.asarray(values, np.float64).tolist()]
 
 
 @dataclass(frozen=True)

@@ -60,11 +60,16 @@ def _plan_tables(s: int) -> PlanTables:
     return tables
 
 
-def plan_scores(distribution: NDArray[np.floating], strict_fraction: float = STRICT_FRACTION) -> NDArray[np.float64]:
+def plan_scores(
+    distribution: NDArray[np.floating], strict_fraction: float = STRICT_FRACTION, limit: int | None = None
+) -> NDArray[np.float64]:
     """Search-plan scores ``[M, S, S]`` of search distributions ``[M, S, S]`` (higher = visited earlier).
 
     The first ``ceil(strict_fraction * S * S)`` cells of each plan score ``S*S, S*S - 1, ...`` in
     visiting order; all other cells score 0 (one tie group). Ranking cells by these scores is the plan.
+    ``limit``: order only the first ``limit`` of those cells (the others score 0): the greedy plan's
+    first cells do not depend on the later ones, so they are the full plan's, for a fraction of the
+    time (the ``CANDIDATES`` of a placed blind node need 8 of the 64 ordered cells of a 16 x 16 grid).
     The M plans are independent: planning maps together or one by one gives the same scores, and
     together is much faster (one pass of array operations per step for all of them).
     """
@@ -84,6 +89,7 @@ def plan_scores(distribution: NDArray[np.floating], strict_fraction: float = STR
     scores = np.zeros((m, n))
     visited = np.zeros((m, n), bool)
     strict = int(np.ceil(strict_fraction * n))
+    strict = strict if limit is None else min(strict, max(0, int(limit)))
     tie_break = 1e-9 * q.reshape(m, n)  # equal chances: the more likely centre first
     plans = np.arange(m)
     rows, cols = np.divmod(np.arange(n), s)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from beliefscene.scene import Room
 
 ADJACENCY_GAP_M = 0.3
@@ -30,8 +32,20 @@ def rooms_adjacent(a: Room, b: Room, gap: float = ADJACENCY_GAP_M, shared: float
 
 
 def adjacency_edges(rooms: Sequence[Room], gap: float = ADJACENCY_GAP_M) -> tuple[tuple[str, str], ...]:
-    """Room-room adjacency edges ``(id_a, id_b)`` (file order, each pair once) from the rooms' XY boxes."""
-    return tuple((a.id, b.id) for i, a in enumerate(rooms) for b in rooms[i + 1 :] if rooms_adjacent(a, b, gap=gap))
+    """Room-room adjacency edges ``(id_a, id_b)`` (file order, each pair once) from the rooms' XY boxes:
+    ``rooms_adjacent`` of every pair, all pairs at once (a building of 50 rooms: 0.3 ms, not 7)."""
+    if len(rooms) < 2:
+        return ()
+    lo = np.array([room.bounds.min[:2] for room in rooms], np.float64)  # [n, 2]
+    hi = np.array([room.bounds.max[:2] for room in rooms], np.float64)
+    levels: dict[object, int] = {}
+    level = np.array([levels.setdefault(room.level, len(levels)) for room in rooms])
+    first, second = lo[:, None] - hi[None, :], lo[None, :] - hi[:, None]  # [n, n, 2]: pair (a, b)
+    gaps = np.where(second > first, second, first)  # _gap: max(lo_a - hi_b, lo_b - hi_a), as Python's max
+    overlap = np.where(-gaps[..., 1] > -gaps[..., 0], -gaps[..., 1], -gaps[..., 0])
+    adjacent = (level[:, None] == level[None, :]) & ~(gaps > gap).any(-1) & (overlap >= ADJACENCY_SHARED_M)
+    a, b = np.nonzero(np.triu(adjacent, 1))
+    return tuple((rooms[i].id, rooms[j].id) for i, j in zip(a.tolist(), b.tolist(), strict=True))
 
 
 def canonical_yaw(yaw: float, dx: float, dy: float) -> tuple[float, float, float]:
