@@ -1,0 +1,85 @@
+"""Derive the shipped ProcTHOR placement table from the people-written annotations of AI2-THOR objects.
+
+    python scripts/derive_procthor_table.py [../shared/data/procthor/placement-annotations.json]
+
+Reads ``placement-annotations.json`` (allenai/procthor ``procthor/databases/`` @ 53d5bd4c,
+Apache-2.0; never committed itself) and writes ``src/beliefscene/resources/procthor/placement.tsv``:
+one line per beliefscene class that some annotated object type stands for, with its weight in
+ProcTHOR's four room types (the annotation's 0-2 scale divided by 2; the maximum over the object
+types mapped to the class) and the object types used. The licence and a notice of origin lie beside
+it (``LICENSE``, ``NOTICE``).
+
+The mapping below is written by hand. Object types whose weight is 0 in all four rooms (``Sink``,
+``Television``, ``Painting``: ProcTHOR places them with their counter, stand or wall, not by these
+weights) or unset (``Window``, ``Doorframe``) say nothing and are not used; ``Faucet`` stands for
+the sink and ``TVStand`` for the TV instead. Classes without any object type (stove, oven, bathtub,
+mirror, cabinet, nightstand, bench, fireplace, picture, window, door) are left out: the provider
+does not know them.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCE = ROOT.parent / "shared" / "data" / "procthor" / "placement-annotations.json"
+OUT = ROOT / "src" / "beliefscene" / "resources" / "procthor" / "placement.tsv"
+
+ROOM_KEYS = {
+    "kitchen": "inKitchens",
+    "living_room": "inLivingRooms",
+    "bedroom": "inBedrooms",
+    "bathroom": "inBathrooms",
+}
+
+TYPE_TO_CLASS: dict[str, str] = {
+    "AlarmClock": "clock", "ArmChair": "chair", "Chair": "chair", "Bed": "bed", "Blinds": "curtain",
+    "Book": "book", "CoffeeTable": "table", "SideTable": "table", "CounterTop": "counter", "Desk": "desk",
+    "DeskLamp": "lamp", "FloorLamp": "lamp", "DiningTable": "dining_table", "Dresser": "chest_of_drawers",
+    "Faucet": "sink", "Footstool": "stool", "Ottoman": "stool", "Stool": "stool", "Fridge": "refrigerator",
+    "HandTowel": "towel", "Towel": "towel", "HousePlant": "plant", "Microwave": "microwave",
+    "Pillow": "cushion", "ShelvingUnit": "shelf", "ShowerCurtain": "shower", "ShowerHead": "shower",
+    "Sofa": "sofa", "TVStand": "tv", "Toilet": "toilet", "Vase": "vase",
+}  # fmt: skip
+"""AI2-THOR object type -> beliefscene class (hand-written; see the module docstring)."""
+
+
+def derive(data: dict) -> list[tuple[str, list[float], list[str]]]:  # type: ignore[type-arg]
+    """(class, [kitchen, living_room, bedroom, bathroom] weights in [0, 1], object types) rows."""
+    rows: dict[str, tuple[list[float], list[str]]] = {}
+    for kind, name in TYPE_TO_CLASS.items():
+        weights = [data[key].get(kind) for key in ROOM_KEYS.values()]
+        if any(w is None for w in weights) or not any(weights):
+            continue
+        values, kinds = rows.setdefault(name, ([0.0] * len(ROOM_KEYS), []))
+        for i, w in enumerate(weights):
+            values[i] = max(values[i], float(w) / 2.0)
+        kinds.append(kind)
+    return [(name, values, kinds) for name, (values, kinds) in sorted(rows.items())]
+
+
+def main(argv: list[str]) -> int:
+    source = Path(argv[0]) if argv else SOURCE
+    try:
+        data = json.loads(source.read_text("utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        print(f"error: {source}: {exc}")
+        return 2
+    lines = [
+        "# Derived from allenai/procthor procthor/databases/placement-annotations.json @ 53d5bd4c (Apache-2.0,"
+        " see LICENSE and NOTICE) by scripts/derive_procthor_table.py",
+        "# weight = annotated room weight (0-2) / 2, maximum over the object types of the class",
+        "class\t" + "\t".join(ROOM_KEYS) + "\tobject_types",
+    ]
+    for name, values, kinds in derive(data):
+        lines.append(name + "\t" + "\t".join(f"{v:g}" for v in values) + "\t" + ",".join(kinds))
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text("\n".join(lines) + "\n", "utf-8")
+    print(f"wrote {OUT}: {len(lines) - 3} classes")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

@@ -1,0 +1,80 @@
+"""A provider of Omega written by people: ProcTHOR's placement annotations of AI2-THOR objects.
+
+``resources/procthor/placement.tsv`` (derived by ``scripts/derive_procthor_table.py``; Apache-2.0,
+licence and notice beside it) gives 24 of the 35 classes a weight in [0, 1] in four room types:
+kitchen, living room, bedroom, bathroom. Other room types are a fixed, hand-written mixture of
+these four (``ROOM_MIX``: a toilet is a bathroom, a TV room a living room, a dining room half a
+kitchen and half a living room); room types without a sensible analogue (garage, gym, office, ...)
+and the classes the table lacks are unknown. Unknown cells are ``NaN`` for the weighted ensemble
+and ``NEUTRAL`` in a stand-alone Omega.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from importlib import resources
+
+import numpy as np
+
+from beliefscene.ontology.core import NEUTRAL
+from beliefscene.ontology.providers import standard_z
+
+TABLE = "resources/procthor/placement.tsv"
+TABLE_ROOMS: tuple[str, ...] = ("kitchen", "living_room", "bedroom", "bathroom")
+
+ROOM_MIX: dict[str, dict[str, float]] = {
+    "bathroom": {"bathroom": 1.0}, "toilet": {"bathroom": 1.0}, "bedroom": {"bedroom": 1.0},
+    "kitchen": {"kitchen": 1.0}, "dining_room": {"kitchen": 0.5, "living_room": 0.5},
+    "living_room": {"living_room": 1.0}, "family_room": {"living_room": 1.0}, "tv_room": {"living_room": 1.0},
+    "lounge": {"living_room": 1.0}, "rec_room": {"living_room": 1.0},
+}  # fmt: skip
+"""Ontology room type -> weights of ProcTHOR's four room types (written by hand, not fitted)."""
+
+UNKNOWN = -1.0
+"""Raw score of a cell the annotations say nothing about (the query cache stores plain numbers)."""
+
+
+def placement_table() -> tuple[tuple[str, ...], np.ndarray]:
+    """(classes, ``[classes, 4]`` weights in the order of ``TABLE_ROOMS``) of the shipped table."""
+    text = resources.files("beliefscene").joinpath(TABLE).read_text("utf-8")
+    rows = [line.split("\t") for line in text.splitlines() if line and not line.startswith("#")]
+    header, body = rows[0], rows[1:]
+    assert tuple(header[1:5]) == TABLE_ROOMS, f"{TABLE}: unexpected header {header}"
+    return tuple(r[0] for r in body), np.array([[float(v) for v in r[1:5]] for r in body], dtype=np.float64)
+
+
+class AnnotationProvider:
+    """Omega from ProcTHOR's people-written placement annotations (no model, instantaneous)."""
+
+    name = "procthor"
+    model = "allenai/procthor placement-annotations @ 53d5bd4c (24 classes, 4 room types)"
+    prompt = "annotated room weight (0-2) / 2, rooms mixed by ROOM_MIX"
+
+    def __init__(self) -> None:
+        classes, weights = placement_table()
+        self._index = {name: i for i, name in enumerate(classes)}
+        self._weights = weights
+
+    def query_text(self, room: str, classes: Sequence[str]) -> str:
+        return f"{TABLE}|{room}|" + "|".join(classes)
+
+    def score(self, room: str, classes: Sequence[str]) -> list[float]:
+        """The room's weight of every class, or ``UNKNOWN``."""
+        mix = ROOM_MIX.get(room)
+        if mix is None:
+            return [UNKNOWN] * len(classes)
+        row = np.zeros(len(self._index))
+        for r, w in mix.items():
+            row += w * self._weights[:, TABLE_ROOMS.index(r)]
+        return [float(row[self._index[c]]) if c in self._index else UNKNOWN for c in classes]
+
+    def _known(self, raw: np.ndarray) -> np.ndarray:
+        raw = np.asarray(raw, dtype=np.float64)
+        return np.where(raw < 0, np.nan, raw)
+
+    def calibrate(self, raw: np.ndarray) -> np.ndarray:
+        known = self._known(raw)
+        return np.where(np.isnan(known), NEUTRAL, known)
+
+    def zscore(self, raw: np.ndarray) -> np.ndarray:
+        return standard_z(self._known(raw))
