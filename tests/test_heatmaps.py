@@ -65,3 +65,89 @@ def test_expected_occupancy_matches_many_augmented_copies() -> None:
 
 def test_removed_count_is_a_quarter_rounded_down() -> None:
     assert [removed_count(n) for n in (1, 3, 4, 8, 9)] == [0, 0, 1, 2, 2]
+
+
+def _footprint_masks_reference(bounds, centres, sizes, yaws, grid):  # type: ignore[no-untyped-def]
+    """footprint_masks as it was, one room's bounds as Python numbers (before the building-wide call)."""
+    n = len(centres)
+    (x0, y0, _), (x1, y1, _) = bounds.min, bounds.max
+    step = np.arange(grid) + 0.5
+    xs, ys = x0 + step * (x1 - x0) / grid, y0 + step * (y1 - y0) / grid
+    wx, wy = (x1 - x0) / grid, (y1 - y0) / grid
+    cos, sin = np.abs(np.cos(yaws))[:, None, None], np.abs(np.sin(yaws))[:, None, None]
+    hx, hy = sizes[:, 0, None, None] / 2, sizes[:, 1, None, None] / 2
+    dx = xs[None, None, :] - centres[:, 0, None, None]
+    dy = ys[None, :, None] - centres[:, 1, None, None]
+    eps = 1e-9
+    overlap = (np.abs(dx) < cos * hx + sin * hy + wx / 2 - eps) & (np.abs(dy) < sin * hx + cos * hy + wy / 2 - eps)
+    c_raw, s_raw = np.cos(yaws)[:, None, None], np.sin(yaws)[:, None, None]
+    du, dv = dx * c_raw + dy * s_raw, -dx * s_raw + dy * c_raw
+    overlap &= np.abs(du) < hx + cos * wx / 2 + sin * wy / 2 - eps
+    overlap &= np.abs(dv) < hy + sin * wx / 2 + cos * wy / 2 - eps
+    cols = np.clip(np.floor((centres[:, 0] - x0) / (x1 - x0) * grid), 0, grid - 1).astype(np.int64)
+    rows = np.clip(np.floor((centres[:, 1] - y0) / (y1 - y0) * grid), 0, grid - 1).astype(np.int64)
+    overlap[np.arange(n), rows, cols] = True
+    return overlap
+
+
+def _random_rooms(seed: int, count: int = 12):  # type: ignore[no-untyped-def]
+    from beliefscene.scene import ObjectNode, Room
+
+    rng = np.random.default_rng(seed)
+    labels = ["bed", "table", "chair", "spaceship", "lamp", "sofa", "fridge"]
+    rooms = []
+    for i in range(count):
+        x0, y0 = float(rng.uniform(-20, 20)), float(rng.integers(-5, 5))  # some integer corners
+        w, h = float(rng.choice([4.0, 3.3, 7.1])), float(rng.choice([3, 4.25, 2.9]))
+        objects = []
+        for j in range(int(rng.integers(0, 7))):
+            centre = (x0 + float(rng.uniform(0, w)), y0 + float(rng.uniform(0, h)), 0.5)
+            size = None if j % 5 == 4 else (float(rng.uniform(0, 2)), float(rng.uniform(0, 2)), 1.0)
+            yaw = float(rng.choice([0.0, 0.3, -1.2, np.pi / 2, float(rng.uniform(-3, 3))]))
+            objects.append(ObjectNode(f"o{j}", str(rng.choice(labels)), centre, size, yaw))
+        rooms.append(Room(f"r{i}", Bounds((x0, y0, 0.0), (x0 + w, y0 + h, 2.5)), objects=tuple(objects)))
+    return rooms
+
+
+@pytest.mark.parametrize("grid", [8, 16])
+def test_building_wide_footprints_equal_room_by_room_footprints(grid: int) -> None:
+    from beliefscene.heatmaps import scene_footprints
+
+    rooms = _random_rooms(grid)
+    room_index, classes, masks = scene_footprints(rooms, grid)
+    for r, room in enumerate(rooms):
+        expected_classes, expected = room_footprints(room, grid)
+        assert np.array_equal(classes[room_index == r], expected_classes)
+        assert np.array_equal(masks[room_index == r], expected)
+        o = room.objects
+        if o:
+            args = (np.array([x.position[:2] for x in o]), np.array([x.size[:2] if x.size else (0.0, 0.0) for x in o]),
+                    np.array([x.yaw for x in o]))  # fmt: skip
+            assert np.array_equal(
+                footprint_masks(room.bounds, *args, grid), _footprint_masks_reference(room.bounds, *args, grid)
+            )
+    assert len(classes) >= 15
+    empty = scene_footprints(rooms[:0], grid)
+    assert empty[2].shape == (0, grid, grid)
+
+
+def test_scene_to_batch_equals_room_by_room_rasterisation() -> None:
+    from beliefscene.graph import scene_to_batch
+    from beliefscene.labels import CLASSES, map_label
+    from beliefscene.scene import BlindNode, SceneGraph
+
+    rooms = [*_random_rooms(3)]
+    rooms[0] = type(rooms[0])(rooms[0].id, rooms[0].bounds, objects=rooms[0].objects, blind=(BlindNode("lamp", 2),))
+    batch = scene_to_batch(SceneGraph("s", tuple(rooms)), 16)
+    for r, room in enumerate(rooms):
+        classes, masks = room_footprints(room, 16)
+        inputs = np.zeros((len(CLASSES), 16, 16), np.float32)
+        if len(classes):
+            np.maximum.at(inputs, classes, masks.astype(np.float32))
+        observed = np.bincount(classes, minlength=len(CLASSES)).astype(np.float32)
+        counts = observed.copy()
+        for blind in room.blind:
+            counts[CLASS_INDEX[map_label(blind.label)]] += blind.count
+        assert np.array_equal(batch.inputs[r].numpy(), inputs)
+        assert np.array_equal(batch.observed[r].numpy(), observed)
+        assert np.array_equal(batch.counts[r].numpy(), counts)

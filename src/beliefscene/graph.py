@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from torch_geometric.data import Data
 
 from beliefscene.dataset import HeatmapDataset
-from beliefscene.heatmaps import room_footprints
+from beliefscene.heatmaps import scene_footprints
 from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
 from beliefscene.scene import BlindNode, Bounds, Room, SceneGraph
 
@@ -167,12 +167,12 @@ def scene_to_batch(scene: SceneGraph, grid: int) -> GraphBatch:
     inputs = np.zeros((len(scene.rooms), c, grid, grid), np.float32)
     counts = np.zeros((len(scene.rooms), c), np.float32)
     observed = np.zeros((len(scene.rooms), c), np.float32)
+    room_index, classes, masks = scene_footprints(scene.rooms, grid)  # every room's objects in one call
+    if len(classes):
+        np.maximum.at(inputs, (room_index, classes), masks.astype(np.float32))
+    observed[:] = np.bincount(room_index * c + classes, minlength=len(scene.rooms) * c).reshape(-1, c)
+    counts[:] = observed
     for r, room in enumerate(scene.rooms):
-        classes, masks = room_footprints(room, grid)
-        if len(classes):
-            np.maximum.at(inputs[r], classes, masks.astype(np.float32))
-        observed[r] = np.bincount(classes, minlength=c)
-        counts[r] = observed[r]
         for blind in room.blind:
             label = map_label(blind.label)
             if label is not None:

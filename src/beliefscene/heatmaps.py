@@ -8,6 +8,7 @@ always shaped ``[rooms, classes, S, S]`` (or ``[classes, S, S]`` for one room), 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,13 +52,33 @@ def footprint_masks(
     ``[n]`` (radians). Every object also occupies the cell of its centre. Returns ``[n, S, S]``.
     """
     n = len(centres)
-    xs, ys = cell_centres(bounds, grid)
-    wx = (bounds.max[0] - bounds.min[0]) / grid
-    wy = (bounds.max[1] - bounds.min[1]) / grid
+    lows = np.broadcast_to(np.asarray(bounds.min[:2], np.float64), (n, 2))
+    highs = np.broadcast_to(np.asarray(bounds.max[:2], np.float64), (n, 2))
+    return footprints_in_rooms(lows, highs, centres, sizes, yaws, grid)
+
+
+def footprints_in_rooms(
+    lows: NDArray[np.float64],
+    highs: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    sizes: NDArray[np.float64],
+    yaws: NDArray[np.float64],
+    grid: int = DEFAULT_GRID,
+) -> BoolMasks:
+    """``footprint_masks`` of n objects, each on the grid of its own room: ``lows`` / ``highs`` ``[n, 2]``
+    are the XY bounds of each object's room (so the objects of a whole building are one call)."""
+    n = len(centres)
+    x0, y0 = lows[:, 0, None, None], lows[:, 1, None, None]  # [n, 1, 1]
+    x1, y1 = highs[:, 0, None, None], highs[:, 1, None, None]
+    step = np.arange(grid) + 0.5
+    xs = x0 + step[None, None, :] * (x1 - x0) / grid  # [n, 1, S] cell centres (cell_centres)
+    ys = y0 + step[None, :, None] * (y1 - y0) / grid  # [n, S, 1]
+    wx = (x1 - x0) / grid
+    wy = (y1 - y0) / grid
     cos, sin = np.abs(np.cos(yaws))[:, None, None], np.abs(np.sin(yaws))[:, None, None]
     hx, hy = sizes[:, 0, None, None] / 2, sizes[:, 1, None, None] / 2
-    dx = xs[None, None, :] - centres[:, 0, None, None]  # [n, 1, S] (col)
-    dy = ys[None, :, None] - centres[:, 1, None, None]  # [n, S, 1] (row)
+    dx = xs - centres[:, 0, None, None]  # [n, 1, S] (col)
+    dy = ys - centres[:, 1, None, None]  # [n, S, 1] (row)
     eps = 1e-9
     # world axes: the rectangle's half projections vs half cell widths
     overlap = (np.abs(dx) < cos * hx + sin * hy + wx / 2 - eps) & (np.abs(dy) < sin * hx + cos * hy + wy / 2 - eps)
@@ -67,9 +88,8 @@ def footprint_masks(
     dv = -dx * s_raw + dy * c_raw
     overlap &= np.abs(du) < hx + cos * wx / 2 + sin * wy / 2 - eps
     overlap &= np.abs(dv) < hy + sin * wx / 2 + cos * wy / 2 - eps
-    (x0, y0, _), (x1, y1, _) = bounds.min, bounds.max
-    cols = np.clip(np.floor((centres[:, 0] - x0) / (x1 - x0) * grid), 0, grid - 1).astype(np.int64)
-    rows = np.clip(np.floor((centres[:, 1] - y0) / (y1 - y0) * grid), 0, grid - 1).astype(np.int64)
+    cols = np.clip(np.floor((centres[:, 0] - x0[:, 0, 0]) / (x1 - x0)[:, 0, 0] * grid), 0, grid - 1).astype(np.int64)
+    rows = np.clip(np.floor((centres[:, 1] - y0[:, 0, 0]) / (y1 - y0)[:, 0, 0] * grid), 0, grid - 1).astype(np.int64)
     overlap[np.arange(n), rows, cols] = True
     return overlap
 
@@ -84,6 +104,25 @@ def room_footprints(room: Room, grid: int = DEFAULT_GRID) -> tuple[NDArray[np.in
     sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for _, o in known], np.float64)
     yaws = np.array([o.yaw for _, o in known], np.float64)
     return classes, footprint_masks(room.bounds, centres, sizes, yaws, grid)
+
+
+def scene_footprints(
+    rooms: Sequence[Room], grid: int = DEFAULT_GRID
+) -> tuple[NDArray[np.int64], NDArray[np.int64], BoolMasks]:
+    """``room_footprints`` of every room in one call: room indices, class indices ``[n]`` and footprints
+    ``[n, S, S]`` of the objects with a known class, room by room in object order."""
+    known = [(r, CLASS_INDEX[c], o) for r, room in enumerate(rooms) for o in room.objects
+             if (c := map_label(o.label)) is not None]  # fmt: skip
+    if not known:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, grid, grid), bool)
+    room_index = np.array([r for r, _, _ in known], np.int64)
+    classes = np.array([k for _, k, _ in known], np.int64)
+    lows = np.array([room.bounds.min[:2] for room in rooms], np.float64)[room_index]
+    highs = np.array([room.bounds.max[:2] for room in rooms], np.float64)[room_index]
+    centres = np.array([o.position[:2] for _, _, o in known], np.float64)
+    sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for _, _, o in known], np.float64)
+    yaws = np.array([o.yaw for _, _, o in known], np.float64)
+    return room_index, classes, footprints_in_rooms(lows, highs, centres, sizes, yaws, grid)
 
 
 def occupancy(classes: NDArray[np.int64], masks: BoolMasks, num_classes: int) -> NDArray[np.float32]:
