@@ -1,5 +1,23 @@
 """beliefscene: commonsense scene composition on Belief Scene Graphs.
 
+The pipeline, stage -> module -> main function (the design: ``docs/design.md``)::
+
+    read a source    sources/                         sources.load_any, sources.procedural.generate_building
+    scene graph      scene, scene_io, labels          scene_io.load_scene, scene_io.save_scene, labels.map_label
+    heatmaps         heatmaps                         heatmaps.room_footprints, heatmaps.expected_occupancy
+    BSG samples      transforms                       transforms.choose_hidden, transforms.blind
+    dataset          dataset                          dataset.build_procedural, dataset.load_dataset
+    graph            graph                            graph.BatchBuilder.build, graph.scene_to_batch
+    model            models                           models.build_model (registry models.MODELS)
+    training         train                            train.train (presets train.PRESETS)
+    evaluation       metrics, evaluate                metrics.room_metrics, evaluate.evaluate_predictor
+    inference        inference                        inference.load_run, Predictor.predict_scene
+    composition      composition, search              composition.compose_scene, search.plan_scores
+    completion       predict, api                     predict.complete_scene, api.save_completion
+    robot output     dsg_write, live                  dsg_write.complete_dsg, live.run_live
+    ontology         ontology/                        ontology.build_ontology, ontology.default_ontology
+    the main job     demo                             demo.run_demo
+
 The Python API (everything in ``__all__``; loaded on first use, so ``import beliefscene`` stays light)::
 
     from beliefscene import load_scene, load_run, complete_scene, save_completion

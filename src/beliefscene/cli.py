@@ -1,4 +1,4 @@
-"""The ``beliefscene`` command line (DESIGN.md section 4). Each command's work lives in its stage's
+"""The ``beliefscene`` command line (``docs/design.md`` section 9). Each command's work lives in its stage's
 module; this file only parses arguments and turns errors into one clear line and a non-zero exit."""
 
 from __future__ import annotations

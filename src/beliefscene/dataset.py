@@ -1,4 +1,4 @@
-"""Heatmap dataset builder and loader (DESIGN.md section 3).
+"""Heatmap dataset builder and loader (``docs/design.md`` sections 3 and 4).
 
 A dataset folder holds ``meta.json`` and ``arrays.npz``. Rooms are stored once (bounds, type,
 counts ``O``, sparse ground truth ``L``, packed object footprints); a *sample* is a building with

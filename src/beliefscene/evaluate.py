@@ -137,7 +137,7 @@ def per_class_table(values: Values, classes: tuple[str, ...]) -> dict[str, dict[
 
 
 def evaluate_run(run: str | Path | None, data: str | Path, split: str = "test") -> dict[str, Any]:
-    """The report of DESIGN.md section 5 for a run (None: the shipped model) on a dataset split."""
+    """The report of ``docs/design.md`` section 6 for a run (None: the shipped model) on a dataset split."""
     return evaluate_predictor(load_run(run), load_dataset(data), split)
 
 

@@ -1,4 +1,4 @@
-"""Evaluation metrics (DESIGN.md section 5): one registry of ``f(y_true, y_pred)`` functions and the statistics.
+"""Evaluation metrics (``docs/design.md`` section 6): registries of ``f(y_true, y_pred)`` functions, statistics.
 
 Room-level metrics take one room's ground truth and prediction, both ``[C, S, S]`` (grid convention of
 ``beliefscene.heatmaps``: row = y, col = x), and return a float. Object-level metrics take the
@@ -263,7 +263,7 @@ METRIC_NAMES: tuple[str, ...] = (
     "wasserstein_1d",
     "energy_1d",
 )
-"""Report order of all metrics (DESIGN.md section 5)."""
+"""Report order of all metrics (``docs/design.md`` section 6)."""
 
 
 def room_metrics(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> dict[str, float | None]:

@@ -2,7 +2,7 @@
 
 ``matrix[i, j]`` says how strongly class ``classes[j]`` is expected in a room of type ``rooms[i]``
 (the paper's biadjacency matrix Omega, ``[rooms, classes]``). Files follow ``beliefscene.ontology/1``
-(DESIGN.md section 6).
+(``docs/design.md`` sections 3 and 8).
 """
 
 from __future__ import annotations
