@@ -88,12 +88,12 @@ def phrasings(provider: LlamaCppProvider, templates: Sequence[tuple[str, str]] =
     return Blend(members, name=f"{provider.name}-phrasings")
 
 
-SMOLLM_PHRASINGS = 2
+SMOLLM_PHRASINGS = 1
 GEMMA_PHRASINGS = 1
 """Phrasings (the first of ``PHRASINGS``) asked of each model in the blend. Gemma 3 is about 5 times
 slower than SmolLM2 (its 262k-token vocabulary); all four phrasings: ``phrasings(provider)``."""
 
-DEFAULT_WEIGHTS: dict[str, float] = {"procthor": 1.0, "smollm2": 1.0, "gemma3": 0.0, "embedding": 0.5}
+DEFAULT_WEIGHTS: dict[str, float] = {"procthor": 2.0, "smollm2": 0.5, "gemma3": 0.0, "embedding": 0.5}
 """Weights of the shipped blend's sources (see the module docstring for how they were chosen)."""
 
 

@@ -1,0 +1,150 @@
+"""Blind-node proposals for plain scene graphs of the real buildings: precision and recall.
+
+    python scripts/proposals_real.py [--ontology shipped|FILE] [--seeds 20] [--out FILE.json]
+
+For each real building in ``../shared/data`` (Gibson 3D Scene Graph Allensville, Benevolence,
+Collierville; Matterport3D 17DRP5sb8fy) and each seed, a third of the building's objects (those
+whose label maps to a class; rounded up) is hidden at random. Every room then gets the blind
+nodes ``composition.propose_room`` proposes from its visible objects alone: the room type is *not*
+given (a plain scene graph), it is inferred through the room-type posterior. A proposal is right
+when its class is among the classes of the room's hidden objects; precision is over proposals,
+recall over (room, hidden class) pairs. Doors and windows are never proposed and not counted.
+Printed for several thresholds ``min_probability`` (the default is ``PROPOSAL_PROBABILITY``), and
+for the baseline that proposes the two classes most often present in rooms of the other buildings
+that the room does not show.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ontology_auc import BUILDINGS, load_building
+
+from beliefscene.composition import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
+from beliefscene.labels import map_label
+from beliefscene.ontology import Ontology, default_ontology, load_ontology
+from beliefscene.scene import SceneGraph
+
+THRESHOLDS = (0.3, 0.4, PROPOSAL_PROBABILITY, 0.6)
+
+
+def hidden_split(scene: SceneGraph, rng: random.Random) -> list[tuple[list[str], set[str]]]:
+    """Per room: (visible classes, hidden classes) after hiding a third of the building's mapped objects."""
+    mapped = [(k, i) for k, room in enumerate(scene.rooms) for i, o in enumerate(room.objects) if map_label(o.label)]
+    hide = set(rng.sample(mapped, -(-len(mapped) // 3)))
+    out = []
+    for k, room in enumerate(scene.rooms):
+        visible, hidden = [], set()
+        for i, obj in enumerate(room.objects):
+            name = map_label(obj.label)
+            if name is None:
+                continue
+            if (k, i) in hide:
+                hidden.add(name)
+            else:
+                visible.append(name)
+        out.append((visible, hidden - set(NOT_PROPOSED)))
+    return out
+
+
+def run(
+    scenes: dict[str, SceneGraph],
+    propose,
+    seeds: int,  # type: ignore[no-untyped-def]
+) -> dict[str, dict[str, float]]:
+    """Precision, recall and proposals per room of ``propose(scene, room_index, visible) -> set`` per building."""
+    results: dict[str, dict[str, float]] = {}
+    total = Counter[str]()
+    for name, scene in scenes.items():
+        c = Counter[str]()
+        for seed in range(seeds):
+            for k, (visible, hidden) in enumerate(hidden_split(scene, random.Random(seed))):
+                guess = propose(name, scene, k, visible)
+                c["rooms"] += 1
+                c["proposed"] += len(guess)
+                c["right"] += len(guess & hidden)
+                c["pairs"] += len(hidden)
+        total.update(c)
+        results[name] = _scores(c)
+    results["all"] = _scores(total)
+    return results
+
+
+def _scores(c: Counter[str]) -> dict[str, float]:
+    return {
+        "precision": round(c["right"] / max(c["proposed"], 1), 3),
+        "recall": round(c["right"] / max(c["pairs"], 1), 3),
+        "per_room": round(c["proposed"] / max(c["rooms"], 1), 2),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ontology", default="shipped")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    missing = [str(p) for p in BUILDINGS.values() if not p.is_file()]
+    if missing:
+        print(f"real data not found: {', '.join(missing)}")
+        return 1
+    ontology: Ontology = default_ontology() if args.ontology == "shipped" else load_ontology(args.ontology)
+    scenes = {name: load_building(path) for name, path in BUILDINGS.items()}
+
+    def by_ontology(threshold: float):  # type: ignore[no-untyped-def]
+        def propose(name: str, scene: SceneGraph, k: int, visible: list[str]) -> set[str]:
+            room = replace(scene.rooms[k], type=None, objects=tuple(_objects(scene.rooms[k], visible)), blind=())
+            return {b.label for b in propose_room(room, ontology, min_probability=threshold, use_room_type=False)}
+
+        return propose
+
+    frequency = {}
+    for name in scenes:
+        seen = Counter[str]()
+        for other, scene in scenes.items():
+            if other != name:
+                for room in scene.rooms:
+                    names = {c for o in room.objects if (c := map_label(o.label)) and c not in NOT_PROPOSED}
+                    seen.update(names)
+        frequency[name] = [c for c, _ in seen.most_common()]
+
+    def by_frequency(name: str, scene: SceneGraph, k: int, visible: list[str]) -> set[str]:
+        return set([c for c in frequency[name] if c not in visible][:2])
+
+    results: dict[str, object] = {"ontology": args.ontology, "seeds": args.seeds, "max_per_room": MAX_PROPOSALS}
+    for threshold in THRESHOLDS:
+        key = f"ontology, min_probability {threshold}" + (" (default)" if threshold == PROPOSAL_PROBABILITY else "")
+        results[key] = run(scenes, by_ontology(threshold), args.seeds)
+    results["2 most frequent unseen classes (other buildings)"] = run(scenes, by_frequency, args.seeds)
+    for key, value in results.items():
+        if isinstance(value, dict):
+            cells = "  ".join(f"{b} P {v['precision']:.2f} R {v['recall']:.2f} ({v['per_room']}/room)"
+                              for b, v in value.items())  # fmt: skip
+            print(f"{key}\n    {cells}")
+    if args.out:
+        Path(args.out).write_text(json.dumps(results, indent=1) + "\n", "utf-8")
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _objects(room, visible: list[str]):  # type: ignore[no-untyped-def]
+    """The room's objects whose class is among ``visible`` (as many of each as are visible)."""
+    left = Counter(visible)
+    for obj in room.objects:
+        name = map_label(obj.label)
+        if name is not None and left[name] > 0:
+            left[name] -= 1
+            yield obj
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
