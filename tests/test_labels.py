@@ -79,6 +79,7 @@ def test_label_space_is_fixed():
         # Pascal VOC spellings and other detectors
         ("pottedplant", "plant"), ("diningtable", "dining_table"), ("tvmonitor", "tv"), ("sofa", "sofa"),
         ("Television Receiver", "tv"), ("houseplant", "plant"), ("night_stand", "nightstand"),
+        ("water closet", "toilet"), ("WC", "toilet"),  # not a "closet" by the last-word rule
         # COCO classes that are not ours
         ("laptop", None), ("person", None), ("bowl", None), ("teddy bear", None),
     ],
