@@ -145,3 +145,39 @@ def test_a_failing_write_is_one_error(tmp_path: Path, monkeypatch: pytest.Monkey
     with pytest.raises(files.BeliefSceneError, match=r"out\.json: cannot write: No space left on device"):
         files.atomic_write_text(tmp_path / "out.json", "{}")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
+    """`beliefscene convert ... | head -0`: the reader is gone before anything is written; no traceback."""
+    import subprocess
+    import sys
+
+    command = [
+        sys.executable,
+        "-m",
+        "beliefscene.cli",
+        "convert",
+        str(_scene(tmp_path)),
+        "--out",
+        str(tmp_path / "o.json"),
+    ]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # like `head` exiting: every write of the command meets a closed pipe
+    err = process.stderr.read().decode()
+    assert process.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err and "Exception ignored" not in err
+    assert (tmp_path / "o.json").is_file()  # the work was done; only the printing stopped
+
+
+def test_broken_pipe_in_a_command_is_exit_141_without_a_message(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    import beliefscene.sources
+
+    def gone(_args: object) -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(beliefscene.sources, "cli_convert", gone)
+    assert main(["convert", str(_scene(tmp_path)), "--out", str(tmp_path / "o.json")]) == 141
+    assert capsys.readouterr().err == ""

@@ -4,8 +4,10 @@ module; this file only parses arguments and turns errors into one clear line and
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import math
+import os
 import re
 import sys
 import warnings
@@ -268,6 +270,17 @@ def check_outputs(args: argparse.Namespace) -> None:
         check_output_folder(args.figures)
 
 
+BROKEN_PIPE_EXIT = 141
+"""Exit code when the reader of the output went away (``beliefscene ... | head``): 128 + SIGPIPE, the
+code of a Unix tool stopped by a closed pipe, and no message."""
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the flush at exit of what is still buffered does not fail again."""
+    with contextlib.suppress(OSError, ValueError):  # ValueError: no real file descriptor (captured output)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -279,7 +292,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         check_outputs(args)
         handler = getattr(importlib.import_module(module_name), function_name)
-        return int(handler(args))
+        code = int(handler(args))
+        sys.stdout.flush()  # a closed pipe shows here, not as a traceback at exit
+        return code
+    except BrokenPipeError:  # `beliefscene ... | head`: stop quietly, as Unix tools do
+        _silence_stdout()
+        return BROKEN_PIPE_EXIT
     except BeliefSceneError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
