@@ -24,13 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefscene.dataset import build_from_scenes, building_seed, load_dataset
+from beliefscene.dataset import build_from_scenes, load_dataset
 from beliefscene.errors import Issues
 from beliefscene.graph import BatchBuilder
 from beliefscene.labels import map_label
 from beliefscene.scene import SceneGraph
 from beliefscene.sources import load_any
-from beliefscene.sources.procedural import generate_building
+from beliefscene.sources.procedural import building_seed, generate_building
 from beliefscene.sources.procedural.realism import randomise
 
 DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"

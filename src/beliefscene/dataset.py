@@ -10,7 +10,6 @@ few tens of MB. Splits are 80/10/10 by building, seeded. "Samples" in counts are
 from __future__ import annotations
 
 import json
-import math
 import os
 import zipfile
 import zlib
@@ -37,11 +36,10 @@ from beliefscene.files import (
 from beliefscene.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
 from beliefscene.scene import SceneGraph
+from beliefscene.transforms import MAX_HIDDEN_FRACTION, choose_hidden
 
 FORMAT = "beliefscene.dataset/1"
 SPLITS = ("train", "val", "test")
-MAX_HIDDEN_FRACTION = 0.35
-"""A sample hides between 1 and ceil(35 %) of each room's objects (rooms of one object: half the time)."""
 
 
 @dataclass(frozen=True)
@@ -109,15 +107,11 @@ def encode_building(
 
 
 def draw_hidden(object_room: NDArray[np.int32], num_rooms: int, rng: np.random.Generator) -> NDArray[np.int32]:
-    """Indices of the objects a BSG sample hides: 1..ceil(35 %) per room (p = 0.5 for 1-object rooms)."""
-    hidden: list[NDArray[np.int64]] = []
+    """Indices of the objects a BSG sample hides, room by room by the hiding rule ``transforms.choose_hidden``."""
+    hidden = []
     for r in range(num_rooms):
         objects = np.flatnonzero(object_room == r)
-        n = len(objects)
-        if n == 0 or (n == 1 and rng.random() < 0.5):
-            continue
-        count = int(rng.integers(1, max(1, math.ceil(MAX_HIDDEN_FRACTION * n)) + 1))
-        hidden.append(np.sort(rng.choice(objects, size=count, replace=False)))
+        hidden.append(objects[choose_hidden(len(objects), rng)])
     return np.concatenate(hidden).astype(np.int32) if hidden else np.zeros(0, np.int32)
 
 
@@ -386,7 +380,7 @@ def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
 
 
 def _procedural_job(job: tuple[int, int, int, int, bool]) -> EncodedBuilding:
-    from beliefscene.sources.procedural import generate_building
+    from beliefscene.sources.procedural import building_seed, generate_building
     from beliefscene.sources.procedural.realism import randomise
 
     index, seed, grid, samples, realism = job
@@ -399,11 +393,6 @@ def _procedural_job(job: tuple[int, int, int, int, bool]) -> EncodedBuilding:
 def _scene_job(job: tuple[SceneGraph, int, int, int]) -> EncodedBuilding:
     scene, seed, grid, samples = job
     return encode_building(scene, grid, samples, seed)
-
-
-def building_seed(seed: int, index: int) -> int:
-    """The seed of building ``index`` of a procedural dataset with master ``seed``."""
-    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
 def _run_jobs(function: Any, jobs: Iterable[Any], total: int, workers: int, desc: str) -> list[EncodedBuilding]:

@@ -18,13 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.dataset import build_procedural, building_seed, load_dataset
+from beliefscene.dataset import build_procedural, load_dataset
 from beliefscene.evaluate import evaluate_predictor, format_tables
 from beliefscene.files import atomic_write_text
 from beliefscene.inference import Predictor, load_run, shipped_model_dir
 from beliefscene.models import SHIPPED_ARCHITECTURE
 from beliefscene.predict import complete_scene, write_completion, write_figures
+from beliefscene.scene import ObjectNode, SceneGraph
 from beliefscene.scene_io import load_scene, save_scene
+from beliefscene.sources.procedural import building_seed, generate_building
 from beliefscene.transforms import blind
 
 DEMO_BUILDINGS = 200
@@ -64,6 +66,12 @@ def _field_test() -> Path | None:
     return path if path.is_file() else None
 
 
+def example_building(index: int) -> tuple[SceneGraph, dict[str, tuple[ObjectNode, ...]]]:
+    """Building ``index`` of the demo's data as a Belief Scene Graph (objects hidden by the hiding rule of
+    the training samples, ``transforms.blind``), and the hidden objects per room id."""
+    return blind(generate_building(building_seed(DEMO_SEED, index)), np.random.default_rng(DEMO_SEED))
+
+
 def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILDINGS) -> dict[str, Any]:
     """Run every step into ``out``; returns the report and the paths written."""
     out = Path(out)
@@ -88,11 +96,7 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
 
     _step("4/4 completing an unseen building and the field-test example")
     test_buildings = np.flatnonzero(dataset.arrays["building_split"] == 2)
-    index = int(test_buildings[0]) if len(test_buildings) else 0
-    from beliefscene.sources.procedural import generate_building
-
-    full = generate_building(building_seed(DEMO_SEED, index))
-    bsg, hidden = blind(full, np.random.default_rng(DEMO_SEED))
+    bsg, hidden = example_building(int(test_buildings[0]) if len(test_buildings) else 0)
     save_scene(bsg, out / "example_bsg.json")
     completion = complete_scene(bsg, predictor)
     write_completion(completion, out / "example_completed.json")

@@ -1,8 +1,9 @@
-"""Scene-graph transforms (return new graphs, never mutate): augmentation and blinding.
+"""Blinding: which objects a Belief Scene Graph sample hides (``docs/design.md`` section 4).
 
-These are the scene-level forms of what the dataset builder does on arrays (``heatmaps`` /
-``dataset``): ``augment`` deletes floor(25 %) of each room's objects, ``blind`` turns random objects
-into blind nodes, turning a full 3D scene graph into a Belief Scene Graph with known answers.
+``choose_hidden`` is the one hiding rule. The dataset builder applies it to the arrays of a building
+(``dataset.draw_hidden``); ``blind`` applies it to a scene graph (returning a new graph, never
+changing its input), turning a full 3D scene graph into a Belief Scene Graph with known answers.
+With the same random generator both hide the same objects.
 """
 
 from __future__ import annotations
@@ -12,39 +13,43 @@ from collections import Counter
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
 
-from beliefscene.heatmaps import REMOVED_FRACTION, removed_count
 from beliefscene.labels import map_label
 from beliefscene.scene import BlindNode, ObjectNode, SceneGraph
 
-MAX_BLIND_FRACTION = 0.35
+MAX_HIDDEN_FRACTION = 0.35
+"""A sample hides between 1 and ceil(35 %) of each room's objects of a known class."""
+SINGLE_OBJECT_HIDDEN = 0.5
+"""A room with one object of a known class hides it with this probability (else its input is always empty)."""
 
 
-def augment(scene: SceneGraph, rng: np.random.Generator, fraction: float = REMOVED_FRACTION) -> SceneGraph:
-    """A copy of ``scene`` with floor(``fraction`` * n) random objects deleted from each room."""
-    rooms = []
-    for room in scene.rooms:
-        k = removed_count(len(room.objects), fraction)
-        drop = set(rng.choice(len(room.objects), size=k, replace=False).tolist()) if k else set()
-        rooms.append(replace(room, objects=tuple(o for i, o in enumerate(room.objects) if i not in drop)))
-    return replace(scene, rooms=tuple(rooms))
+def choose_hidden(
+    num_objects: int, rng: np.random.Generator, max_fraction: float = MAX_HIDDEN_FRACTION
+) -> NDArray[np.int64]:
+    """The hiding rule: sorted positions, among a room's ``num_objects`` objects of a known class, of
+    those a BSG sample hides. 1 to ceil(``max_fraction`` * n) of them, the number and the objects
+    uniform; none in an empty room, and in a one-object room its object with p = ``SINGLE_OBJECT_HIDDEN``."""
+    if num_objects == 0 or (num_objects == 1 and rng.random() < 1 - SINGLE_OBJECT_HIDDEN):
+        return np.zeros(0, np.int64)
+    count = int(rng.integers(1, max(1, math.ceil(max_fraction * num_objects)) + 1))
+    return np.sort(rng.choice(num_objects, size=count, replace=False)).astype(np.int64)
 
 
 def blind(
-    scene: SceneGraph, rng: np.random.Generator, max_fraction: float = MAX_BLIND_FRACTION
+    scene: SceneGraph, rng: np.random.Generator, max_fraction: float = MAX_HIDDEN_FRACTION
 ) -> tuple[SceneGraph, dict[str, tuple[ObjectNode, ...]]]:
-    """Hide 1..ceil(``max_fraction`` * n) objects of known class per room as blind nodes (label, count).
+    """Hide objects of known class in each room as blind nodes (label, count), by ``choose_hidden``.
 
-    Returns the Belief Scene Graph and, per room id, the hidden objects (the answers).
+    Returns the Belief Scene Graph and, per room id with hidden objects, the hidden objects (the answers).
     """
     rooms, hidden = [], {}
     for room in scene.rooms:
         known = [i for i, o in enumerate(room.objects) if map_label(o.label) is not None]
-        if not known:
+        chosen = {known[k] for k in choose_hidden(len(known), rng, max_fraction)}
+        if not chosen:
             rooms.append(room)
             continue
-        count = int(rng.integers(1, max(1, math.ceil(max_fraction * len(known))) + 1))
-        chosen = set(rng.choice(known, size=count, replace=False).tolist())
         gone = tuple(o for i, o in enumerate(room.objects) if i in chosen)
         labels = Counter(map_label(o.label) for o in gone)
         blind_nodes = tuple(BlindNode(label=str(label), count=n) for label, n in sorted(labels.items()))

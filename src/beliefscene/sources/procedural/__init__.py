@@ -39,7 +39,7 @@ COUNTS = {"apartment": APARTMENT_COUNTS, "house": HOUSE_COUNTS, "office": OFFICE
 
 
 def building_seed(seed: int, index: int) -> int:
-    """The seed of building ``index`` of a set with master ``seed`` (same rule as ``dataset.building_seed``)."""
+    """The seed of building ``index`` of a set with master ``seed`` (also of a procedural dataset's buildings)."""
     return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
