@@ -55,11 +55,15 @@ class GraphBatch:
     def node_features(self) -> torch.Tensor:
         """``[rooms + graphs, C*S*S + C]``: rooms first, then one building node per graph (mean of its rooms)."""
         rooms = torch.cat([self.inputs.flatten(1), self.counts / COUNT_SCALE], dim=1)
-        sums = torch.zeros(self.num_graphs, rooms.shape[1], device=rooms.device).index_add_(
-            0, self.room_building, rooms
-        )
-        sizes = torch.bincount(self.room_building, minlength=self.num_graphs).clamp(min=1).unsqueeze(1)
-        return torch.cat([rooms, sums / sizes], dim=0)
+        return with_building_nodes(rooms, self.room_building, self.num_graphs)
+
+
+def with_building_nodes(rooms: torch.Tensor, room_building: torch.Tensor, num_graphs: int) -> torch.Tensor:
+    """``[rooms + graphs, D]``: the rooms' features ``[rooms, D]``, then one building node per graph whose
+    features are the mean of its rooms' (the one rule for building-node features)."""
+    sums = torch.zeros(num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, room_building, rooms)
+    sizes = torch.bincount(room_building, minlength=num_graphs).clamp(min=1).unsqueeze(1)
+    return torch.cat([rooms, sums / sizes], dim=0)
 
 
 def _edges(num_rooms: int, room_building: NDArray[np.int64], adjacency: NDArray[np.int64]) -> torch.Tensor:

@@ -18,7 +18,7 @@ from torch.nn import functional as F
 from torch_geometric.nn import GCNConv
 from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
-from beliefscene.graph import COUNT_SCALE, GraphBatch
+from beliefscene.graph import COUNT_SCALE, GraphBatch, with_building_nodes
 
 OUTPUT_BIAS = -4.0
 """Initial output logit: sigmoid(-4) = 0.018, near the mean occupancy, so training starts calibrated."""
@@ -263,12 +263,8 @@ class CECI(nn.Module):
             extra += [posterior, posterior @ self.omega]
         if not extra:
             return batch.node_features()
-        rooms = torch.cat(extra, dim=1)
-        sums = torch.zeros(batch.num_graphs, rooms.shape[1], device=rooms.device).index_add_(
-            0, batch.room_building, rooms
-        )
-        sizes = torch.bincount(batch.room_building, minlength=batch.num_graphs).clamp(min=1).unsqueeze(1)
-        return torch.cat([batch.node_features(), torch.cat([rooms, sums / sizes], dim=0)], dim=1)
+        extra_nodes = with_building_nodes(torch.cat(extra, dim=1), batch.room_building, batch.num_graphs)
+        return torch.cat([batch.node_features(), extra_nodes], dim=1)
 
     def broad_maps(self) -> torch.Tensor:
         """``[C, S, S]``: the broad per-class search map ``B_c`` (each sums to 1)."""
