@@ -194,3 +194,18 @@ def test_bad_spark_dsg_input_is_one_error(tmp_path: Path, capsys: pytest.Capture
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "broken.sparkdsg" in err and "\n" not in err
     assert not (tmp_path / "o.sparkdsg").exists()
+
+
+def test_rounded_maps_are_pythons_round_exactly() -> None:
+    from beliefscene.dsg_write import rounded
+
+    rng = np.random.default_rng(0)
+    ties = np.arange(-200, 200) / 64  # exact binary halves of the 5th decimal (1/64 = 0.015625)
+    near = (np.arange(1000) + 0.5) / 1e5
+    values = np.concatenate([
+        rng.random(5000).astype(np.float32).astype(np.float64), rng.normal(size=1000), ties, near,
+        np.nextafter(near, 0), np.nextafter(near, 1), [0.0, -0.0, -1e-7, 1e-7, 3e12, -7e30, np.inf, -np.inf, np.nan],
+    ])  # fmt: skip
+    for decimals in (4, 5):
+        expected = [round(v, decimals) for v in values.tolist()]
+        assert json.dumps(rounded(values, decimals).tolist()) == json.dumps(expected)

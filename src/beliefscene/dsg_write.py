@@ -138,8 +138,25 @@ def remove_predictions(graph: Any) -> int:
     return len(ours)
 
 
+def rounded(values: NDArray[np.floating], decimals: int = MAP_DECIMALS) -> NDArray[np.float64]:
+    """``round(v, decimals)`` of every value (Python's correctly rounded decimal rounding), vectorised.
+
+    ``rint(v * 10**decimals) / 10**decimals`` is the same number except where ``v * 10**decimals`` lies
+    within 1e-6 of a half-integer (the product's rounding could flip the tie) or is large or not finite:
+    those few values are rounded by ``round`` itself."""
+    x = np.asarray(values, np.float64)
+    scale = 10.0**decimals
+    scaled = x * scale
+    out = np.rint(scaled) / scale
+    unsure = ~(np.abs(scaled) < 2.0**20) | ~(np.abs(scaled - np.floor(scaled) - 0.5) > 1e-6)
+    if unsure.any():
+        out[unsure] = [round(v, decimals) for v in x[unsure].tolist()]
+    return out
+
+
 def _map(values: NDArray[np.floating]) -> list[list[float]]:
-    return [[round(v, MAP_DECIMALS) for v in row] for row in np.asarray(values, np.float64).tolist()]
+    out: list[list[float]] = rounded(values).tolist()
+    return out
 
 
 @dataclass(frozen=True)
