@@ -181,3 +181,53 @@ def test_broken_pipe_in_a_command_is_exit_141_without_a_message(
     monkeypatch.setattr(beliefscene.sources, "cli_convert", gone)
     assert main(["convert", str(_scene(tmp_path)), "--out", str(tmp_path / "o.json")]) == 141
     assert capsys.readouterr().err == ""
+
+
+def test_choices_come_from_the_registries(capsys: pytest.CaptureFixture[str]) -> None:
+    from beliefscene.dataset import SPLITS
+    from beliefscene.metrics import OBJECT_METRICS, ROOM_METRICS
+    from beliefscene.models import MODELS
+    from beliefscene.predict import PROPOSE_MODES
+    from beliefscene.sources import SOURCES
+    from beliefscene.train import LOSSES, PRESETS
+
+    code, err = _run(["train", "--data", "d", "--out", "r", "--model", "nonsense"], capsys)
+    assert code == 2 and "argument --model: invalid choice: 'nonsense'" in _one_error_line(err)
+    assert all(repr(name) in err for name in MODELS)
+    expected = {
+        "generate": ["procedural", *SOURCES],
+        "train": [*MODELS, *PRESETS, *LOSSES],
+        "evaluate": [*SPLITS, "all", *ROOM_METRICS, *OBJECT_METRICS],
+        "predict": list(PROPOSE_MODES),
+    }
+    for command, names in expected.items():
+        assert main([command, "--help"]) == 0
+        text = " ".join(capsys.readouterr().out.split())
+        assert all(name in text for name in names), (command, names)
+
+
+def test_building_the_parser_imports_no_registry() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys; from beliefscene.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_every_source_kind_has_a_loader_and_generate_reads_dsg(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from beliefscene.errors import BeliefSceneError
+    from beliefscene.sources import SOURCES, _loader
+
+    assert all(callable(_loader(kind)) for kind in SOURCES)
+    with pytest.raises(BeliefSceneError, match="unknown source kind 'nope'"):
+        _loader("nope")
+    pytest.importorskip("spark_dsg")
+    from beliefscene.dsg_write import save_dsg
+    from dsg_graphs import hydra_graph
+
+    save_dsg(hydra_graph(3), tmp_path / "graph.sparkdsg")
+    assert main(["generate", "dsg", str(tmp_path), "--out", str(tmp_path / "data"), "--workers", "1"]) == 0
+    assert "wrote" in capsys.readouterr().out and (tmp_path / "data" / "meta.json").is_file()

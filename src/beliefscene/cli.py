@@ -11,8 +11,8 @@ import os
 import re
 import sys
 import warnings
-from collections.abc import Callable, Sequence
-from typing import NoReturn
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, NoReturn
 
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 
@@ -37,8 +37,85 @@ OUTPUT_FILES = {"convert", "evaluate", "predict", "ontology build", "ontology ex
 """Commands whose ``--out`` is a file; the others (generate, train, demo) write a folder."""
 
 
+class Registry:
+    """The choices of an option, read from registries of the package (``"module:NAME"``: a dict keyed by
+    name, or a tuple of names) the first time they are needed, so building the parser imports nothing
+    heavy and a new registry entry needs no edit here. ``describe`` turns an entry into its ``--help``
+    line; ``extra`` adds choices that are not registry entries (name -> line)."""
+
+    def __init__(
+        self, *paths: str, describe: Callable[[Any], str] | None = None, extra: dict[str, str] | None = None
+    ) -> None:
+        self.paths = paths
+        self.describe = describe
+        self.extra = dict(extra or {})
+        self._lines: dict[str, str] | None = None
+
+    def lines(self) -> dict[str, str]:
+        """Name -> help line (maybe empty) of every choice, in registry order."""
+        if self._lines is None:
+            lines: dict[str, str] = {}
+            for path in self.paths:
+                module, name = path.split(":")
+                registry = getattr(importlib.import_module(module), name)
+                for key in registry:
+                    entry = registry[key] if isinstance(registry, dict) else None
+                    lines[key] = self.describe(entry) if self.describe is not None and entry is not None else ""
+            self._lines = {**lines, **self.extra}
+        return self._lines
+
+    def help(self) -> str:
+        """The choices for ``--help``: ``name (line); ...``, or ``name, ...`` when no entry has a line."""
+        lines = self.lines()
+        if not any(lines.values()):
+            return ", ".join(lines)
+        return "; ".join(f"{name} ({line})" if line else name for name, line in lines.items())
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.lines()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.lines())
+
+    def __len__(self) -> int:
+        return len(self.lines())
+
+
+def first_line(entry: Any) -> str:
+    """A registry entry's description: the first line of its docstring."""
+    return (entry.__doc__ or "").strip().split("\n")[0].rstrip(".")
+
+
+def values_line(entry: dict[str, Any]) -> str:
+    """A preset's description: its values."""
+    return ", ".join(f"{key} {value}" for key, value in entry.items())
+
+
+def registry_argument(
+    parser: argparse.ArgumentParser, *flags: str, registry: Registry, choose: bool = True, **kwargs: Any
+) -> argparse.Action:
+    """``parser.add_argument`` whose choices (unless not ``choose``) and help list come from ``registry``."""
+    action = parser.add_argument(*flags, choices=registry if choose else None, **kwargs)
+    action.registry = registry  # type: ignore[attr-defined]  # read by HelpFormatter
+    return action
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Argparse's formatter; an option made by ``registry_argument`` lists its registry's entries."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        registry = getattr(action, "registry", None)
+        if registry is None:
+            return action.help
+        return f"{action.help}: {registry.help().replace('%', '%%')}"
+
+
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line ``error: ...`` (exit 2), as every other failure."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"error: {self.prog}: {message} (see --help)\n")
@@ -136,7 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     gen = sub.add_parser("generate", help="build a heatmap dataset from a source of scene graphs")
-    gen.add_argument("source", choices=["procedural", "mp3d", "gibson", "scenes"])
+    procedural = {"procedural": "the embedded default data: --buildings N generated buildings, no input files"}
+    sources = Registry("beliefscene.sources:SOURCES", describe=lambda source: source.description, extra=procedural)
+    registry_argument(gen, "source", registry=sources, metavar="SOURCE", help="where the scene graphs come from")
     gen.add_argument("inputs", nargs="*", help="input files or folders (not for procedural)")
     gen.add_argument("--out", required=True, help="dataset folder to write")
     gen.add_argument("--buildings", type=positive_int, default=200, help="procedural: number of buildings")
@@ -165,19 +244,19 @@ def build_parser() -> argparse.ArgumentParser:
     train = sub.add_parser("train", help="train a CECI model")
     train.add_argument("--data", required=True, help="dataset folder written by `beliefscene generate`")
     train.add_argument("--out", required=True, help="run folder")
-    train.add_argument(
-        "--model",
-        default=None,
-        help="model in the registry: search, conv, res, base, ont, conv-ont (default: the shipped architecture)",
-    )
-    presets = "fast: Adam 1e-3, batch 32, BCE, <= 60 epochs; paper: Adam 1e-5, batch 12, MSE, 5000 epochs"
-    train.add_argument("--preset", default="fast", choices=["fast", "paper"], help=presets)
+    models = Registry("beliefscene.models:MODELS", describe=first_line)
+    registry_argument(train, "--model", registry=models, default=None, metavar="MODEL",
+                      help="model (default: the shipped architecture, models.SHIPPED_ARCHITECTURE)")  # fmt: skip
+    presets = Registry("beliefscene.train:PRESETS", describe=values_line)
+    registry_argument(train, "--preset", registry=presets, default="fast", metavar="PRESET", help="training recipe")
     train.add_argument("--epochs", type=positive_int, default=None, help="maximum epochs (default: the preset's)")
     train.add_argument(
         "--batch-size", type=positive_int, default=None, help="building samples per batch (default: preset)"
     )
     train.add_argument("--lr", type=positive_float, default=None, help="learning rate (default: the preset's)")
-    train.add_argument("--loss", choices=["mse", "bce"], default=None, help="training loss (default: the preset's)")
+    losses = Registry("beliefscene.train:LOSSES")
+    registry_argument(train, "--loss", registry=losses, default=None, metavar="LOSS",
+                      help="training loss (default: the preset's)")  # fmt: skip
     train.add_argument("--seed", type=non_negative_int, default=0, help="seed of the initialisation and batch order")
     train.add_argument(
         "--search-weight",
@@ -199,8 +278,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="evaluate a run against the prior and uniform baselines")
     ev.add_argument("--run", required=True)
     ev.add_argument("--data", required=True)
-    ev.add_argument("--split", default="test", choices=["test", "val", "train", "all"])
-    ev.add_argument("--out", required=True, help="report JSON")
+    splits = Registry("beliefscene.dataset:SPLITS", extra={"all": "every sample, e.g. of a held-out dataset"})
+    registry_argument(ev, "--split", registry=splits, default="test", metavar="SPLIT", help="samples to evaluate")
+    metrics = Registry("beliefscene.metrics:ROOM_METRICS", "beliefscene.metrics:OBJECT_METRICS")
+    registry_argument(ev, "--out", registry=metrics, choose=False, required=True,
+                      help="report JSON: mean, variance, skewness and kurtosis of each metric")  # fmt: skip
 
     pred = sub.add_parser("predict", help="complete a scene graph: heatmaps and blind-node positions")
     pred.add_argument("--run", default=None, help="run folder (default: the shipped model)")
@@ -209,8 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="completed scene JSON (.sparkdsg: a spark_dsg graph; docs/dsg.md)")  # fmt: skip
     pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
     pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
-    pred.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
-                      help="propose blind nodes when the scene has none")  # fmt: skip
+    propose = Registry("beliefscene.predict:PROPOSE_MODES", describe=str)
+    registry_argument(pred, "--propose", registry=propose, default="auto", metavar="WHEN",
+                      help="propose blind nodes from the ontology")  # fmt: skip
     pred.add_argument("--strict-labels", action="store_true",
                       help="ignore labels outside the synonym table (do not map them by meaning)")  # fmt: skip
     pred.add_argument("--bf16", action="store_true",
@@ -222,8 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     live.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     live.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
     live.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
-    live.add_argument("--propose", choices=["auto", "always", "never"], default="auto",
-                      help="propose blind nodes when a graph has none")  # fmt: skip
+    registry_argument(live, "--propose", registry=propose, default="auto", metavar="WHEN",
+                      help="propose blind nodes from the ontology")  # fmt: skip
     live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")
     live.add_argument("--max-versions", type=positive_int, default=None, help="stop after N messages")
 

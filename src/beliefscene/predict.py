@@ -29,6 +29,13 @@ from beliefscene.scene_io import load_scene, scene_to_dict
 
 HEATMAP_SUFFIX = ".heatmaps.npz"
 
+PROPOSE_MODES: dict[str, str] = {
+    "auto": "only when the scene has no blind nodes",
+    "always": "add proposals to the scene's blind nodes",
+    "never": "complete only the blind nodes the scene has",
+}
+"""When ``complete_scene`` proposes blind nodes from the ontology (``--propose``)."""
+
 
 class PredictorLike(Protocol):
     """What ``predict`` needs of ``beliefscene.inference.Predictor``."""
@@ -92,8 +99,8 @@ def complete_scene(
     """Propose blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the
     heatmaps from the scene with its blind nodes, and place every blind node (``source``: the scene's
     file, named in warnings; ``predictor`` None: the shipped model)."""
-    if propose not in ("auto", "always", "never"):
-        raise ValueError(f"propose must be auto, always or never, not {propose!r}")
+    if propose not in PROPOSE_MODES:
+        raise ValueError(f"propose must be {', '.join(PROPOSE_MODES)}, not {propose!r}")
     predictor = _load_predictor(None) if predictor is None else predictor
     before = sum(b.count for room in scene.rooms for b in room.blind)
     if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):

@@ -7,8 +7,10 @@ and the procedural generator (``sources.procedural``). Every source returns vali
 
 from __future__ import annotations
 
+import importlib
 from collections import Counter
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,29 +18,37 @@ from beliefscene.errors import BeliefSceneError, Issues
 from beliefscene.labels import CLASSES, map_label
 from beliefscene.scene import SceneGraph
 
-SUFFIXES: dict[str, str] = {"mp3d": ".house", "gibson": ".npz", "scenes": ".json", "dsg": ".sparkdsg"}
-"""File suffix of each real-data kind (``generate KIND FILES...``). A Spark-DSG graph saved as ``.json``
-is recognised by its header (``load_any``)."""
+
+@dataclass(frozen=True)
+class Source:
+    """A kind of scene-graph file: its suffix, its loader ``"module:function"`` (a function
+    ``(path, issues) -> SceneGraph``, imported on first use) and a line for ``--help``."""
+
+    suffix: str
+    loader: str
+    description: str
+
+
+SOURCES: dict[str, Source] = {
+    "mp3d": Source(".house", "beliefscene.sources.mp3d:load_house", "Matterport3D .house files"),
+    "gibson": Source(".npz", "beliefscene.sources.gibson:load_gibson", "Stanford 3D Scene Graph .npz files"),
+    "scenes": Source(".json", "beliefscene.scene_io:load_scene", "scene JSON files (beliefscene.scene/1)"),
+    "dsg": Source(".sparkdsg", "beliefscene.sources.dsg:load_dsg", "Hydra / spark_dsg scene graphs (.sparkdsg)"),
+}
+"""The registry of real-data kinds (``generate KIND FILES...``, ``load_any``). A Spark-DSG graph saved as
+``.json`` is recognised by its header (``kind_of``)."""
+
+SUFFIXES: dict[str, str] = {kind: source.suffix for kind, source in SOURCES.items()}
+"""File suffix of each kind."""
 
 
 def _loader(kind: str) -> Callable[[Path, Issues], SceneGraph]:
-    if kind == "mp3d":
-        from beliefscene.sources.mp3d import load_house
-
-        return load_house
-    if kind == "gibson":
-        from beliefscene.sources.gibson import load_gibson
-
-        return load_gibson
-    if kind == "scenes":
-        from beliefscene.scene_io import load_scene
-
-        return load_scene
-    if kind == "dsg":
-        from beliefscene.sources.dsg import load_dsg
-
-        return load_dsg
-    raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SUFFIXES)})")
+    source = SOURCES.get(kind)
+    if source is None:
+        raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SOURCES)})")
+    module, function = source.loader.split(":")
+    loader: Callable[[Path, Issues], SceneGraph] = getattr(importlib.import_module(module), function)
+    return loader
 
 
 def kind_of(path: str | Path) -> str:
@@ -68,7 +78,7 @@ def source_files(kind: str, inputs: list[str]) -> list[Path]:
     """The files of ``kind`` named by ``inputs``: files as given, folders expanded (recursively, sorted)."""
     suffix = SUFFIXES.get(kind)
     if suffix is None:
-        raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SUFFIXES)})")
+        raise BeliefSceneError(f"unknown source kind {kind!r} (expected one of {', '.join(SOURCES)})")
     files: list[Path] = []
     for item in inputs:
         path = Path(item)
