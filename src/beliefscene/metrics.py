@@ -118,21 +118,27 @@ def energy_rows(a: FloatArray, b: FloatArray, cost: FloatArray) -> FloatArray:
 # room-level metrics: f(y_true [C, S, S], y_pred [C, S, S]) -> float
 
 
+def _mean_emd(a: FloatArray, b: FloatArray, grid: int) -> float | None:
+    """Mean EMD over the rows of normalised maps ``a``, ``b`` ``[k, S*S]``; ``None`` for no rows."""
+    cost = cost_matrix(grid)
+    return float(np.mean([emd(a[i], b[i], cost) for i in range(len(a))])) if len(a) else None
+
+
+def _mean_energy(a: FloatArray, b: FloatArray, grid: int) -> float | None:
+    """Mean 2-D energy distance over the rows of normalised maps ``a``, ``b`` ``[k, S*S]``; ``None`` for no rows."""
+    return float(energy_rows(a, b, cost_matrix(grid)).mean()) if len(a) else None
+
+
 def wasserstein_2d(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> float | None:
     """Mean over present classes of the exact EMD (room-normalised units); ``None`` if no class is present."""
     _, a, b = normalised_present(y_true, y_pred)
-    if len(a) == 0:
-        return None
-    cost = cost_matrix(y_true.shape[-1])
-    return float(np.mean([emd(a[i], b[i], cost) for i in range(len(a))]))
+    return _mean_emd(a, b, y_true.shape[-1])
 
 
 def energy_2d(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> float | None:
     """Mean over present classes of the 2-D energy distance; ``None`` if no class is present."""
     _, a, b = normalised_present(y_true, y_pred)
-    if len(a) == 0:
-        return None
-    return float(energy_rows(a, b, cost_matrix(y_true.shape[-1])).mean())
+    return _mean_energy(a, b, y_true.shape[-1])
 
 
 def frobenius(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> float:
@@ -160,9 +166,7 @@ def flat_value_distances(y_true: NDArray[np.floating], y_pred: NDArray[np.floati
 
 def wasserstein_1d(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> float:
     """``scipy.stats.wasserstein_distance`` between the room's ``C*S*S`` raw cell values (no geometry)."""
-    _check_room(y_true, y_pred)
-    su, sv = np.sort(np.ravel(y_true).astype(np.float64)), np.sort(np.ravel(y_pred).astype(np.float64))
-    return float(np.abs(su - sv).mean())
+    return flat_value_distances(y_true, y_pred)[0]
 
 
 def energy_1d(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> float:
@@ -269,11 +273,8 @@ METRIC_NAMES: tuple[str, ...] = (
 def room_metrics(y_true: NDArray[np.floating], y_pred: NDArray[np.floating]) -> dict[str, float | None]:
     """All room-level metrics of one room at once (one normalisation shared by the 2-D distances)."""
     _, a, b = normalised_present(y_true, y_pred)
-    out: dict[str, float | None] = {"wasserstein_2d": None, "energy_2d": None}
-    if len(a):
-        cost = cost_matrix(y_true.shape[-1])
-        out["wasserstein_2d"] = float(np.mean([emd(a[i], b[i], cost) for i in range(len(a))]))
-        out["energy_2d"] = float(energy_rows(a, b, cost).mean())
+    grid = y_true.shape[-1]
+    out: dict[str, float | None] = {"wasserstein_2d": _mean_emd(a, b, grid), "energy_2d": _mean_energy(a, b, grid)}
     out["frobenius"] = frobenius(y_true, y_pred)
     out["wasserstein_1d"], out["energy_1d"] = flat_value_distances(y_true, y_pred)
     return out
