@@ -14,6 +14,7 @@ import json
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -78,7 +79,9 @@ def _load_predictor(run: str | Path | None, bfloat16: bool = False) -> Predictor
     return load_predictor(run, bfloat16)
 
 
+@lru_cache(maxsize=1)
 def _default_ontology() -> OntologyLike:
+    """The shipped ontology, read once per process (``live`` proposes in every version; 1-3 ms a read)."""
     from beliefscene.ontology import default_ontology
 
     return default_ontology()

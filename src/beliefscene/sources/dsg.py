@@ -55,12 +55,16 @@ def _vec3(values: Any) -> Vec3:
     return (float(values[0]), float(values[1]), float(values[2]))
 
 
-def _category(graph: Any, layer: str, attrs: Any) -> str | None:
-    """The labelspace name of a node's ``semantic_label`` (None when unset or unknown)."""
+def _names(graph: Any, layer: str) -> dict[int, str]:
+    """A layer's labelspace, label -> name (read once per graph, not once per node)."""
+    return {int(label): str(name) for label, name in graph.get_labelspace(layer).labels_to_names.items()}
+
+
+def _category(names: dict[int, str], attrs: Any) -> str | None:
+    """The labelspace name (``names``: ``_names``) of a node's ``semantic_label`` (None when unset or unknown)."""
     if attrs.semantic_label == attrs.NO_SEMANTIC_LABEL:
         return None
-    name = graph.get_labelspace(layer).get_category(attrs.semantic_label)
-    return str(name) if name else None
+    return names.get(int(attrs.semantic_label)) or None
 
 
 def _box_and_yaw(box: Any) -> tuple[Vec3 | None, float]:
@@ -105,6 +109,7 @@ def _descendant_box(graph: Any, node: Any, depth: int = 3) -> Bounds | None:
 
 def _rooms(graph: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room]:
     rooms: dict[int, Room] = {}
+    names = _names(graph, spark.DsgLayers.ROOMS)
     for node in graph.get_layer(spark.DsgLayers.ROOMS).nodes:
         attrs = node.attributes
         box = attrs.bounding_box
@@ -113,15 +118,15 @@ def _rooms(graph: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room
             issues.report("room without extent", "room has no bounding box and no descendants", path,
                           f"room {_node_id(node.id)}")  # fmt: skip
             continue
-        raw_type = attrs.name or _category(graph, spark.DsgLayers.ROOMS, attrs)
-        room_type = map_room_type(raw_type) or map_room_type(_category(graph, spark.DsgLayers.ROOMS, attrs))
+        raw_type = attrs.name or _category(names, attrs)
+        room_type = map_room_type(raw_type) or map_room_type(_category(names, attrs))
         rooms[int(node.id.value)] = Room(_node_id(node.id), bounds, room_type)
     return rooms
 
 
-def _object(graph: Any, spark: Any, node: Any) -> ObjectNode:
+def _object(names: dict[int, str], node: Any) -> ObjectNode:
     attrs = node.attributes
-    raw = _category(graph, spark.DsgLayers.OBJECTS, attrs) or attrs.name or f"class {attrs.semantic_label}"
+    raw = _category(names, attrs) or attrs.name or f"class {attrs.semantic_label}"
     size, yaw = _box_and_yaw(attrs.bounding_box)
     return ObjectNode(_node_id(node.id), map_label(raw) or raw, _vec3(attrs.position), size, yaw, raw_label=raw)
 
@@ -134,10 +139,11 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
     rooms = _rooms(graph, spark, path, issues)
     rooms_key = graph.get_layer(spark.DsgLayers.ROOMS).key
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
+    names = _names(graph, spark.DsgLayers.OBJECTS)
     for node in graph.get_layer(spark.DsgLayers.OBJECTS).nodes:
         if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
             continue
-        obj = _object(graph, spark, node)
+        obj = _object(names, node)
         room = _room_of(graph, node, rooms_key)
         if room not in rooms:
             room = next((k for k, r in rooms.items() if r.bounds.contains_xy(obj.position[0], obj.position[1])), None)
