@@ -94,7 +94,8 @@ def main() -> int:
         for run in runs:
             predictor = load_run(run)
             name = "shipped" if run is None else str(run)
-            extra = {"unif+plan": planned(baseline_methods(predictor)["uniform"])} if args.planned_uniform else None
+            uniform = baseline_methods(predictor)["uniform"]
+            extra = {"unif+plan": planned(uniform, predictor.config["classes"])} if args.planned_uniform else None
             reports[name] = {
                 src: evaluate_predictor(predictor, load_dataset(d), "all", extra) for src, d in datasets.items()
             }

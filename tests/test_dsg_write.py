@@ -14,7 +14,6 @@ spark_dsg = pytest.importorskip("spark_dsg")
 
 from beliefscene.cli import main  # noqa: E402
 from beliefscene.dsg_write import (  # noqa: E402
-    CLASS_SIZE_M,
     METADATA_KEY,
     PREDICTED_SYMBOL,
     add_predictions,
@@ -23,7 +22,7 @@ from beliefscene.dsg_write import (  # noqa: E402
     predicted_nodes,
     scene_to_dsg,
 )
-from beliefscene.labels import CLASSES, map_label  # noqa: E402
+from beliefscene.labels import CLASS_SIZE_M, CLASSES, map_label  # noqa: E402
 from beliefscene.scene import BlindNode, Bounds, Candidate, Room, SceneGraph  # noqa: E402
 from beliefscene.sources.dsg import from_dsg  # noqa: E402
 from dsg_graphs import L, S, hydra_graph, room_boxes, spark_json  # noqa: E402

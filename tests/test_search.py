@@ -17,7 +17,7 @@ from beliefscene.metrics import search_cost, search_over_half
 from beliefscene.models import build_model, search_loss
 from beliefscene.scene import BlindNode, Bounds, Room
 from beliefscene.scene_io import load_scene, scene_schema, scene_to_dict
-from beliefscene.search import STRICT_FRACTION, plan_scores
+from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
 from beliefscene.train import TrainConfig, train
 from scenes import house
 
@@ -99,7 +99,8 @@ def test_candidates_are_the_ranked_search_list() -> None:
     lamp = 24
     placed = place_blind_nodes(_room(), occupancy, search=search)
     assert len(placed.blind) == 2
-    plan = np.argsort(-plan_scores(search[lamp][None])[0].ravel(), kind="stable")[:CANDIDATES]
+    lamp_size = half_size_prior(["lamp"], np.array([[4.0, 4.0]]), 16)  # the plan expects a lamp in a 4 m room
+    plan = np.argsort(-plan_scores(search[lamp][None], size_prior=lamp_size)[0].ravel(), kind="stable")[:CANDIDATES]
     for node in placed.blind:
         assert [c.cell for c in node.candidates] == [(int(i // 16), int(i % 16)) for i in plan]
         assert [c.probability for c in node.candidates] == pytest.approx(search[lamp].ravel()[plan].tolist())
@@ -165,6 +166,27 @@ def test_a_wrong_distribution_never_costs_more_than_half_the_room_for_two_cell_o
     assert search_over_half(footprints, plan).max() == 0.0
     peaked = np.broadcast_to(q, footprints.shape)  # ranking by q itself: the far corner costs most of the room
     assert search_over_half(footprints, peaked).mean() > 0.3
+
+
+def test_the_size_prior_follows_the_class_and_the_room() -> None:
+    prior = half_size_prior(["vase", "bed", "bed", "no such class"], np.array([[8, 8], [8, 8], [3, 3], [8, 8]]), 16)
+    assert np.allclose(prior.sum(1), 1.0) and (prior > 0).all()  # hedged: every size stays possible
+    assert prior[0].argmax() == 0  # a 20 cm vase in an 8 m room: one cell
+    assert prior[1].argmax() == 1 or prior[1].argmax() == 2  # a 2 x 1.6 m bed covers 3-5 cells of 0.5 m
+    assert prior[2].argmax() >= len(HALF_SIZES) - 2  # the same bed in a 3 m room: 9-10 cells of 19 cm
+    assert np.allclose(plan_scores(np.ones((1, 16, 16)), size_prior=np.full((1, len(HALF_SIZES)), 1 / 6)),
+                       plan_scores(np.ones((1, 16, 16))))  # fmt: skip
+
+
+def test_a_small_object_is_sought_where_the_map_is_high() -> None:
+    rows, cols = np.mgrid[0:16, 0:16]
+    q = np.exp(-0.5 * np.hypot(rows - 8, cols - 8))[None]  # the centre most likely, smoothly
+    sized = half_size_prior(["vase"], np.array([[8.0, 8.0]]), 16)
+    plans = {"sized": plan_scores(q, size_prior=sized)[0], "equal": plan_scores(q)[0]}
+    footprints, weights = _squares(1), q[0].ravel() / q.sum()  # single-cell objects drawn from q
+    cost = {name: float(search_cost(footprints, np.broadcast_to(plan, footprints.shape)) @ weights)
+            for name, plan in plans.items()}  # fmt: skip
+    assert cost["sized"] < cost["equal"]  # the plan that expects a small object finds it sooner
 
 
 def test_train_defaults_to_the_shipped_architecture_and_records_its_sizes(dataset) -> None:

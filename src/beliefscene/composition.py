@@ -22,7 +22,7 @@ from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.heatmaps import cell_centres, footprint_masks
 from beliefscene.labels import CLASSES, map_label, map_room_type
 from beliefscene.scene import BlindNode, Candidate, Room, SceneGraph
-from beliefscene.search import plan_scores
+from beliefscene.search import half_size_prior, plan_scores
 
 EMPTY = -1
 """Layout value of an "empty" cell."""
@@ -203,16 +203,37 @@ def ranking_maps(
     return out
 
 
-def plan_cells(distribution: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES) -> Plan:
-    """The first ``k`` cells (flat indices) of the search plan (``search.plan_scores``) of one class's
-    search distribution ``[S, S]`` over the cells inside the room, and the distribution's probability
-    of each (renormalised over the inside cells)."""
-    return plan_cells_batch(np.asarray(distribution)[None], np.asarray(inside)[None], k)[0]
+def size_priors(room: Room, ranked: Sequence[int], classes: Sequence[str], grid: int) -> NDArray[np.float64]:
+    """``[M, K]``: ``search.half_size_prior`` of the ranking classes ``ranked`` (``ranking_class``;
+    ``EMPTY``: an ``other`` object, of the default size) in ``room``."""
+    low, high = room.bounds.min, room.bounds.max
+    extents = np.tile([high[0] - low[0], high[1] - low[1]], (len(ranked), 1))
+    return half_size_prior([classes[c] if c != EMPTY else OTHER for c in ranked], extents, grid)
 
 
-def plan_cells_batch(distributions: NDArray[np.floating], inside: NDArray[np.bool_], k: int = CANDIDATES) -> list[Plan]:
-    """``plan_cells`` of M distributions ``[M, S, S]`` with their rooms' inside cells ``[M, S, S]``, in
-    one ``plan_scores`` call (the same cells and probabilities as one by one, several times faster)."""
+def plan_cells(
+    distribution: NDArray[np.floating],
+    inside: NDArray[np.bool_],
+    k: int = CANDIDATES,
+    size_prior: NDArray[np.floating] | None = None,
+) -> Plan:
+    """The first ``k`` cells (flat indices) of the search plan (``search.plan_scores``, with the size
+    prior ``[K]`` of ``search.half_size_prior``; None: none) of one class's search distribution
+    ``[S, S]`` over the cells inside the room, and the distribution's probability of each
+    (renormalised over the inside cells)."""
+    prior = None if size_prior is None else np.asarray(size_prior)[None]
+    return plan_cells_batch(np.asarray(distribution)[None], np.asarray(inside)[None], k, prior)[0]
+
+
+def plan_cells_batch(
+    distributions: NDArray[np.floating],
+    inside: NDArray[np.bool_],
+    k: int = CANDIDATES,
+    size_prior: NDArray[np.floating] | None = None,
+) -> list[Plan]:
+    """``plan_cells`` of M distributions ``[M, S, S]`` with their rooms' inside cells ``[M, S, S]`` and
+    size priors ``[M, K]``, in one ``plan_scores`` call (the same cells and probabilities as one by
+    one, several times faster)."""
     m = len(distributions)
     if m == 0:
         return []
@@ -221,7 +242,7 @@ def plan_cells_batch(distributions: NDArray[np.floating], inside: NDArray[np.boo
     total = q.reshape(m, -1).sum(1)[:, None, None]
     counts = inside.reshape(m, -1).sum(1)
     q = np.where(total > 0, q / np.where(total > 0, total, 1.0), inside / counts[:, None, None])
-    scores = plan_scores(q, limit=k).reshape(m, -1)  # the first k cells of the plan are all it needs
+    scores = plan_scores(q, limit=k, size_prior=size_prior).reshape(m, -1)  # its first k cells are all it needs
     order = np.argsort(-scores, axis=1, kind="stable")
     flat = q.reshape(m, -1)
     return [(order[i, : min(k, int(counts[i]))], flat[i, order[i, : min(k, int(counts[i]))]]) for i in range(m)]
@@ -293,7 +314,10 @@ def place_blind_nodes(
     ranking = ranking_maps(room, heatmaps if search is None else search, classes)
     if plans is None:  # one search plan per class, all of the room's in one call
         maps = np.stack(list(ranking.values())) if ranking else np.zeros((0, size, size))
-        plans = dict(zip(ranking, plan_cells_batch(maps, np.broadcast_to(inside, maps.shape)), strict=True))
+        prior = size_priors(room, list(ranking), classes, size)
+        plans = dict(
+            zip(ranking, plan_cells_batch(maps, np.broadcast_to(inside, maps.shape), size_prior=prior), strict=True)
+        )
     placed_at: dict[int, list[tuple[int, int]]] = {}
     out: list[BlindNode] = []
     for node in room.blind:
@@ -355,7 +379,10 @@ def compose_scene(
     plans: list[dict[int, Plan]] = [{} for _ in scene.rooms]
     if pairs:  # the search plans of every room and class, in one call
         inside = {r: inside_mask(scene.rooms[r], size) for r, _ in pairs}
-        batch = plan_cells_batch(np.stack([rankings[r][c] for r, c in pairs]), np.stack([inside[r] for r, _ in pairs]))
+        prior = np.concatenate([size_priors(scene.rooms[r], [c], classes, size) for r, c in pairs])
+        batch = plan_cells_batch(
+            np.stack([rankings[r][c] for r, c in pairs]), np.stack([inside[r] for r, _ in pairs]), size_prior=prior
+        )
         for (r, c), plan in zip(pairs, batch, strict=True):
             plans[r][c] = plan
     rooms = tuple(

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -63,13 +63,14 @@ def model_outputs(predictor: Predictor) -> Method:
     return method
 
 
-def planned(method: Method) -> Method:
+def planned(method: Method, classes: Sequence[str]) -> Method:
     """A method whose search maps are replaced by their search plans (``search.plan_scores``) for the
-    hidden objects' classes: the model's ranking, or a planned baseline for ablations."""
+    hidden objects' classes (names: ``classes``): the model's ranking, or a planned baseline."""
 
     def wrapped(batch: GraphBatch) -> Maps:
         occupancy, search = method(batch)
-        return occupancy, plan_pairs(np.asarray(search), batch.hidden_room, batch.hidden_class)
+        extents = batch.room_size.numpy()
+        return occupancy, plan_pairs(np.asarray(search), batch.hidden_room, batch.hidden_class, extents, classes)
 
     return wrapped
 
@@ -156,7 +157,7 @@ def evaluate_predictor(
     samples = dataset.split_samples(split)
     if len(samples) == 0:
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
-    methods: dict[str, Method] = {"model": planned(model_outputs(predictor))}
+    methods: dict[str, Method] = {"model": planned(model_outputs(predictor), predictor.config["classes"])}
     methods.update(baseline_methods(predictor))
     methods.update(extra or {})
     values = evaluate_methods(dataset, samples, methods)
