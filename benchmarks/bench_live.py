@@ -5,8 +5,10 @@ Starts ``beliefscene live --threads 1`` (pinned to one core with ``taskset`` whe
 versions per second, and reads the answers with spark_dsg's DsgReceiver. Reports, per building and
 rate, p50 / p99 of live's own latency (its status lines: newest message received -> published) and
 of the end-to-end latency seen by the client (sent -> answer decoded), the versions answered and
-dropped as stale, and live's resident memory before and after. Each version differs (a counter in
-the graph's metadata), so none is answered from the cache.
+dropped as stale, live's CPU time per processed version (user + system, all its threads: what the
+latency would be on a core of its own; on a shared core the latency is longer by the time others
+ran) and live's resident memory before and after. Each version differs (a counter in the graph's
+metadata), so none is answered from the cache.
 
     python benchmarks/bench_live.py                       # about 3 minutes
     python benchmarks/bench_live.py --versions 200 --slow-versions 200   # the issue's 200 at 1 Hz too
@@ -59,6 +61,12 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return int(probe.getsockname()[1])
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time the process has used so far (``/proc/PID/stat``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def rss_mb(pid: int) -> float:
@@ -133,15 +141,17 @@ def main() -> None:
         run_rate(graph, 5.0, 5, sender, receiver)  # warm-up, not reported
         for rate in args.rates:
             before_lines = len(log.read_text().splitlines())
-            memory_before = rss_mb(process.pid)
+            memory_before, cpu_before = rss_mb(process.pid), cpu_seconds(process.pid)
             versions = args.versions if rate >= 5 else args.slow_versions
             result = run_rate(graph, rate, versions, sender, receiver)
+            cpu = cpu_seconds(process.pid) - cpu_before
             lines = log.read_text().splitlines()[before_lines:]
             own = [float(m.group(1)) for line in lines if (m := re.search(r"latency ([\d.]+) ms", line))]
             dropped = sum(int(m.group(1)) for line in lines if (m := re.search(r"dropped (\d+) stale", line)))
+            cpu_ms = round(1000 * cpu / max(1, len(own)), 1)
             run = {"rooms": rooms, "rate_hz": rate, **result, "processed": len(own), "dropped_stale": dropped,
-                   "live_latency_ms": percentiles(own), "rss_mb_before": round(memory_before, 1),
-                   "rss_mb_after": round(rss_mb(process.pid), 1)}  # fmt: skip
+                   "live_latency_ms": percentiles(own), "live_cpu_ms_per_version": cpu_ms,
+                   "rss_mb_before": round(memory_before, 1), "rss_mb_after": round(rss_mb(process.pid), 1)}  # fmt: skip
             results["runs"].append(run)
             print(json.dumps(run), flush=True)
         process.send_signal(signal.SIGTERM)
