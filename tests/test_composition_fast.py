@@ -2,7 +2,8 @@
 computation gives: the same plan scores, placements, candidates and maps, on hand-made and model scenes.
 
 The reference functions below are the straightforward versions the fast ones replaced: a plan per map,
-box sums by fancy indexing, and a plan per class computed when its first instance is placed."""
+box sums by fancy indexing, all its steps, and a plan per class computed when its first instance is
+placed (with the size prior of ``search.half_size_prior``, as placement has it)."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ from beliefscene.heatmaps import cell_centres
 from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
 from beliefscene.ontology import Ontology, default_ontology
 from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
-from beliefscene.search import HALF_SIZES, STRICT_FRACTION, plan_scores
+from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
 from scenes import house
 
 
@@ -56,14 +57,17 @@ def _box_sums_reference(p: np.ndarray, halves: np.ndarray) -> np.ndarray:
     )
 
 
-def plan_scores_reference(distribution: np.ndarray, strict_fraction: float = STRICT_FRACTION) -> np.ndarray:
+def plan_scores_reference(
+    distribution: np.ndarray, strict_fraction: float = STRICT_FRACTION, size_prior: np.ndarray | None = None
+) -> np.ndarray:
     q = np.clip(np.asarray(distribution, np.float64), 0.0, None)
     m, s, _ = q.shape
     n = s * s
     mass = q.reshape(m, n).sum(1)[:, None, None]
     q = np.where(mass > 0, q / np.where(mass > 0, mass, 1.0), 1.0 / n)
     halves = HALF_SIZES
-    p = np.repeat(q[:, None] / len(halves), len(halves), axis=1)
+    sizes = np.full((m, len(halves)), 1.0 / len(halves)) if size_prior is None else size_prior
+    p = q[:, None] * sizes[:, :, None, None]
     scores = np.zeros((m, n))
     visited = np.zeros((m, n), bool)
     rows, cols = np.divmod(np.arange(n), s)
@@ -83,11 +87,13 @@ def plan_scores_reference(distribution: np.ndarray, strict_fraction: float = STR
     return scores.reshape(m, s, s)
 
 
-def plan_cells_reference(distribution: np.ndarray, inside: np.ndarray, k: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def plan_cells_reference(
+    distribution: np.ndarray, inside: np.ndarray, size_prior: np.ndarray, k: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
     q = np.where(inside, np.clip(np.asarray(distribution, np.float64), 0.0, None), 0.0)
     total = q.sum()
     q = q / total if total > 0 else inside / inside.sum()
-    scores = plan_scores_reference(q[None])[0].ravel()
+    scores = plan_scores_reference(q[None], size_prior=size_prior[None])[0].ravel()
     order = np.argsort(-scores, kind="stable")[: min(k, int(inside.sum()))]
     return order, q.ravel()[order]
 
@@ -136,7 +142,9 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)
             if c not in plans:
-                plans[c] = plan_cells_reference(scores, inside)
+                extents = np.array([np.subtract(room.bounds.max[:2], room.bounds.min[:2])])
+                prior = half_size_prior([CLASSES[c] if c != EMPTY else OTHER], extents, size)[0]
+                plans[c] = plan_cells_reference(scores, inside, prior)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
             out.append(
                 replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
@@ -171,6 +179,8 @@ def test_plan_scores_equal_the_straightforward_plans_exactly(s: int) -> None:
     for q in maps:
         assert np.array_equal(plan_scores(q), plan_scores_reference(q))
         assert np.array_equal(plan_scores(q, 0.6), plan_scores_reference(q, 0.6))
+        prior = rng.dirichlet(np.ones(len(HALF_SIZES)), len(q))
+        assert np.array_equal(plan_scores(q, size_prior=prior), plan_scores_reference(q, size_prior=prior))
     together = np.concatenate(maps)
     one_by_one = np.concatenate([plan_scores(q[None]) for q in together])
     assert np.array_equal(plan_scores(together), one_by_one)
