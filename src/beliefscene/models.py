@@ -78,9 +78,7 @@ class NormalisedGCNConv(GCNConv):
     narrows, ``(A_hat x) W + b`` when it widens (the last layer: C*S*S = 8 960 channels), so the
     messages always carry the narrow side. The same function and parameters as GCNConv."""
 
-    def forward(
-        self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor
-    ) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor) -> torch.Tensor:
         def aggregate(h: torch.Tensor) -> torch.Tensor:
             messages = h[edge_index[0]] * edge_weight.to(h.dtype).unsqueeze(1)
             return torch.zeros_like(h).index_add_(0, edge_index[1], messages)
