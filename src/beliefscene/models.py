@@ -331,11 +331,13 @@ def default_params(name: str) -> dict[str, Any]:
 
 @register("base")
 def _base(**params: Any) -> nn.Module:
+    """the paper's CECI: a 5-layer GCN on the flattened maps and counts"""
     return CECI(**params)
 
 
 @register("ont")
 def _ont(**params: Any) -> nn.Module:
+    """the paper's BASE+ONT: base plus the ontology's room-type posterior"""
     if params.get("ontology_matrix") is None:
         raise ValueError("model 'ont' needs an ontology matrix")
     return CECI(**params)
@@ -343,21 +345,25 @@ def _ont(**params: Any) -> nn.Module:
 
 @register("res")
 def _res(**params: Any) -> nn.Module:
+    """base plus a per-class skip from the input and a per-cell prior bias"""
     return CECI(**{**params, "residual": True})
 
 
 @register("conv")
 def _conv(**params: Any) -> nn.Module:
+    """res plus a per-room CNN, version 1's shipped model"""
     return CECI(**{**SIZES["conv"], **params, "residual": True})
 
 
 @register("search")
 def _search(**params: Any) -> nn.Module:
+    """conv plus the hedged search output, the shipped model"""
     return CECI(**{**SIZES["search"], **params, "residual": True, "search_head": True})
 
 
 @register("conv-ont")
 def _conv_ont(**params: Any) -> nn.Module:
+    """conv plus the ontology features of ont"""
     if params.get("ontology_matrix") is None:
         raise ValueError("model 'conv-ont' needs an ontology matrix")
     return CECI(**{**SIZES["conv-ont"], **params, "residual": True})
