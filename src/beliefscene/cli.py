@@ -362,7 +362,11 @@ code of a Unix tool stopped by a closed pipe, and no message."""
 def _silence_stdout() -> None:
     """Point stdout at /dev/null, so the flush at exit of what is still buffered does not fail again."""
     with contextlib.suppress(OSError, ValueError):  # ValueError: no real file descriptor (captured output)
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, sys.stdout.fileno())
+        finally:
+            os.close(null)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
