@@ -236,14 +236,14 @@ def _shifted(room: Room, dx: float, room_id: str) -> Room:
 
 
 def test_completion_with_the_shipped_model_equals_the_straightforward_placement() -> None:
-    from beliefscene.inference import load_predictor
+    from beliefscene.inference import load_run
     from beliefscene.predict import complete_scene
 
     rooms = tuple(_shifted(room, 8.0 * k, f"{room.id}_{k}") for k in range(4) for room in house().rooms)
     scene = SceneGraph("houses", rooms)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        completion = complete_scene(scene, load_predictor(None), propose="always")
+        completion = complete_scene(scene, load_run(None), propose="always")
     assert sum(len(room.blind) for room in completion.completed.rooms) > 4
     reference = compose_reference(completion.input, completion.heatmaps, completion.search)
     assert completion.completed == reference

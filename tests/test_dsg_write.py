@@ -32,9 +32,9 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 
 @pytest.fixture(scope="module")
 def predictor() -> Any:
-    from beliefscene.inference import load_predictor
+    from beliefscene.inference import load_run
 
-    return load_predictor(None)
+    return load_run(None)
 
 
 def _originals_unchanged(before: dict[str, Any], after: dict[str, Any]) -> None:

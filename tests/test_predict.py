@@ -130,11 +130,11 @@ def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: 
 
 
 def test_bfloat16_prediction_stays_close_to_float32(shipped_model: None, tmp_path: Path) -> None:
-    from beliefscene.inference import load_predictor
+    from beliefscene.inference import load_run
 
     scene = load_scene(EXAMPLE)
-    full = load_predictor().predict_scene(scene)
-    half = load_predictor(bfloat16=True).predict_scene(scene)
+    full = load_run(None).predict_scene(scene)
+    half = load_run(None, bfloat16=True).predict_scene(scene)
     assert half.dtype == np.float32 and half.shape == full.shape
     assert 0 < np.abs(half - full).max() < 0.05  # bfloat16 keeps 8 bits of mantissa
     out = tmp_path / "bf16.json"

@@ -186,8 +186,3 @@ def load_run(run: str | Path | None, checkpoint: str = "best.pt", bfloat16: bool
     model.eval()
     prior, uniform = _read_prior(folder / "prior.npz", len(config["classes"]), int(config["grid"]))
     return Predictor(model=model, config=config, prior=prior, uniform=uniform, source=where, bfloat16=bfloat16)
-
-
-def load_predictor(run: str | Path | None = None, bfloat16: bool = False) -> Predictor:
-    """The predictor of a run folder, or of the shipped default model when ``run`` is None."""
-    return load_run(run, bfloat16=bfloat16)

@@ -172,13 +172,13 @@ def run_live(args: argparse.Namespace, predictor: Any) -> int:
 def cli_live(args: argparse.Namespace) -> int:
     """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]``."""
     spark()
-    from beliefscene.inference import load_predictor
+    from beliefscene.inference import load_run
 
     if args.threads:
         import torch
 
         torch.set_num_threads(args.threads)
-    predictor = load_predictor(args.run)
+    predictor = load_run(args.run)
     warm_up(predictor)
     return run_live(args, predictor)
 

@@ -74,9 +74,9 @@ class Completion:
 
 
 def _load_predictor(run: str | Path | None, bfloat16: bool = False) -> PredictorLike:
-    from beliefscene.inference import load_predictor
+    from beliefscene.inference import load_run
 
-    return load_predictor(run, bfloat16)
+    return load_run(run, bfloat16=bfloat16)
 
 
 @lru_cache(maxsize=1)
