@@ -371,7 +371,7 @@ def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
         "buildings_per_split": {
             name: int((dataset.arrays["building_split"] == i).sum()) for i, name in enumerate(SPLITS)
         },
-        "objects_per_class": {c: int(n) for c, n in zip(dataset.classes, counts.sum(axis=0), strict=False)},
+        "objects_per_class": {c: int(n) for c, n in zip(dataset.classes, counts.sum(axis=0), strict=True)},
         "disk_bytes": sum(f.stat().st_size for f in dataset.path.iterdir() if f.is_file()),
     }
 

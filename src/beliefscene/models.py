@@ -101,7 +101,7 @@ class GCNStack(nn.Module):
 
     def forward(self, x: torch.Tensor, edge_index: torch.Tensor) -> torch.Tensor:
         edges, weight = gcn_norm(edge_index, None, x.size(0), add_self_loops=True, dtype=x.dtype)
-        for conv, norm in zip(self.convs[:-1], self.norms, strict=False):
+        for conv, norm in zip(self.convs[:-1], self.norms, strict=True):
             x = self.dropout(torch.relu(norm(conv(x, edges, weight))))
         return self.convs[-1](x, edges, weight)
 

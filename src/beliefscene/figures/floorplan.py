@@ -145,7 +145,7 @@ def plot_floorplan(
     height = sum(min(9.0, max(2.5, 0.55 * s[1] * width / (0.55 * max(1e-3, s[0])))) for s in spans) + 1.5
     fig, axes = plt.subplots(len(levels), 1, figsize=(width, min(height, 20.0)), squeeze=False)
     used: set[str] = set()
-    for ax, level in zip(axes[:, 0], levels, strict=False):
+    for ax, level in zip(axes[:, 0], levels, strict=True):
         used |= _draw_level(ax, scene, level, labels, edges)
         ax.set_aspect("equal")
         ax.autoscale_view()

@@ -259,11 +259,11 @@ def plan_level(
     hall_w = float(rng.uniform(*HALL_WIDTH[kind]))
     bands = _split_bands(rng, rooms)
     depths = [_band_depth(rng, band, kind) for band in bands]
-    slots = [_slots(rng, band, d) for band, d in zip(bands, depths, strict=False)]
+    slots = [_slots(rng, band, d) for band, d in zip(bands, depths, strict=True)]
     _balance(slots, depths)
     length = max(sum(w for w, _ in s) for s in slots)
     length = max(length, 3.0)
-    for band_slots, depth in zip(slots, depths, strict=False):
+    for band_slots, depth in zip(slots, depths, strict=True):
         _stretch(rng, band_slots, length, kind, depth)
     cells: list[_Cell] = []
     edges: list[tuple[int, int]] = []
@@ -284,7 +284,7 @@ def plan_level(
             edges.append((hall_ids[-1], len(cells)))
         hall_ids.append(len(cells))
         cells.append(cell)
-    for band, (band_slots, depth) in enumerate(zip(slots, depths, strict=False)):
+    for band, (band_slots, depth) in enumerate(zip(slots, depths, strict=True)):
         x = 0.0
         full_depth: list[int] = []  # cell index of each slot's front room
         for n, (width, parts) in enumerate(band_slots):

@@ -223,7 +223,7 @@ def try_free(
     if hx < lx or hy < ly:
         return None
     candidates = [(min(max(x, lx), hx), min(max(y, ly), hy)) for x, y in prefer]
-    candidates += list(zip(rng.uniform(lx, hx, tries).tolist(), rng.uniform(ly, hy, tries).tolist(), strict=False))
+    candidates += list(zip(rng.uniform(lx, hx, tries).tolist(), rng.uniform(ly, hy, tries).tolist(), strict=True))
     for x, y in candidates:
         r = (x - dx / 2, y - dy / 2, x + dx / 2, y + dy / 2)
         if is_free(canvas, r, clearance):
