@@ -15,13 +15,14 @@ import resource
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
 from beliefscene.dataset import build_procedural
 from beliefscene.graph import GraphBatch, scene_to_batch
-from beliefscene.models import build_model
+from beliefscene.models import CECI, build_model
 from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
 
 
@@ -74,9 +75,10 @@ def main() -> None:
     parser.add_argument("--buildings", type=int, default=1250, help="~50 000 training room samples")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    results: dict[str, float | str] = {"model": args.model}
+    results: dict[str, Any] = {"model": args.model}
     sizes = {} if args.hidden is None else {"hidden": args.hidden}
     model = build_model(args.model, num_classes=35, grid=16, **sizes).eval()
+    assert isinstance(model, CECI)
     results["hidden"] = model.gcn.convs[0].out_channels
     results["parameters"] = sum(p.numel() for p in model.parameters())
     batch = scene_to_batch(fifty_room_building(), 16)

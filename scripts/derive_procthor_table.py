@@ -46,7 +46,7 @@ TYPE_TO_CLASS: dict[str, str] = {
 """AI2-THOR object type -> beliefscene class (hand-written; see the module docstring)."""
 
 
-def derive(data: dict) -> list[tuple[str, list[float], list[str]]]:  # type: ignore[type-arg]
+def derive(data: dict) -> list[tuple[str, list[float], list[str]]]:
     """(class, [kitchen, living_room, bedroom, bathroom] weights in [0, 1], object types) rows."""
     rows: dict[str, tuple[list[float], list[str]]] = {}
     for kind, name in TYPE_TO_CLASS.items():

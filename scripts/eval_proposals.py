@@ -33,7 +33,7 @@ def _room(dataset: HeatmapDataset, room: int, visible: list[int], known_type: bo
     return Room(str(room), Bounds(tuple(map(float, b[:3])), tuple(map(float, b[3:]))), type=room_type, objects=objects)  # type: ignore[arg-type]
 
 
-def evaluate(dataset: HeatmapDataset, split: str, propose) -> dict[str, float]:  # type: ignore[no-untyped-def]
+def evaluate(dataset: HeatmapDataset, split: str, propose) -> dict[str, float]:
     a = dataset.arrays
     right = proposed = pairs = found = rooms = 0
     for sample in dataset.split_samples(split):

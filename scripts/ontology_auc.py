@@ -25,6 +25,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -153,7 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     refs = references()
     cache = QueryCache(args.cache)
     smol, gemma = LlamaCppProvider(), LlamaCppProvider(gemma_gguf())
-    members = {
+    members: dict[str, Any] = {
         "procthor": AnnotationProvider(),
         "smollm2": phrasings(smol, PHRASINGS[:SMOLLM_PHRASINGS]),
         "gemma3": phrasings(gemma, PHRASINGS[:GEMMA_PHRASINGS]),
@@ -196,12 +197,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in refs:
         others = {k: v for k, v in refs.items() if k != name}
         w, _ = choose(zs, others)
-        result = aucs(squash(combine(list(zs.values()), list(w.values()))), {name: refs[name]})
-        held_out[name] = {"weights": w, "auc": result[name]}
+        held_out_auc = aucs(squash(combine(list(zs.values()), list(w.values()))), {name: refs[name]})
+        held_out[name] = {"weights": w, "auc": held_out_auc[name]}
     print("leave one building out (weights chosen on the other three):")
     for name, entry in held_out.items():
         print(f"  {name:12s} AUC {entry['auc']:.3f} with weights {entry['weights']}")
-    result = {
+    result: dict[str, Any] = {
         "references": {n: ref.provenance["rooms_per_type"] for n, ref in refs.items()},
         "auc": rows,
         "chosen_weights": weights,

@@ -59,7 +59,7 @@ def hidden_split(scene: SceneGraph, rng: random.Random) -> list[tuple[list[str],
 def run(
     scenes: dict[str, SceneGraph],
     propose,
-    seeds: int,  # type: ignore[no-untyped-def]
+    seeds: int,
 ) -> dict[str, dict[str, float]]:
     """Precision, recall and proposals per room of ``propose(scene, room_index, visible) -> set`` per building."""
     results: dict[str, dict[str, float]] = {}
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ontology: Ontology = default_ontology() if args.ontology == "shipped" else load_ontology(args.ontology)
     scenes = {name: load_building(path) for name, path in BUILDINGS.items()}
 
-    def by_ontology(threshold: float):  # type: ignore[no-untyped-def]
+    def by_ontology(threshold: float):
         def propose(name: str, scene: SceneGraph, k: int, visible: list[str]) -> set[str]:
             room = replace(scene.rooms[k], type=None, objects=tuple(_objects(scene.rooms[k], visible)), blind=())
             return {b.label for b in propose_room(room, ontology, min_probability=threshold, use_room_type=False)}
@@ -136,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _objects(room, visible: list[str]):  # type: ignore[no-untyped-def]
+def _objects(room, visible: list[str]):
     """The room's objects whose class is among ``visible`` (as many of each as are visible)."""
     left = Counter(visible)
     for obj in room.objects:
