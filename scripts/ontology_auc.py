@@ -30,11 +30,11 @@ from typing import Any
 import numpy as np
 
 from beliefscene.errors import Issues
-from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.labels import CLASSES
 from beliefscene.ontology import ROOMS, Ontology, QueryCache, agreement_auc, cooccurrence_ontology, default_cache_path
 from beliefscene.ontology.annotations import AnnotationProvider
 from beliefscene.ontology.build import build_ontology, omega, zscores
-from beliefscene.ontology.core import default_ontology, save_ontology
+from beliefscene.ontology.core import default_ontology, save_ontology, scene_room_counts
 from beliefscene.ontology.ensemble import (
     DEFAULT_WEIGHTS,
     GEMMA_PHRASINGS,
@@ -62,17 +62,6 @@ GRID = (0.0, 0.5, 1.0, 2.0)
 """Weights tried for each ensemble source."""
 
 
-def room_counts(scene: SceneGraph) -> tuple[list[str | None], np.ndarray]:
-    """Room types and ``[rooms, classes]`` object counts of one building (unmapped labels ignored)."""
-    counts = np.zeros((len(scene.rooms), len(CLASSES)))
-    for k, room in enumerate(scene.rooms):
-        for obj in room.objects:
-            name = map_label(obj.label)
-            if name is not None:
-                counts[k, CLASS_INDEX[name]] += 1
-    return [room.type for room in scene.rooms], counts
-
-
 def load_building(path: Path) -> SceneGraph:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -81,7 +70,7 @@ def load_building(path: Path) -> SceneGraph:
 
 def references() -> dict[str, Ontology]:
     """The co-occurrence reference of each real building."""
-    return {name: cooccurrence_ontology(*room_counts(load_building(path))) for name, path in BUILDINGS.items()}
+    return {name: cooccurrence_ontology(*scene_room_counts(load_building(path))) for name, path in BUILDINGS.items()}
 
 
 def aucs(matrix: np.ndarray, refs: dict[str, Ontology]) -> dict[str, float]:

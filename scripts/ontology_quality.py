@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from beliefscene.errors import Issues
-from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
 from beliefscene.ontology import (
     Ontology,
     QueryCache,
@@ -31,24 +30,13 @@ from beliefscene.ontology import (
     default_ontology,
     make_provider,
     plot_ontology,
+    scene_room_counts,
 )
-from beliefscene.scene import SceneGraph
 from beliefscene.sources.gibson import load_gibson
 from beliefscene.sources.mp3d import load_house
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 SOURCES = {"mp3d": DATA / "mp3d" / "17DRP5sb8fy.house", "gibson": DATA / "gibson3dsg" / "3DSceneGraph_Allensville.npz"}
-
-
-def room_counts(scene: SceneGraph) -> tuple[list[str | None], np.ndarray]:
-    """Room types and ``[rooms, classes]`` object counts of one building (unknown labels ignored)."""
-    counts = np.zeros((len(scene.rooms), len(CLASSES)))
-    for k, room in enumerate(scene.rooms):
-        for obj in room.objects:
-            name = map_label(obj.label)
-            if name is not None:
-                counts[k, CLASS_INDEX[name]] += 1
-    return [room.type for room in scene.rooms], counts
 
 
 def references() -> dict[str, Ontology]:
@@ -57,7 +45,7 @@ def references() -> dict[str, Ontology]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         scenes = {"mp3d": load_house(SOURCES["mp3d"], issues), "gibson": load_gibson(SOURCES["gibson"], issues)}
-    parts = {name: room_counts(scene) for name, scene in scenes.items()}
+    parts = {name: scene_room_counts(scene) for name, scene in scenes.items()}
     refs = {name: cooccurrence_ontology(types, counts) for name, (types, counts) in parts.items()}
     return refs
 

@@ -14,6 +14,7 @@ from beliefscene.ontology.core import (
     default_ontology,
     load_ontology,
     save_ontology,
+    scene_room_counts,
 )
 from beliefscene.ontology.providers import PROVIDERS, Provider, make_provider
 from beliefscene.ontology.quality import agreement_auc, plot_ontology, roc_auc
@@ -35,4 +36,5 @@ __all__ = [
     "plot_ontology",
     "roc_auc",
     "save_ontology",
+    "scene_room_counts",
 ]

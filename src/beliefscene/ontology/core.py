@@ -13,13 +13,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from beliefscene.errors import BeliefSceneError
 from beliefscene.files import atomic_write_text
 from beliefscene.labels import CLASSES
+
+if TYPE_CHECKING:
+    from beliefscene.scene import SceneGraph
 
 FORMAT = "beliefscene.ontology/1"
 
@@ -167,6 +170,20 @@ def default_ontology() -> Ontology:
     """The shipped ontology (``resources/ontology.json``; its provenance says how it was built)."""
     resource = resources.files("beliefscene").joinpath("resources/ontology.json")
     return ontology_from_json(json.loads(resource.read_text("utf-8")), "beliefscene/resources/ontology.json")
+
+
+def scene_room_counts(scene: SceneGraph) -> tuple[list[str | None], np.ndarray]:
+    """Room types and ``[rooms, classes]`` object counts of one building (the input of
+    ``cooccurrence_ontology``; labels that map to no class are ignored)."""
+    from beliefscene.labels import CLASS_INDEX, map_label
+
+    counts = np.zeros((len(scene.rooms), len(CLASSES)))
+    for k, room in enumerate(scene.rooms):
+        for obj in room.objects:
+            name = map_label(obj.label)
+            if name is not None:
+                counts[k, CLASS_INDEX[name]] += 1
+    return [room.type for room in scene.rooms], counts
 
 
 def cooccurrence_ontology(
