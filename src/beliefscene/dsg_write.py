@@ -26,6 +26,7 @@ from beliefscene.errors import BeliefSceneError, Issues
 from beliefscene.files import atomic_write_bytes
 from beliefscene.labels import CLASS_SIZE_M, DEFAULT_SIZE_M, map_label
 from beliefscene.scene import BlindNode, Bounds, Room, SceneGraph, Vec3
+from beliefscene.sources.dsg import spark
 
 if TYPE_CHECKING:
     from beliefscene.predict import Completion, PredictorLike
@@ -41,15 +42,6 @@ FORMAT = "beliefscene.dsg/1"
 MAP_DECIMALS = 5
 """Heatmap values in node metadata are rounded to this many decimals."""
 DSG_SUFFIX = ".sparkdsg"
-
-
-def spark() -> Any:
-    """The ``spark_dsg`` module, or one clear error when the ``[dsg]`` extra is not installed."""
-    try:
-        import spark_dsg
-    except ImportError:
-        raise BeliefSceneError("Spark-DSG graphs need spark_dsg: pip install 'beliefscene[dsg]'") from None
-    return spark_dsg
 
 
 def symbol_name(symbol: Any) -> str:

@@ -29,11 +29,13 @@ HEADER = "SPARK_DSG_header"
 """First key of a Spark-DSG JSON file; tells it apart from scene JSON."""
 
 
-def _spark() -> Any:
+def spark() -> Any:
+    """The ``spark_dsg`` module (read and written by ``dsg_write`` too), or one clear error when the
+    ``[dsg]`` extra is not installed."""
     try:
         import spark_dsg
     except ImportError:
-        raise BeliefSceneError("reading Spark-DSG graphs needs spark_dsg: pip install 'beliefscene[dsg]'") from None
+        raise BeliefSceneError("Spark-DSG graphs need spark_dsg: pip install 'beliefscene[dsg]'") from None
     return spark_dsg
 
 
@@ -133,14 +135,14 @@ def _object(names: dict[int, str], node: Any) -> ObjectNode:
 
 def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: Issues | None = None) -> SceneGraph:
     """Convert an in-memory ``spark_dsg.DynamicSceneGraph`` into a validated SceneGraph (``source="dsg"``)."""
-    spark = _spark()
+    spark_dsg = spark()
     path = Path(path)
     issues = issues if issues is not None else Issues()
-    rooms = _rooms(graph, spark, path, issues)
-    rooms_key = graph.get_layer(spark.DsgLayers.ROOMS).key
+    rooms = _rooms(graph, spark_dsg, path, issues)
+    rooms_key = graph.get_layer(spark_dsg.DsgLayers.ROOMS).key
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
-    names = _names(graph, spark.DsgLayers.OBJECTS)
-    for node in graph.get_layer(spark.DsgLayers.OBJECTS).nodes:
+    names = _names(graph, spark_dsg.DsgLayers.OBJECTS)
+    for node in graph.get_layer(spark_dsg.DsgLayers.OBJECTS).nodes:
         if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
             continue
         obj = _object(names, node)
@@ -154,7 +156,7 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
         objects[room].append(obj)
     room_list = [Room(r.id, r.bounds, r.type, r.level, tuple(objects[k])) for k, r in rooms.items()]
     ids = {key: room.id for key, room in rooms.items()}
-    layer_edges = graph.get_layer(spark.DsgLayers.ROOMS).edges
+    layer_edges = graph.get_layer(spark_dsg.DsgLayers.ROOMS).edges
     edges = tuple((ids[e.source], ids[e.target]) for e in layer_edges if e.source in ids and e.target in ids)
     scene = SceneGraph(name, tuple(room_list), source="dsg", edges=edges or adjacency_edges(room_list),
                        meta={"path": str(path)})  # fmt: skip
@@ -163,12 +165,12 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
 
 def load_dsg(path: str | Path, issues: Issues | None = None) -> SceneGraph:
     """Load a Spark-DSG file (``.json`` or ``.sparkdsg``, as written by Hydra) as a SceneGraph."""
-    spark = _spark()
+    spark_dsg = spark()
     path = Path(path)
     if not path.is_file():
         raise BeliefSceneError("file not found", path)
     try:
-        graph = spark.DynamicSceneGraph.load(str(path))
+        graph = spark_dsg.DynamicSceneGraph.load(str(path))
     except RuntimeError as error:
         raise BeliefSceneError(f"not a readable Spark-DSG scene graph ({error})", path) from None
     return from_dsg(graph, path.stem, path, issues)
