@@ -22,6 +22,7 @@ import torch
 
 from beliefscene.dataset import build_procedural
 from beliefscene.graph import GraphBatch, scene_to_batch
+from beliefscene.inference import keep_freed_memory
 from beliefscene.models import CECI, build_model
 from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
 
@@ -41,8 +42,8 @@ def fifty_room_building() -> SceneGraph:
     return SceneGraph("bench", tuple(rooms), edges=edges)
 
 
-def median_inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: bool, repeats: int = 30) -> float:
-    """Median wall time of one forward pass after 5 warm-up passes (milliseconds)."""
+def inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: bool, repeats: int = 60) -> list[float]:
+    """Wall times of ``repeats`` forward passes after 5 warm-up passes (milliseconds)."""
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
         for _ in range(5):
             model(batch, with_search=True)
@@ -50,8 +51,8 @@ def median_inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: boo
         for _ in range(repeats):
             started = time.perf_counter()
             model(batch, with_search=True)
-            times.append(time.perf_counter() - started)
-    return 1000 * float(np.median(times))
+            times.append(1000 * (time.perf_counter() - started))
+    return times
 
 
 def median_plan_ms(repeats: int = 20) -> float:
@@ -75,6 +76,7 @@ def main() -> None:
     parser.add_argument("--buildings", type=int, default=1250, help="~50 000 training room samples")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    keep_freed_memory()  # as load_run does for every model the product runs
     results: dict[str, Any] = {"model": args.model}
     sizes = {} if args.hidden is None else {"hidden": args.hidden}
     model = build_model(args.model, num_classes=35, grid=16, **sizes).eval()
@@ -83,11 +85,13 @@ def main() -> None:
     results["parameters"] = sum(p.numel() for p in model.parameters())
     batch = scene_to_batch(fifty_room_building(), 16)
     for precision in ("float32", "bfloat16"):
-        milliseconds = median_inference_ms(model, batch, bfloat16=precision == "bfloat16")
-        results[f"inference_50_rooms_ms_median_{precision}"] = milliseconds
+        times = inference_ms(model, batch, bfloat16=precision == "bfloat16")
+        median, p90 = np.percentile(times, [50, 90])
+        results[f"inference_50_rooms_ms_median_{precision}"] = median
+        results[f"inference_50_rooms_ms_p90_{precision}"] = p90
         print(
-            f"inference, 50-room building, 1 thread, {precision}: median {milliseconds:.1f} ms "
-            f"({results['parameters'] / 1e6:.1f} M parameters)"
+            f"inference, 50-room building, 1 thread, {precision}: median {median:.1f} ms, 90th percentile "
+            f"{p90:.1f} ms ({results['parameters'] / 1e6:.1f} M parameters)"
         )
 
     results["plan_one_blind_node_ms_median"] = median_plan_ms()

@@ -138,10 +138,36 @@ def test_the_spatial_branch_equals_plain_convolutions() -> None:
         torch.nn.init.normal_(parameter, std=0.3)
     maps, features = torch.randn(3, 5, 16, 16), torch.randn(3, 5)
     broadcast = torch.cat([maps, features[:, :, None, None].expand(-1, -1, 16, 16)], dim=1)
+    base = torch.randn(3, 2, 16 * 16)
     with torch.no_grad():
         expected = branch.net(broadcast)
-        got = branch(maps, features) + branch.head_bias()
+        got = branch(maps, features)
+        added = branch.head(branch.hidden(maps, features), slice(4, 6), base=base.clone())
     assert got.is_contiguous() and torch.allclose(got, expected, atol=1e-4)
+    without_bias = (expected - branch.head_bias())[:, 4:6].flatten(2)
+    assert torch.allclose(added, base + without_bias, atol=1e-4)
+
+
+@pytest.mark.parametrize("name", ["search", "conv", "base"])
+def test_inference_in_place_gives_the_maps_and_gradients_training_gives(name) -> None:
+    from beliefscene.graph import scene_to_batch
+    from beliefscene.models import build_model
+    from scenes import house
+
+    torch.manual_seed(0)
+    model = build_model(name, num_classes=35, grid=16, hidden=16, dropout=0.0).eval()
+    with torch.no_grad():
+        for parameter in model.parameters():  # zero-initialised heads would hide a wrong order of terms
+            parameter.add_(0.1 * torch.randn_like(parameter))
+    batch = scene_to_batch(house(), 16)
+    with torch.inference_mode():
+        fast = model(batch, with_search=True)
+    slow = model(batch, with_search=True)
+    assert torch.allclose(fast.occupancy, slow.occupancy, atol=1e-6)
+    assert torch.allclose(fast.search, slow.search, atol=1e-7)
+    assert torch.allclose(slow.search.sum(dim=(2, 3)), torch.ones(2, 35), atol=1e-5)
+    slow.search.log().sum().backward()  # the in-place additions leave autograd a valid graph
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in model.parameters() if p.requires_grad)
 
 
 def test_runs_from_before_a_size_parameter_existed_load_with_its_old_value(dataset, tmp_path) -> None:

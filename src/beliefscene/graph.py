@@ -11,6 +11,7 @@ then the counts ``O``; the building node gets the mean of its rooms' features. T
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,18 +53,28 @@ class GraphBatch:
     def num_rooms(self) -> int:
         return int(self.inputs.shape[0])
 
-    def node_features(self) -> torch.Tensor:
-        """``[rooms + graphs, C*S*S + C]``: rooms first, then one building node per graph (mean of its rooms)."""
-        rooms = torch.cat([self.inputs.flatten(1), self.counts / COUNT_SCALE], dim=1)
-        return with_building_nodes(rooms, self.room_building, self.num_graphs)
+    def node_features(self, extra: Sequence[torch.Tensor] = ()) -> torch.Tensor:
+        """``[rooms + graphs, C*S*S + C + E]``: per room the flattened maps, the counts and the
+        ``extra`` features ``[rooms, *]`` (E columns in all), then one building node per graph (the
+        mean of its rooms). Written into one buffer: no intermediate copies of the 9 000 columns."""
+        columns = [self.inputs.flatten(1), self.counts / COUNT_SCALE, *extra]
+        rooms, width = self.num_rooms, sum(column.shape[1] for column in columns)
+        nodes = torch.empty(rooms + self.num_graphs, width, dtype=self.inputs.dtype)
+        start = 0
+        for column in columns:  # slice assignments: one copy each, and autograd follows them
+            stop = start + column.shape[1]
+            nodes[:rooms, start:stop] = column
+            nodes[rooms:, start:stop] = building_means(column, self.room_building, self.num_graphs)
+            start = stop
+        return nodes
 
 
-def with_building_nodes(rooms: torch.Tensor, room_building: torch.Tensor, num_graphs: int) -> torch.Tensor:
-    """``[rooms + graphs, D]``: the rooms' features ``[rooms, D]``, then one building node per graph whose
-    features are the mean of its rooms' (the one rule for building-node features)."""
-    sums = torch.zeros(num_graphs, rooms.shape[1], device=rooms.device).index_add_(0, room_building, rooms)
+def building_means(rooms: torch.Tensor, room_building: torch.Tensor, num_graphs: int) -> torch.Tensor:
+    """``[graphs, D]``: per graph the mean of its rooms' features ``[rooms, D]`` (the one rule for
+    building-node features; a graph without rooms gets zeros)."""
+    sums = torch.zeros(num_graphs, rooms.shape[1], dtype=rooms.dtype).index_add_(0, room_building, rooms)
     sizes = torch.bincount(room_building, minlength=num_graphs).clamp(min=1).unsqueeze(1)
-    return torch.cat([rooms, sums / sizes], dim=0)
+    return sums / sizes
 
 
 def _edges(num_rooms: int, room_building: NDArray[np.int64], adjacency: NDArray[np.int64]) -> torch.Tensor:

@@ -18,7 +18,7 @@ from torch.nn import functional as F
 from torch_geometric.nn import GCNConv
 from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
-from beliefscene.graph import COUNT_SCALE, GraphBatch, with_building_nodes
+from beliefscene.graph import COUNT_SCALE, GraphBatch
 
 OUTPUT_BIAS = -4.0
 """Initial output logit: sigmoid(-4) = 0.018, near the mean occupancy, so training starts calibrated."""
@@ -76,21 +76,33 @@ class NormalisedGCNConv(GCNConv):
     """GCNConv taking the edges already normalised (``gcn_norm``, self loops added; computed once per
     forward for all layers) and computed in the cheaper order: ``A_hat (x W) + b`` when the layer
     narrows, ``(A_hat x) W + b`` when it widens (the last layer: C*S*S = 8 960 channels), so the
-    messages always carry the narrow side. The same function and parameters as GCNConv."""
+    messages always carry the narrow side. The same function and parameters as GCNConv.
 
-    def forward(self, x: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor) -> torch.Tensor:
+    ``rows``: only the first ``rows`` nodes' outputs (the rooms; the building nodes come last).
+    ``extra_bias`` ``[out]``: added to the bias inside the product (no extra pass over the output)."""
+
+    def forward(
+        self,
+        x: torch.Tensor,
+        edge_index: torch.Tensor,
+        edge_weight: torch.Tensor,
+        rows: int | None = None,
+        extra_bias: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         def aggregate(h: torch.Tensor) -> torch.Tensor:
             messages = h[edge_index[0]] * edge_weight.to(h.dtype).unsqueeze(1)
-            return torch.zeros_like(h).index_add_(0, edge_index[1], messages)
+            return torch.zeros_like(h).index_add_(0, edge_index[1], messages)[:rows]
 
+        bias = self.bias if extra_bias is None or self.bias is None else self.bias + extra_bias
         if self.in_channels > self.out_channels:
             out = aggregate(self.lin(x))
-            return out + self.bias if self.bias is not None else out
-        return F.linear(aggregate(x), self.lin.weight, self.bias)
+            return out + bias if bias is not None else out
+        return F.linear(aggregate(x), self.lin.weight, bias)
 
 
 class GCNStack(nn.Module):
-    """``layers`` GCNConv layers; all but the last are followed by batch norm, ReLU and dropout."""
+    """``layers`` GCNConv layers; all but the last are followed by batch norm, ReLU and dropout.
+    ``rows`` and ``extra_bias`` go to the last layer (``NormalisedGCNConv``)."""
 
     def __init__(self, in_dim: int, hidden: int, out_dim: int, layers: int, dropout: float):
         super().__init__()
@@ -99,19 +111,26 @@ class GCNStack(nn.Module):
         self.norms = nn.ModuleList(nn.BatchNorm1d(hidden) for _ in range(layers - 1))
         self.dropout = nn.Dropout(dropout)
 
-    def forward(self, x: torch.Tensor, edge_index: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        edge_index: torch.Tensor,
+        rows: int | None = None,
+        extra_bias: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         edges, weight = gcn_norm(edge_index, None, x.size(0), add_self_loops=True, dtype=x.dtype)
         for conv, norm in zip(self.convs[:-1], self.norms, strict=True):
             x = self.dropout(torch.relu(norm(conv(x, edges, weight))))
-        return self.convs[-1](x, edges, weight)
+        return self.convs[-1](x, edges, weight, rows, extra_bias)
 
 
 class SpatialBranch(nn.Module):
     """Per-room CNN: maps ``[rooms, M, S, S]`` and per-room features ``[rooms, F]`` (as if broadcast
-    over the cells) -> ``[rooms, out, S, S]``, contiguous and without the output bias (``head_bias``).
-    A 1x1 convolution in (``in_channels = M + F``), three dilated 3x3 (receptive field 15 cells), a
-    1x1 out initialised to zero (the branch starts as a no-op). ``separable``: each 3x3 is a
-    per-channel 3x3 followed by a 1x1 (about 1/7 of the multiply-adds at 32 channels)."""
+    over the cells) -> ``[rooms, out, S, S]``. A 1x1 convolution in (``in_channels = M + F``), three
+    dilated 3x3 (receptive field 15 cells), a 1x1 out initialised to zero (the branch starts as a
+    no-op). ``separable``: each 3x3 is a per-channel 3x3 followed by a 1x1 (about 1/7 of the
+    multiply-adds at 32 channels). ``forward`` is ``head(hidden(...))`` plus the output bias; CECI
+    calls the two parts itself to add the output into its own logits without extra passes."""
 
     def __init__(self, in_channels: int, channels: int, out_channels: int, separable: bool = False):
         super().__init__()
@@ -132,22 +151,36 @@ class SpatialBranch(nn.Module):
         self.net = nn.Sequential(*layers, head)
 
     def forward(self, maps: torch.Tensor, room_features: torch.Tensor) -> torch.Tensor:
-        first, head = self.net[0], self.net[-1]
-        assert isinstance(first, nn.Conv2d) and isinstance(head, nn.Conv2d)
-        assert first.bias is not None and head.bias is not None
+        size = maps.shape[2]
+        out = self.head(self.hidden(maps, room_features)) + self.head_bias().flatten(1)
+        return out.view(maps.shape[0], -1, size, size)
+
+    def hidden(self, maps: torch.Tensor, room_features: torch.Tensor) -> torch.Tensor:
+        """``[rooms, channels, S*S]``: everything before the 1x1 out (a transposed channels-last view)."""
+        first = self.net[0]
+        assert isinstance(first, nn.Conv2d) and first.bias is not None
         rooms, m, size = maps.shape[0], maps.shape[1], maps.shape[2]
-        # the 1x1 convolutions in and out are batched matrix products that read and write the default
-        # layout while the 3x3s run channels-last (oneDNN's fast kernels on CPU): no layout copies.
-        # The features constant over a room's cells enter as a per-room bias, not broadcast channels.
+        # the 1x1 convolution in is a batched matrix product that reads the default layout and writes
+        # channels-last, where the 3x3s run (oneDNN's fast kernels on CPU): no layout copies. The
+        # features constant over a room's cells enter as a per-room bias, not broadcast channels.
         bias = room_features @ first.weight[:, m:, 0, 0].T + first.bias  # [rooms, channels]
-        x = maps.flatten(2).transpose(1, 2) @ first.weight[:, :m, 0, 0].T + bias[:, None]  # [rooms, S*S, ch]
+        weight = first.weight[:, :m, 0, 0].T.expand(rooms, -1, -1)  # a batched product reads it without copies
+        x = torch.baddbmm(bias[:, None], maps.flatten(2).transpose(1, 2), weight)  # [rooms, S*S, ch]
         x = x.view(rooms, size, size, -1).permute(0, 3, 1, 2)  # [rooms, ch, S, S], channels-last
-        x = self.net[1:-1](x).permute(0, 2, 3, 1).reshape(rooms, size * size, -1)
-        weight = head.weight[:, :, 0, 0].expand(rooms, -1, -1)  # a batched product reads it without copies
-        return torch.bmm(weight, x.transpose(1, 2)).view(rooms, -1, size, size)
+        return self.net[1:-1](x).permute(0, 2, 3, 1).reshape(rooms, size * size, -1).transpose(1, 2)
+
+    def head(
+        self, hidden: torch.Tensor, channels: slice = slice(None), base: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """``[rooms, n, S*S]``: the 1x1 out's ``channels`` of ``hidden`` ``[rooms, channels, S*S]``,
+        without the output bias (``head_bias``), added in place to ``base`` (same shape) if given."""
+        head = self.net[-1]
+        assert isinstance(head, nn.Conv2d)
+        weight = head.weight[channels, :, 0, 0].to(hidden.dtype).expand(hidden.shape[0], -1, -1)  # (autocast)
+        return torch.bmm(weight, hidden) if base is None else base.baddbmm_(weight, hidden)
 
     def head_bias(self) -> torch.Tensor:
-        """``[out, 1, 1]``: the output bias that ``forward`` leaves out, for the caller to fold into a
+        """``[out, 1, 1]``: the output bias that ``head`` leaves out, for the caller to fold into a
         per-channel term it adds anyway (one more sum over all cells costs as much as the product)."""
         bias = self.net[-1].bias
         assert isinstance(bias, torch.Tensor)
@@ -252,17 +285,14 @@ class CECI(nn.Module):
         return torch.softmax(self.log_scale.exp() * loglik / counts.shape[1], dim=1)
 
     def features(self, batch: GraphBatch) -> torch.Tensor:
-        """Node features ``[rooms + graphs, D]`` (building nodes: mean of their rooms' extra features)."""
+        """Node features ``[rooms + graphs, D]``: ``GraphBatch.node_features`` with the model's extra columns."""
         extra = []
         if self.residual:
             extra += [(batch.counts - batch.observed) / COUNT_SCALE, batch.room_size.clamp(min=0.1).log()]
         if self.has_ontology:
             posterior = self.room_type_posterior(batch.counts)
             extra += [posterior, posterior @ self.omega]
-        if not extra:
-            return batch.node_features()
-        extra_nodes = with_building_nodes(torch.cat(extra, dim=1), batch.room_building, batch.num_graphs)
-        return torch.cat([batch.node_features(), extra_nodes], dim=1)
+        return batch.node_features(extra)
 
     def broad_maps(self) -> torch.Tensor:
         """``[C, S, S]``: the broad per-class search map ``B_c`` (each sums to 1)."""
@@ -271,29 +301,45 @@ class CECI(nn.Module):
         return fine / fine.sum(dim=(1, 2), keepdim=True)
 
     def forward(self, batch: GraphBatch, with_search: bool = False) -> Any:
-        """``L_hat`` ``[rooms, C, S, S]``; with ``with_search``, a ``ModelOutput`` with both outputs."""
-        out = self.gcn(self.features(batch), batch.edge_index)[: batch.num_rooms]
-        logits = out.view(-1, self.num_classes, self.grid, self.grid)
-        search_logits = None
-        if self.residual:
-            cell_bias: torch.Tensor = self.cell_bias
-            if self.spatial is not None:
-                spatial = self.spatial(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
-                logits = logits + spatial[:, : self.num_classes]
-                cell_bias = cell_bias + self.spatial.head_bias()[: self.num_classes]
-            logits = torch.addcmul(logits + cell_bias, self.skip, batch.inputs)
-            if self.search_head:
-                # the search channels' output bias is constant over a room's cells: the softmax cancels it
-                search_logits = torch.addcmul(spatial[:, self.num_classes :], self.search_gain, logits)
-                search_logits = torch.addcmul(search_logits, self.search_skip, batch.inputs)
-        occupancy = torch.sigmoid(logits)
+        """``L_hat`` ``[rooms, C, S, S]``; with ``with_search``, a ``ModelOutput`` with both outputs.
+
+        Written for one core: the constant terms fold into the GCN's last bias, the spatial branch's
+        output is added inside its product and the per-class terms are added in place, so each
+        ``[rooms, C, S*S]`` tensor is written about once (about 17 ms for 50 rooms, not 24)."""
+        rooms, classes, size = batch.num_rooms, self.num_classes, self.grid
+        if not self.residual:
+            out = self.gcn(self.features(batch), batch.edge_index, rows=rooms)
+            occupancy = torch.sigmoid(out).view(rooms, classes, size, size)
+            return ModelOutput(occupancy, normalised_maps(occupancy)) if with_search else occupancy
+        cell_bias: torch.Tensor = self.cell_bias
+        if self.spatial is not None:
+            cell_bias = cell_bias + self.spatial.head_bias()[:classes]
+        out = self.gcn(self.features(batch), batch.edge_index, rows=rooms, extra_bias=cell_bias.flatten())
+        logits, inputs = out.view(rooms, classes, size * size), batch.inputs.flatten(2)
+        if self.spatial is not None:
+            hidden = self.spatial.hidden(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
+            logits = self.spatial.head(hidden, slice(0, classes), base=logits)
+        logits = logits.addcmul_(self.skip.view(classes, 1), inputs)
+        # without autograd the last large tensors are reused in place (a fresh 2 MB buffer costs
+        # as much as the arithmetic on it: the pages are new)
+        in_place = not torch.is_grad_enabled()
+        search = None
+        if with_search and self.search_head:
+            assert self.spatial is not None  # the constructor demands it of a search head
+            # the search channels' output bias is constant over a room's cells: the softmax cancels it
+            search_logits = self.spatial.head(hidden, slice(classes, 2 * classes))
+            search_logits.addcmul_(self.search_gain.view(classes, 1), logits)
+            search_logits.addcmul_(self.search_skip.view(classes, 1), inputs)
+            cells = torch.softmax(search_logits, dim=2)
+            hedge = torch.sigmoid(self.hedge_logit)[:, None]
+            broad = hedge * self.broad_maps().flatten(1)
+            search = cells.mul_(1 - hedge).add_(broad) if in_place else torch.addcmul(broad, cells, 1 - hedge)
+        occupancy = (logits.sigmoid_() if in_place else torch.sigmoid(logits)).view(rooms, classes, size, size)
         if not with_search:
             return occupancy
-        if search_logits is None:
+        if search is None:
             return ModelOutput(occupancy, normalised_maps(occupancy))
-        cells = torch.softmax(search_logits.flatten(2), dim=2).view_as(search_logits)
-        hedge = torch.sigmoid(self.hedge_logit)[:, None, None]
-        return ModelOutput(occupancy, (1 - hedge) * cells + hedge * self.broad_maps())
+        return ModelOutput(occupancy, search.view(rooms, classes, size, size))
 
 
 def search_loss(search: torch.Tensor, batch: GraphBatch) -> torch.Tensor:
