@@ -32,7 +32,7 @@ def shared_data() -> Path:
 
 
 @pytest.fixture(autouse=True, scope="session")
-def _private_cache_folder(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def _private_cache_folder(tmp_path_factory: pytest.TempPathFactory):
     """Tests (and the processes they start) write caches, such as the open-vocabulary label cache,
     into a folder of the test session, never into the user's ``~/.cache``."""
     patch = pytest.MonkeyPatch()

@@ -103,7 +103,7 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
     size = heatmaps.shape[-1]
     index = {name: i for i, name in enumerate(CLASSES)}
     masks = object_masks(room, size)
-    occupied = masks.any(axis=0) if len(masks) else np.zeros((size, size), bool)
+    occupied = np.asarray(masks.any(axis=0) if len(masks) else np.zeros((size, size)), bool)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps)
     xs, ys = cell_centres(room.bounds, size)

@@ -15,6 +15,7 @@ def test_demo_runs_end_to_end(tmp_path, capsys) -> None:
     assert placed and all(b.position is not None for b in placed)
     for room in completed.rooms:
         for blind in room.blind:
+            assert blind.position is not None
             assert room.bounds.contains_xy(blind.position[0], blind.position[1])
     written = summary["written"]
     assert any(p.endswith("floorplan.png") for p in written) and any(p.endswith("scene3d.html") for p in written)

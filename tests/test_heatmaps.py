@@ -67,7 +67,7 @@ def test_removed_count_is_a_quarter_rounded_down() -> None:
     assert [removed_count(n) for n in (1, 3, 4, 8, 9)] == [0, 0, 1, 2, 2]
 
 
-def _footprint_masks_reference(bounds, centres, sizes, yaws, grid):  # type: ignore[no-untyped-def]
+def _footprint_masks_reference(bounds, centres, sizes, yaws, grid):
     """footprint_masks as it was, one room's bounds as Python numbers (before the building-wide call)."""
     n = len(centres)
     (x0, y0, _), (x1, y1, _) = bounds.min, bounds.max
@@ -90,7 +90,7 @@ def _footprint_masks_reference(bounds, centres, sizes, yaws, grid):  # type: ign
     return overlap
 
 
-def _random_rooms(seed: int, count: int = 12):  # type: ignore[no-untyped-def]
+def _random_rooms(seed: int, count: int = 12):
     from beliefscene.scene import ObjectNode, Room
 
     rng = np.random.default_rng(seed)
@@ -147,7 +147,9 @@ def test_scene_to_batch_equals_room_by_room_rasterisation() -> None:
         observed = np.bincount(classes, minlength=len(CLASSES)).astype(np.float32)
         counts = observed.copy()
         for blind in room.blind:
-            counts[CLASS_INDEX[map_label(blind.label)]] += blind.count
+            label = map_label(blind.label)
+            assert label is not None
+            counts[CLASS_INDEX[label]] += blind.count
         assert np.array_equal(batch.inputs[r].numpy(), inputs)
         assert np.array_equal(batch.observed[r].numpy(), observed)
         assert np.array_equal(batch.counts[r].numpy(), counts)

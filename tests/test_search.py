@@ -14,7 +14,7 @@ from beliefscene.evaluate import evaluate_predictor, format_tables
 from beliefscene.graph import BatchBuilder
 from beliefscene.inference import load_run
 from beliefscene.metrics import search_cost, search_over_half
-from beliefscene.models import build_model, search_loss
+from beliefscene.models import CECI, build_model, search_loss
 from beliefscene.scene import BlindNode, Bounds, Room
 from beliefscene.scene_io import load_scene, scene_schema, scene_to_dict
 from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
@@ -41,6 +41,7 @@ def test_search_over_half_thresholds_the_search_cost() -> None:
 
 def test_search_maps_are_hedged_distributions(dataset) -> None:
     model = build_model("search", **TINY)
+    assert isinstance(model, CECI)
     occupancy, search = model(BatchBuilder(dataset).build([0, 1]), with_search=True)
     assert occupancy.shape == search.shape == (4, 35, 16, 16)
     assert torch.allclose(search.sum(dim=(2, 3)), torch.ones(4, 35), atol=1e-5)
@@ -121,8 +122,9 @@ def test_candidates_survive_the_scene_json(tmp_path) -> None:
     path.write_text(json.dumps(data))
     again = load_scene(path)
     assert again.rooms[0].blind[0].candidates == tuple(
-        replace(c, probability=round(c.probability, 5), position=tuple(round(v, 4) for v in c.position))
+        replace(c, probability=round(c.probability, 5), position=(round(x, 4), round(y, 4), round(z, 4)))
         for c in room.blind[0].candidates
+        for x, y, z in [c.position]
     )
 
 

@@ -23,7 +23,7 @@ def test_placement_table_is_shipped_with_its_licence() -> None:
     classes, weights = placement_table()
     assert len(classes) == 24 and weights.shape == (24, 4)
     assert ((weights >= 0) & (weights <= 1)).all()
-    folder = Path(__import__("beliefscene").__file__).parent / "resources" / "procthor"
+    folder = Path(str(__import__("beliefscene").__file__)).parent / "resources" / "procthor"
     assert "Apache License" in (folder / "LICENSE").read_text()
     assert "allenai/procthor" in (folder / "NOTICE").read_text()
 
