@@ -248,6 +248,20 @@ def test_room_type_metadata_and_companion_counts() -> None:
     assert "toilet" not in by_label
 
 
+def test_objects_that_come_in_sets_are_proposed_once_more() -> None:
+    from beliefscene.composition import REPEATS
+
+    objects = (ObjectNode("o1", "chair", (1.0, 1.5, 0.45)), ObjectNode("o2", "towel", (3.0, 1.0, 1.0)))
+    room = _room((), objects)
+    by_label = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (room,)), ONTOLOGY).rooms[0].blind}
+    assert REPEATS["chair"] >= 0.5 > REPEATS["towel"]
+    assert by_label["chair"].count == 1 and by_label["chair"].probability == REPEATS["chair"]
+    assert "towel" not in by_label  # towels come in sets in fewer than half the rooms
+    already = _room((BlindNode("chair"),), objects)  # the chair the robot was told about counts as the second
+    blind = propose_blind_nodes(SceneGraph("b", (already,)), ONTOLOGY).rooms[0].blind
+    assert [b.label for b in blind].count("chair") == 1
+
+
 # ------------------------------------------------------------------------------------------ figures
 
 

@@ -427,6 +427,15 @@ COMPANIONS: dict[tuple[str, str], int] = {
 """Expected count of a class per observed anchor object (e.g. 4 chairs per dining table): a class
 seen fewer times than that is proposed for the missing instances."""
 
+REPEATS: dict[str, float] = {
+    "book": 0.43, "cabinet": 0.1, "chair": 0.57, "clock": 0.05, "counter": 0.43, "curtain": 1.0, "cushion": 0.69,
+    "desk": 0.38, "lamp": 0.34, "microwave": 0.1, "mirror": 0.06, "nightstand": 0.52, "picture": 0.34, "plant": 0.12,
+    "shelf": 0.19, "stool": 0.21, "table": 0.4, "toilet": 0.07, "towel": 0.28, "tv": 0.12, "vase": 0.07,
+}  # fmt: skip
+"""Objects that come in sets: the share of rooms holding one object of the class that hold two or
+more, in the procedural world the model is trained on (``python scripts/derive_repeats.py``; no
+real data). A seen class is proposed once more when its share reaches ``min_probability``."""
+
 NOT_PROPOSED: tuple[str, ...] = ("door", "window")
 """Structure, not objects a robot searches for: never proposed."""
 
@@ -491,18 +500,20 @@ def propose_room(
     expected = post @ omega  # [C] presence probability
     index = {name: j for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
+    probability = {name: float(expected[j]) for j, name in enumerate(classes)}
     for j, name in enumerate(classes):
         if name not in counts and name not in blinded and name not in NOT_PROPOSED and expected[j] >= min_probability:
             missing[name] = 1
+    for name in counts:
+        if name in index and not blinded.get(name) and REPEATS.get(name, 0.0) >= min_probability:
+            missing[name], probability[name] = 1, REPEATS[name]
     for (anchor, companion), per_anchor in COMPANIONS.items():
         if counts.get(anchor) and companion in index and companion not in NOT_PROPOSED:
             short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
             if short > 0 and (companion in counts or expected[index[companion]] >= min_probability):
                 missing[companion] = max(missing.get(companion, 0), short)
-    ranked = sorted(missing, key=lambda name: (-expected[index[name]], name))[:max_per_room]
-    return tuple(
-        BlindNode(label=name, count=missing[name], probability=float(expected[index[name]])) for name in ranked
-    )
+    ranked = sorted(missing, key=lambda name: (-probability[name], name))[:max_per_room]
+    return tuple(BlindNode(label=name, count=missing[name], probability=probability[name]) for name in ranked)
 
 
 def propose_blind_nodes(
@@ -518,8 +529,10 @@ def propose_blind_nodes(
     Rule per room: the room-type posterior from the observed classes (``room_type_posterior``; the
     room's ``type`` when ``use_room_type`` and the ontology knows it) gives each class an expected
     presence ``q_c = sum_t P(t | observed) Omega[t, c]``. Proposed: every unobserved class with
-    ``q_c >= min_probability`` (count 1), and companions seen fewer times than ``COMPANIONS`` expects
-    (count = the shortfall); the ``max_per_room`` most probable, each with ``probability = q_c``.
+    ``q_c >= min_probability`` (count 1), one more of every seen class that comes in sets
+    (``REPEATS`` share >= ``min_probability``; probability = that share), and companions seen fewer
+    times than ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable,
+    each with ``probability = q_c`` unless said otherwise.
     Classes the room already has as blind nodes count as seen; doors and windows are never proposed.
     """
     omega = _aligned_matrix(ontology, classes)  # once for all rooms

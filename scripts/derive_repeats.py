@@ -1,0 +1,45 @@
+"""Derive ``composition.REPEATS`` from the procedural world the model is trained on (prints it).
+
+For every class: among the rooms of ``--buildings`` procedural buildings that hold at least one
+object of the class, the share that hold two or more (chairs in rows, pairs of nightstands). No
+real data is read: real buildings only evaluate the rule (``scripts/proposals_real.py``).
+
+    python scripts/derive_repeats.py [--buildings 400] [--seed 123]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+from beliefscene.composition import NOT_PROPOSED
+from beliefscene.labels import map_label
+from beliefscene.sources.procedural import generate_buildings
+
+MIN_ROOMS = 100
+"""Classes present in fewer rooms than this are left out (the share would be noise)."""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--buildings", type=int, default=400)
+    parser.add_argument("--seed", type=int, default=123)
+    args = parser.parse_args()
+    present, repeated = Counter[str](), Counter[str]()
+    for building in generate_buildings(args.buildings, seed=args.seed):
+        for room in building.rooms:
+            counts = Counter(name for obj in room.objects if (name := map_label(obj.label)) is not None)
+            present.update(counts.keys())
+            repeated.update(name for name, count in counts.items() if count >= 2)
+    shares = {
+        name: share
+        for name, rooms in sorted(present.items())
+        if rooms >= MIN_ROOMS and name not in NOT_PROPOSED and (share := round(repeated[name] / rooms, 2)) > 0
+    }
+    print("REPEATS: dict[str, float] = {")
+    print("    " + ", ".join(f'"{name}": {share}' for name, share in shares.items()))
+    print("}")
+
+
+if __name__ == "__main__":
+    main()
