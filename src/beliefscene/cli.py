@@ -204,6 +204,9 @@ def device_name(text: str) -> str:
     return text
 
 
+Subcommands = argparse._SubParsersAction  # what add_subparsers returns
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="beliefscene",
@@ -211,7 +214,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in (
+        _add_generate,
+        _add_convert_info,
+        _add_train,
+        _add_evaluate,
+        _add_predict_live,
+        _add_ontology,
+        _add_demo,
+    ):
+        add(sub)
+    return parser
 
+
+def _add_generate(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: a heatmap dataset from scene graphs."""
     gen = sub.add_parser("generate", help="build a heatmap dataset from a source of scene graphs")
     procedural = {"procedural": "the embedded default data: --buildings N generated buildings, no input files"}
     sources = Registry("beliefscene.sources:SOURCES", describe=lambda source: source.description, extra=procedural)
@@ -232,6 +249,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="procedural: rule-furnished buildings without the domain randomisation (realism) of the default",
     )
 
+
+def _add_convert_info(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: scene-file conversion and dataset summaries."""
     conv = sub.add_parser("convert", help="convert a .house / .npz / scene JSON to scene JSON")
     conv.add_argument("input", help=".house, .npz, .json or spark_dsg file")
     conv.add_argument("--out", required=True, help="scene JSON to write (.sparkdsg: a spark_dsg graph)")
@@ -241,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("data", help="dataset folder")
     info.add_argument("--json", action="store_true", help="print one JSON object")
 
+
+def _add_train(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: training, its recipe and model."""
     train = sub.add_parser("train", help="train a CECI model")
     train.add_argument("--data", required=True, help="dataset folder written by `beliefscene generate`")
     train.add_argument("--out", required=True, help="run folder")
@@ -275,6 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     train.add_argument("--device", default="auto", type=device_name, help="auto, cpu, cuda, cuda:N")
 
+
+def _add_evaluate(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: a run against the baselines."""
     ev = sub.add_parser("evaluate", help="evaluate a run against the prior and uniform baselines")
     ev.add_argument("--run", required=True)
     ev.add_argument("--data", required=True)
@@ -284,6 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     registry_argument(ev, "--out", registry=metrics, choose=False, required=True,
                       help="report JSON: mean, variance, skewness and kurtosis of each metric")  # fmt: skip
 
+
+def _add_predict_live(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: completing one scene, or a robot's stream."""
     pred = sub.add_parser("predict", help="complete a scene graph: heatmaps and blind-node positions")
     pred.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     pred.add_argument("scene")
@@ -310,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")
     live.add_argument("--max-versions", type=positive_int, default=None, help="stop after N messages")
 
+
+def _add_ontology(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: building and exporting Omega."""
     onto = sub.add_parser("ontology", help="spatial ontology (room type x class matrix)")
     onto_sub = onto.add_subparsers(dest="ontology_command", required=True, metavar="ACTION")
     ob = onto_sub.add_parser("build", help="build an ontology with an LLM or embedding provider")
@@ -322,10 +354,12 @@ def build_parser() -> argparse.ArgumentParser:
     oe = onto_sub.add_parser("export", help="write the shipped default ontology")
     oe.add_argument("--out", required=True)
 
+
+def _add_demo(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: the main job end to end."""
     demo = sub.add_parser("demo", help="the main job end to end: data, model, evaluation, one completed building")
     demo.add_argument("--out", default="beliefscene-demo")
     demo.add_argument("--retrain", action="store_true", help="train a model instead of using the shipped one")
-    return parser
 
 
 def _version() -> str:
