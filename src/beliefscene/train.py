@@ -16,7 +16,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -309,32 +309,20 @@ def train(
     rng = np.random.default_rng(config.seed)
     model = build_model(config.model, **params).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    history: list[dict[str, float]] = []
-    best_val, best_epoch, start_epoch = math.inf, -1, 0
     if resume and (run / "last.pt").is_file():
-        state = load_checkpoint(run / "last.pt", device, require=LAST_KEYS)
-        model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        history, best_val, best_epoch = state["history"], state["best_val"], state["best_epoch"]
-        start_epoch = state["epoch"] + 1
-        rng = np.random.default_rng([config.seed, start_epoch])
-        if rank == 0:  # the config may have changed (e.g. --epochs): keep config.json true
-            atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
+        progress = _resumed(run, model, optimizer, device)
+        rng = np.random.default_rng([config.seed, progress.start_epoch])
     else:
-        prior, uniform = compute_prior(builder, train_samples)
-        if config.init is not None:  # fine-tuning: the other run's weights (same model, checked)
-            model.load_state_dict(_init_predictor(config.init).model.state_dict())
-        elif isinstance(model, CECI):
-            model.init_from_prior(prior)
-        if rank == 0:
-            run.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
-            atomic_savez(run / "prior.npz", prior=prior, uniform=uniform)
+        progress = _Progress()
+        _initialise(model, config, builder, train_samples, run if rank == 0 else None)
+    if rank == 0:  # a resumed run's config may have changed (e.g. --epochs): keep config.json true
+        run.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run / "config.json", json.dumps(asdict(config), indent=1) + "\n")
     net: nn.Module = model
     if world > 1:
         net = nn.parallel.DistributedDataParallel(model)
     shard = np.array_split(np.arange(len(train_samples)), world)[rank]
-    bar = tqdm(range(start_epoch, config.epochs), desc="training", unit="epoch", disable=quiet or rank != 0)
+    bar = tqdm(range(progress.start_epoch, config.epochs), desc="training", unit="epoch", disable=quiet or rank != 0)
     for epoch in bar:
         started = time.perf_counter()
         order = train_samples[rng.permutation(len(train_samples))][shard]
@@ -348,10 +336,10 @@ def train(
         train_loss = _mean_across(train_sum, train_rooms, world)
         val_loss = _mean_across(val_sum, val_rooms, world)
         val_mse = _mean_across(val_mse_sum, val_rooms, world)
-        improved = val_loss < best_val
+        improved = val_loss < progress.best_val
         if improved:
-            best_val, best_epoch = val_loss, epoch
-        history.append(
+            progress.best_val, progress.best_epoch = val_loss, epoch
+        progress.history.append(
             {
                 "epoch": epoch,
                 "train_loss": train_loss,
@@ -361,29 +349,66 @@ def train(
             }
         )
         if rank == 0:
-            state = {
-                "model": model.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "epoch": epoch,
-                "history": history,
-                "best_val": best_val,
-                "best_epoch": best_epoch,
-            }
-            if improved:
-                atomic_torch_save({"model": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, run / "best.pt")
-            atomic_torch_save(state, run / "last.pt")
-            _write_history(history, run)
-            if epoch % 10 == 0 or epoch == config.epochs - 1 or history[-1]["seconds"] > 2:
-                plot_history(history, run / "training_curve.png", config.loss)
-        bar.set_postfix(train=f"{train_loss:.5f}", val=f"{val_loss:.5f}", best=best_epoch)
-        if epoch - best_epoch >= config.patience:
+            _save_epoch(run, model, optimizer, epoch, progress, improved, config)
+        bar.set_postfix(train=f"{train_loss:.5f}", val=f"{val_loss:.5f}", best=progress.best_epoch)
+        if epoch - progress.best_epoch >= config.patience:
             break
-    if rank == 0 and history:
-        plot_history(history, run / "training_curve.png", config.loss)
+    if rank == 0 and progress.history:
+        plot_history(progress.history, run / "training_curve.png", config.loss)
     if world > 1:
         dist.barrier()
         dist.destroy_process_group()
-    return {"epochs": len(history), "best_epoch": best_epoch, "best_val_loss": best_val}
+    return {"epochs": len(progress.history), "best_epoch": progress.best_epoch, "best_val_loss": progress.best_val}
+
+
+@dataclass
+class _Progress:
+    """Where a run stands: its history, best validation loss and epoch, and the next epoch."""
+
+    history: list[dict[str, float]] = field(default_factory=list)
+    best_val: float = math.inf
+    best_epoch: int = -1
+    start_epoch: int = 0
+
+
+def _resumed(run: Path, model: nn.Module, optimizer: torch.optim.Optimizer, device: torch.device) -> _Progress:
+    """Load ``last.pt`` of an interrupted run into ``model`` and ``optimizer``; where it stood."""
+    state = load_checkpoint(run / "last.pt", device, require=LAST_KEYS)
+    model.load_state_dict(state["model"])
+    optimizer.load_state_dict(state["optimizer"])
+    return _Progress(state["history"], state["best_val"], state["best_epoch"], state["epoch"] + 1)
+
+
+def _initialise(
+    model: nn.Module, config: TrainConfig, builder: BatchBuilder, samples: np.ndarray, run: Path | None
+) -> None:
+    """A new run's start: the weights of ``config.init`` (fine-tuning; same model, checked) or the
+    training prior as the per-cell bias; the prior is written to ``run`` (rank 0 only)."""
+    prior, uniform = compute_prior(builder, samples)
+    if config.init is not None:
+        model.load_state_dict(_init_predictor(config.init).model.state_dict())
+    elif isinstance(model, CECI):
+        model.init_from_prior(prior)
+    if run is not None:
+        run.mkdir(parents=True, exist_ok=True)
+        atomic_savez(run / "prior.npz", prior=prior, uniform=uniform)
+
+
+def _save_epoch(
+    run: Path, model: nn.Module, optimizer: torch.optim.Optimizer, epoch: int, progress: _Progress, improved: bool,
+    config: TrainConfig,
+) -> None:  # fmt: skip
+    """After ``epoch``: ``best.pt`` when it improved, ``last.pt`` (resumable), the history files and,
+    now and then, the training curve. Every file is written atomically."""
+    model_state, history = model.state_dict(), progress.history
+    state = {"model": model_state, "optimizer": optimizer.state_dict(), "epoch": epoch, "history": history,
+             "best_val": progress.best_val, "best_epoch": progress.best_epoch}  # fmt: skip
+    if improved:
+        atomic_torch_save({"model": model_state, "epoch": epoch, "val_loss": history[-1]["val_loss"]}, run / "best.pt")
+    atomic_torch_save(state, run / "last.pt")
+    _write_history(history, run)
+    if epoch % 10 == 0 or epoch == config.epochs - 1 or history[-1]["seconds"] > 2:
+        plot_history(history, run / "training_curve.png", config.loss)
 
 
 RUN_FLAGS = ("model", "batch_size", "lr", "loss", "search_weight", "ontology", "init")
