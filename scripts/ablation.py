@@ -8,7 +8,8 @@ Per seed: two procedural datasets of ``--buildings`` buildings (one BSG sample e
 preset: ``conv`` on the plain data (version 1's recipe), ``conv`` on the randomised data, and the
 shipped architecture ``search`` on the randomised data. Each run is evaluated on the real datasets
 of ``real_check.py`` and on its own procedural test split, with and without the search plan
-(``no plan``: cells ranked by the model's search map, as version 1 did). Prints mean ± std over
+(``no plan``: cells ranked by the model's search map, as version 1 did) and with the plan but
+without its size prior (``plan, no size prior``: every half-size equally likely). Prints mean ± std over
 seeds of the mean search cost, its ratio to uniform's, ``search_over_half`` and hit@10, and writes
 ``summary.json`` / ``summary.md`` into ``--out``. Finished runs are reused.
 """
@@ -25,12 +26,28 @@ from typing import Any
 import numpy as np
 
 from beliefscene.dataset import build_procedural, load_dataset
-from beliefscene.evaluate import evaluate_predictor, model_outputs
+from beliefscene.evaluate import Maps, Method, evaluate_predictor, model_outputs
+from beliefscene.graph import GraphBatch
 from beliefscene.inference import load_run
+from beliefscene.search import plan_scores
 from beliefscene.train import PRESETS, TrainConfig, train
 
 VARIANTS = {"conv, plain data": ("conv", "plain"), "conv, randomised": ("conv", "real"), "search": ("search", "real")}
 METRICS = ("search_cost", "search_over_half", "hit_at_10")
+
+
+def planned_without_size_prior(method: Method) -> Method:
+    """``evaluate.planned`` with a flat prior over the objects' half-sizes (the plan before its size prior)."""
+
+    def wrapped(batch: GraphBatch) -> Maps:
+        occupancy, search = method(batch)
+        out = np.zeros(search.shape, np.float32)
+        pairs = np.unique(np.stack([batch.hidden_room, batch.hidden_class], 1), axis=0)
+        if len(pairs):
+            out[pairs[:, 0], pairs[:, 1]] = plan_scores(np.asarray(search)[pairs[:, 0], pairs[:, 1]])
+        return occupancy, out
+
+    return wrapped
 
 
 def _train(job: tuple[str, str, str, int, int]) -> str:
@@ -82,11 +99,11 @@ def main() -> int:
         targets = {**real, "procedural test": Path(data)}
         for source, path in targets.items():
             split = "test" if source == "procedural test" else "all"
-            report: dict[str, Any] = evaluate_predictor(
-                predictor, load_dataset(path), split, {"no plan": model_outputs(predictor)}
-            )
+            extra = {"no plan": model_outputs(predictor),
+                     "plan, no size prior": planned_without_size_prior(model_outputs(predictor))}  # fmt: skip
+            report: dict[str, Any] = evaluate_predictor(predictor, load_dataset(path), split, extra)
             uniform = report["methods"]["uniform"]["search_cost"]["mean"]
-            for method in ("model", "no plan", "uniform", "prior"):
+            for method in ("model", "plan, no size prior", "no plan", "uniform", "prior"):
                 row = results.setdefault(source, {}).setdefault(f"{variant} | {method}", {})
                 for metric in METRICS:
                     row.setdefault(metric, []).append(report["methods"][method][metric]["mean"])
