@@ -19,7 +19,7 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.heatmaps import cell_centres, footprint_masks
+from beliefscene.heatmaps import cell_centres, object_footprints
 from beliefscene.labels import CLASSES, map_label, map_room_type
 from beliefscene.scene import BlindNode, Candidate, Room, SceneGraph
 from beliefscene.search import half_size_prior, plan_scores
@@ -126,12 +126,7 @@ def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
 
 def object_masks(room: Room, grid: int) -> NDArray[np.bool_]:
     """Footprints ``[n, S, S]`` of all the room's observed objects (known and unknown labels)."""
-    if not room.objects:
-        return np.zeros((0, grid, grid), bool)
-    centres = np.array([o.position[:2] for o in room.objects], np.float64)
-    sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for o in room.objects], np.float64)
-    yaws = np.array([o.yaw for o in room.objects], np.float64)
-    return footprint_masks(room.bounds, centres, sizes, yaws, grid)
+    return object_footprints(room.bounds, room.objects, grid)
 
 
 def placement_height(room: Room, label: str, cell: tuple[int, int], masks: NDArray[np.bool_]) -> float:

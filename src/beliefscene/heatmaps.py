@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.labels import CLASS_INDEX, map_label
-from beliefscene.scene import Bounds, Room
+from beliefscene.scene import Bounds, ObjectNode, Room
 
 DEFAULT_GRID = 16
 REMOVED_FRACTION = 0.25
@@ -94,16 +94,21 @@ def footprints_in_rooms(
     return overlap
 
 
+def object_footprints(bounds: Bounds, objects: Sequence[ObjectNode], grid: int = DEFAULT_GRID) -> BoolMasks:
+    """Footprints ``[n, S, S]`` of ``objects`` in a room of ``bounds`` (an object without a size: its cell)."""
+    if not objects:
+        return np.zeros((0, grid, grid), bool)
+    centres = np.array([o.position[:2] for o in objects], np.float64)
+    sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for o in objects], np.float64)
+    yaws = np.array([o.yaw for o in objects], np.float64)
+    return footprint_masks(bounds, centres, sizes, yaws, grid)
+
+
 def room_footprints(room: Room, grid: int = DEFAULT_GRID) -> tuple[NDArray[np.int64], BoolMasks]:
     """Class indices ``[n]`` and footprints ``[n, S, S]`` of the room's objects with a known class."""
     known = [(CLASS_INDEX[c], o) for o in room.objects if (c := map_label(o.label)) is not None]
-    if not known:
-        return np.zeros(0, np.int64), np.zeros((0, grid, grid), bool)
     classes = np.array([k for k, _ in known], np.int64)
-    centres = np.array([o.position[:2] for _, o in known], np.float64)
-    sizes = np.array([o.size[:2] if o.size is not None else (0.0, 0.0) for _, o in known], np.float64)
-    yaws = np.array([o.yaw for _, o in known], np.float64)
-    return classes, footprint_masks(room.bounds, centres, sizes, yaws, grid)
+    return classes, object_footprints(room.bounds, [o for _, o in known], grid)
 
 
 def scene_footprints(
