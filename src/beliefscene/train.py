@@ -40,34 +40,54 @@ from beliefscene.models import (
     search_loss,
 )
 
+PRESETS: dict[str, dict[str, Any]] = {
+    # the paper's recipe (Sec. IV-A): Adam, lr 1e-5, lr decay 1e-8 (read as weight decay), batch 12, 5000 epochs, MSE
+    "paper": {"epochs": 5000, "batch_size": 12, "lr": 1e-5, "weight_decay": 1e-8, "patience": 200, "loss": "mse",
+              "search_weight": 0.1},
+    # minutes on a laptop CPU: larger steps and batches, cross-entropy, early stopping on validation
+    "fast": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "weight_decay": 1e-6, "patience": 10, "loss": "bce",
+             "search_weight": 0.1},
+}  # fmt: skip
+"""Training recipes: every value of ``TrainConfig`` that is about how to train (not what)."""
+
+_FAST = PRESETS["fast"]
+
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """What a run needs to be reproduced; saved as ``config.json``."""
+    """What a run needs to be reproduced; saved as ``config.json``. The recipe fields default to the
+    ``fast`` preset."""
 
     data: str
+    """Dataset folder (absolute path once ``make_config`` has made it)."""
     model: str = SHIPPED_ARCHITECTURE
+    """Registry name (``models.MODELS``)."""
     model_params: dict[str, Any] | None = None
+    """Every size the model is built with (``train`` fills in the defaults of ``models.SIZES``)."""
     preset: str = "fast"
-    epochs: int = 60
-    batch_size: int = 32
-    lr: float = 1e-3
-    weight_decay: float = 1e-6
-    patience: int = 10
-    loss: str = "mse"
-    search_weight: float = 0.1
+    """Name of the recipe the following values came from (provenance; the values themselves rule)."""
+    epochs: int = _FAST["epochs"]
+    """Maximum epochs."""
+    batch_size: int = _FAST["batch_size"]
+    """Building samples per batch."""
+    lr: float = _FAST["lr"]
+    """Adam learning rate."""
+    weight_decay: float = _FAST["weight_decay"]
+    """Adam weight decay."""
+    patience: int = _FAST["patience"]
+    """Stop after this many epochs without a better validation loss."""
+    loss: str = _FAST["loss"]
+    """Occupancy loss (``LOSSES``: the paper's ``mse`` or ``bce``)."""
+    search_weight: float = _FAST["search_weight"]
+    """Weight of ``models.search_loss`` (models with a search head)."""
     seed: int = 0
+    """Seed of the initialisation and the batch order."""
     grid: int = 16
+    """Heatmap cells per side (S), the dataset's."""
     classes: tuple[str, ...] = ()
-    init: str | None = None  # a run whose weights start the training ("shipped": the packaged model)
-
-
-PRESETS: dict[str, dict[str, Any]] = {
-    # the paper's recipe (Sec. IV-A): Adam, lr 1e-5, lr decay 1e-8 (read as weight decay), batch 12, 5000 epochs, MSE
-    "paper": {"epochs": 5000, "batch_size": 12, "lr": 1e-5, "weight_decay": 1e-8, "patience": 200, "loss": "mse"},
-    # minutes on a laptop CPU: larger steps and batches, cross-entropy, early stopping on validation
-    "fast": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "weight_decay": 1e-6, "patience": 10, "loss": "bce"},
-}
+    """The dataset's class names, in order."""
+    init: str | None = None
+    """A run whose weights start the training (fine-tuning; ``"shipped"``: the packaged model)."""
 
 
 def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
