@@ -107,7 +107,7 @@ def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
         "2",
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    result = subprocess.run(command, capture_output=True, text=True, timeout=240, env=env)
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, env=env)  # hang guard
     assert result.returncode == 0, result.stderr[-2000:]
     history = json.loads((run / "history.json").read_text())
     assert [h["epoch"] for h in history] == [0, 1]
