@@ -1,7 +1,7 @@
 """In-domain check on real rooms: train on two Gibson buildings, evaluate on the third, for each.
 
     python scripts/leave_one_out.py --out runs/loo [--shared ../shared/data] [--model search]
-        [--samples 64] [--epochs 60] [--seeds 0 1 2] [--init shipped]
+        [--samples 256] [--epochs 60] [--seeds 0 1 2] [--init shipped]
 
 For each of the three Stanford 3D Scene Graph buildings: ``beliefscene generate gibson`` on the
 other two (``--samples`` BSG samples per building) and on the left-out one (``--test-samples``),
@@ -43,7 +43,7 @@ def main() -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--shared", type=Path, default=DEFAULT_SHARED)
     parser.add_argument("--model", default=None, help="model to train (default: the shipped architecture)")
-    parser.add_argument("--samples", type=int, default=64, help="BSG samples per training building")
+    parser.add_argument("--samples", type=int, default=256, help="BSG samples per training building")
     parser.add_argument("--test-samples", type=int, default=40, help="BSG samples of the left-out building")
     parser.add_argument("--epochs", type=int, default=None, help="maximum epochs (default: the fast preset's)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
