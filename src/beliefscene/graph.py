@@ -59,7 +59,7 @@ class GraphBatch:
         mean of its rooms). Written into one buffer: no intermediate copies of the 9 000 columns."""
         columns = [self.inputs.flatten(1), self.counts / COUNT_SCALE, *extra]
         rooms, width = self.num_rooms, sum(column.shape[1] for column in columns)
-        nodes = torch.empty(rooms + self.num_graphs, width, dtype=self.inputs.dtype)
+        nodes = torch.empty(rooms + self.num_graphs, width, dtype=self.inputs.dtype, device=self.inputs.device)
         start = 0
         for column in columns:  # slice assignments: one copy each, and autograd follows them
             stop = start + column.shape[1]
@@ -72,7 +72,8 @@ class GraphBatch:
 def building_means(rooms: torch.Tensor, room_building: torch.Tensor, num_graphs: int) -> torch.Tensor:
     """``[graphs, D]``: per graph the mean of its rooms' features ``[rooms, D]`` (the one rule for
     building-node features; a graph without rooms gets zeros)."""
-    sums = torch.zeros(num_graphs, rooms.shape[1], dtype=rooms.dtype).index_add_(0, room_building, rooms)
+    sums = torch.zeros(num_graphs, rooms.shape[1], dtype=rooms.dtype, device=rooms.device)
+    sums.index_add_(0, room_building, rooms)
     sizes = torch.bincount(room_building, minlength=num_graphs).clamp(min=1).unsqueeze(1)
     return sums / sizes
 
