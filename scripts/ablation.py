@@ -26,28 +26,12 @@ from typing import Any
 import numpy as np
 
 from beliefscene.dataset import build_procedural, load_dataset
-from beliefscene.evaluate import Maps, Method, evaluate_predictor, model_outputs
-from beliefscene.graph import GraphBatch
+from beliefscene.evaluate import evaluate_predictor, model_outputs, planned
 from beliefscene.inference import load_run
-from beliefscene.search import plan_scores
 from beliefscene.train import PRESETS, TrainConfig, train
 
 VARIANTS = {"conv, plain data": ("conv", "plain"), "conv, randomised": ("conv", "real"), "search": ("search", "real")}
 METRICS = ("search_cost", "search_over_half", "hit_at_10")
-
-
-def planned_without_size_prior(method: Method) -> Method:
-    """``evaluate.planned`` with a flat prior over the objects' half-sizes (the plan before its size prior)."""
-
-    def wrapped(batch: GraphBatch) -> Maps:
-        occupancy, search = method(batch)
-        out = np.zeros(search.shape, np.float32)
-        pairs = np.unique(np.stack([batch.hidden_room, batch.hidden_class], 1), axis=0)
-        if len(pairs):
-            out[pairs[:, 0], pairs[:, 1]] = plan_scores(np.asarray(search)[pairs[:, 0], pairs[:, 1]])
-        return occupancy, out
-
-    return wrapped
 
 
 def _train(job: tuple[str, str, str, int, int]) -> str:
@@ -99,8 +83,8 @@ def main() -> int:
         targets = {**real, "procedural test": Path(data)}
         for source, path in targets.items():
             split = "test" if source == "procedural test" else "all"
-            extra = {"no plan": model_outputs(predictor),
-                     "plan, no size prior": planned_without_size_prior(model_outputs(predictor))}  # fmt: skip
+            unplanned, classes = model_outputs(predictor), predictor.config["classes"]
+            extra = {"no plan": unplanned, "plan, no size prior": planned(unplanned, classes, size_prior_weight=0.0)}
             report: dict[str, Any] = evaluate_predictor(predictor, load_dataset(path), split, extra)
             uniform = report["methods"]["uniform"]["search_cost"]["mean"]
             for method in ("model", "plan, no size prior", "no plan", "uniform", "prior"):

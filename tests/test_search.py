@@ -180,6 +180,18 @@ def test_the_size_prior_follows_the_class_and_the_room() -> None:
                        plan_scores(np.ones((1, 16, 16))))  # fmt: skip
 
 
+def test_a_size_prior_of_weight_zero_is_the_plan_without_one() -> None:
+    from beliefscene.labels import CLASSES
+    from beliefscene.search import plan_pairs
+
+    search = np.random.default_rng(0).random((2, 35, 16, 16))
+    rooms, classes = np.array([0, 1, 1]), np.array([3, 0, 7])
+    extents = np.array([[4.0, 3.0], [8.0, 6.0]])
+    flat = plan_pairs(search, rooms, classes, extents, CLASSES, size_prior_weight=0.0)
+    assert np.array_equal(flat[rooms, classes], plan_scores(search[rooms, classes]).astype(np.float32))
+    assert not np.array_equal(plan_pairs(search, rooms, classes, extents, CLASSES), flat)  # the default has one
+
+
 def test_a_small_object_is_sought_where_the_map_is_high() -> None:
     rows, cols = np.mgrid[0:16, 0:16]
     q = np.exp(-0.5 * np.hypot(rows - 8, cols - 8))[None]  # the centre most likely, smoothly

@@ -29,7 +29,7 @@ from beliefscene.files import atomic_write_text
 from beliefscene.graph import BatchBuilder, GraphBatch
 from beliefscene.inference import Predictor, load_run
 from beliefscene.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
-from beliefscene.search import plan_pairs
+from beliefscene.search import SIZE_PRIOR_WEIGHT, plan_pairs
 
 Maps = tuple[NDArray[np.float32], NDArray[np.float32]]
 Method = Callable[[GraphBatch], Maps]
@@ -63,14 +63,16 @@ def model_outputs(predictor: Predictor) -> Method:
     return method
 
 
-def planned(method: Method, classes: Sequence[str]) -> Method:
+def planned(method: Method, classes: Sequence[str], size_prior_weight: float = SIZE_PRIOR_WEIGHT) -> Method:
     """A method whose search maps are replaced by their search plans (``search.plan_scores``) for the
-    hidden objects' classes (names: ``classes``): the model's ranking, or a planned baseline."""
+    hidden objects' classes (names: ``classes``): the model's ranking, or a planned baseline.
+    ``size_prior_weight``: as in ``search.half_size_prior`` (0 for ablations: no size prior)."""
 
     def wrapped(batch: GraphBatch) -> Maps:
         occupancy, search = method(batch)
         extents = batch.room_size.numpy()
-        return occupancy, plan_pairs(np.asarray(search), batch.hidden_room, batch.hidden_class, extents, classes)
+        hidden = batch.hidden_room, batch.hidden_class
+        return occupancy, plan_pairs(np.asarray(search), *hidden, extents, classes, size_prior_weight)
 
     return wrapped
 

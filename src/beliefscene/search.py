@@ -162,15 +162,16 @@ def plan_pairs(
     classes: NDArray[np.int64],
     extents: NDArray[np.floating],
     class_names: Sequence[str],
+    size_prior_weight: float = SIZE_PRIOR_WEIGHT,
 ) -> NDArray[np.float32]:
     """``[R, C, S, S]`` with the plan scores of the maps ``search[rooms[i], classes[i]]`` (each distinct
-    pair planned once, with the size prior of its class in its room: ``extents`` ``[R, 2]`` metres)
-    and zeros elsewhere: what evaluation needs for the hidden objects of a batch."""
+    pair planned once, with the size prior of its class in its room: ``extents`` ``[R, 2]`` metres;
+    ``size_prior_weight`` as in ``half_size_prior``, 0: every half-size equally likely) and zeros
+    elsewhere: what evaluation needs for the hidden objects of a batch."""
     out = np.zeros(search.shape, np.float32)
     pairs = np.unique(np.stack([np.asarray(rooms, np.int64), np.asarray(classes, np.int64)], 1), axis=0)
     if len(pairs):
-        prior = half_size_prior(
-            [class_names[c] for c in pairs[:, 1]], np.asarray(extents)[pairs[:, 0]], search.shape[-1]
-        )
+        names = [class_names[c] for c in pairs[:, 1]]
+        prior = half_size_prior(names, np.asarray(extents)[pairs[:, 0]], search.shape[-1], size_prior_weight)
         out[pairs[:, 0], pairs[:, 1]] = plan_scores(search[pairs[:, 0], pairs[:, 1]], size_prior=prior)
     return out
