@@ -10,10 +10,12 @@ real data is read: real buildings only evaluate the rule (``scripts/proposals_re
 from __future__ import annotations
 
 import argparse
-from collections import Counter
+
+import numpy as np
 
 from beliefscene.composition import NOT_PROPOSED
-from beliefscene.labels import map_label
+from beliefscene.labels import CLASSES
+from beliefscene.ontology import scene_room_counts
 from beliefscene.sources.procedural import generate_buildings
 
 MIN_ROOMS = 100
@@ -25,16 +27,15 @@ def main() -> None:
     parser.add_argument("--buildings", type=int, default=400)
     parser.add_argument("--seed", type=int, default=123)
     args = parser.parse_args()
-    present, repeated = Counter[str](), Counter[str]()
+    present, repeated = np.zeros(len(CLASSES), np.int64), np.zeros(len(CLASSES), np.int64)
     for building in generate_buildings(args.buildings, seed=args.seed):
-        for room in building.rooms:
-            counts = Counter(name for obj in room.objects if (name := map_label(obj.label)) is not None)
-            present.update(counts.keys())
-            repeated.update(name for name, count in counts.items() if count >= 2)
+        _, counts = scene_room_counts(building)  # [rooms, classes]
+        present += (counts >= 1).sum(axis=0)
+        repeated += (counts >= 2).sum(axis=0)
     shares = {
         name: share
-        for name, rooms in sorted(present.items())
-        if rooms >= MIN_ROOMS and name not in NOT_PROPOSED and (share := round(repeated[name] / rooms, 2)) > 0
+        for name, rooms, twice in sorted(zip(CLASSES, present, repeated, strict=True))
+        if rooms >= MIN_ROOMS and name not in NOT_PROPOSED and (share := round(twice / rooms, 2)) > 0
     }
     print("REPEATS: dict[str, float] = {")
     print("    " + ", ".join(f'"{name}": {share}' for name, share in shares.items()))
