@@ -1,7 +1,8 @@
 """Derive ``composition.REPEATS`` from the procedural world the model is trained on (prints it).
 
 For every class: among the rooms of ``--buildings`` procedural buildings that hold at least one
-object of the class, the share that hold two or more (chairs in rows, pairs of nightstands). No
+object of the class, the share that hold two or more (chairs in rows, pairs of nightstands;
+curtains counted per window, see ``PANELS_PER_WINDOW``). No
 real data is read: real buildings only evaluate the rule (``scripts/proposals_real.py``).
 
     python scripts/derive_repeats.py [--buildings 400] [--seed 123]
@@ -21,6 +22,10 @@ from beliefscene.sources.procedural import generate_buildings
 MIN_ROOMS = 100
 """Classes present in fewer rooms than this are left out (the share would be noise)."""
 
+PANELS_PER_WINDOW = {"curtain": 2}
+"""The generator hangs a pair of curtain panels at each window (``openings.add_curtains``); people
+annotating scans name one curtain per window, so curtains are counted per window."""
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -30,6 +35,8 @@ def main() -> None:
     present, repeated = np.zeros(len(CLASSES), np.int64), np.zeros(len(CLASSES), np.int64)
     for building in generate_buildings(args.buildings, seed=args.seed):
         _, counts = scene_room_counts(building)  # [rooms, classes]
+        for name, panels in PANELS_PER_WINDOW.items():
+            counts[:, CLASSES.index(name)] = -(-counts[:, CLASSES.index(name)] // panels)
         present += (counts >= 1).sum(axis=0)
         repeated += (counts >= 2).sum(axis=0)
     shares = {

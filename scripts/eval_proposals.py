@@ -17,9 +17,9 @@ from collections import Counter
 
 import numpy as np
 
-from beliefscene.composition import propose_room
+from beliefscene.composition import PROPOSAL_PROBABILITY, propose_room
 from beliefscene.dataset import HeatmapDataset, load_dataset
-from beliefscene.labels import CLASSES
+from beliefscene.labels import CLASSES, coco_labelled_probability
 from beliefscene.ontology import cooccurrence_ontology, default_ontology, load_ontology
 from beliefscene.scene import Bounds, ObjectNode, Room
 
@@ -38,11 +38,16 @@ def evaluate(dataset: HeatmapDataset, split: str, propose) -> dict[str, float]:
     right = proposed = pairs = found = rooms = 0
     for sample in dataset.split_samples(split):
         hidden = set(dataset.sample_hidden(int(sample)).tolist())
-        for room in dataset.building_rooms(int(a["sample_building"][sample])):
+        rooms_of = dataset.building_rooms(int(a["sample_building"][sample]))
+        start, stop = int(a["room_object_start"][rooms_of[0]]), int(a["room_object_start"][rooms_of[-1] + 1])
+        coco = coco_labelled_probability(
+            CLASSES[int(a["object_class"][i])] for i in range(start, stop) if i not in hidden
+        )
+        for room in rooms_of:
             objects = range(int(a["room_object_start"][room]), int(a["room_object_start"][room + 1]))
             visible = [int(a["object_class"][i]) for i in objects if i not in hidden]
             hidden_classes = Counter(int(a["object_class"][i]) for i in objects if i in hidden)
-            guess = propose(room, visible)
+            guess = propose(room, visible, coco)
             rooms += 1
             proposed += len(guess)
             right += len(guess & set(hidden_classes))
@@ -61,6 +66,7 @@ def main() -> None:
     parser.add_argument("--split", default="test")
     parser.add_argument("--ontology", default="shipped")
     parser.add_argument("--known-type", action="store_true", help="give the proposer the room types")
+    parser.add_argument("--thresholds", type=float, nargs="+", default=[PROPOSAL_PROBABILITY])
     args = parser.parse_args()
     dataset = load_dataset(args.data)
     a = dataset.arrays
@@ -78,19 +84,23 @@ def main() -> None:
     frequency = (a["room_counts"][train_rooms] > 0).mean(axis=0)
     order = [int(c) for c in np.argsort(-frequency) if CLASSES[c] not in ("door", "window")]
 
-    def by_ontology(room: int, visible: list[int]) -> set[int]:
-        nodes = propose_room(_room(dataset, room, visible, args.known_type), ontology)
-        return {CLASSES.index(n.label) for n in nodes}
+    def by_ontology(threshold: float):
+        def propose(room: int, visible: list[int], coco: float) -> set[int]:
+            plain = _room(dataset, room, visible, args.known_type)
+            nodes = propose_room(plain, ontology, min_probability=threshold, coco_probability=coco)
+            return {CLASSES.index(n.label) for n in nodes}
 
-    def by_frequency(room: int, visible: list[int]) -> set[int]:
+        return propose
+
+    def by_frequency(room: int, visible: list[int], coco: float) -> set[int]:
         return set([c for c in order if c not in visible][:2])
 
+    kind = f"{args.ontology}, room type {'known' if args.known_type else 'inferred'}"
     results = {
-        f"ontology ({args.ontology}, room type {'known' if args.known_type else 'inferred'})": evaluate(
-            dataset, args.split, by_ontology
-        ),
-        "2 most frequent unseen classes": evaluate(dataset, args.split, by_frequency),
+        f"ontology ({kind}), min_probability {t}": evaluate(dataset, args.split, by_ontology(t))
+        for t in args.thresholds
     }
+    results["2 most frequent unseen classes"] = evaluate(dataset, args.split, by_frequency)
     print(json.dumps(results, indent=1))
 
 

@@ -45,6 +45,7 @@ from beliefscene.ontology.ensemble import (
     phrasings,
     squash,
 )
+from beliefscene.ontology.procedural import ProceduralProvider
 from beliefscene.ontology.providers import PHRASINGS, EmbeddingProvider, LlamaCppProvider, gemma_gguf
 from beliefscene.scene import SceneGraph
 from beliefscene.sources.gibson import load_gibson
@@ -60,6 +61,8 @@ BUILDINGS = {
 }
 GRID = (0.0, 0.5, 1.0, 2.0)
 """Weights tried for each ensemble source."""
+TABLES = ("procthor", "procedural")
+"""Sources whose raw scores are presence values: reported stand-alone as they are, not squashed."""
 
 
 def load_building(path: Path) -> SceneGraph:
@@ -148,6 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "smollm2": phrasings(smol, PHRASINGS[:SMOLLM_PHRASINGS]),
         "gemma3": phrasings(gemma, PHRASINGS[:GEMMA_PHRASINGS]),
         "embedding": EmbeddingProvider(),
+        "procedural": ProceduralProvider(),
     }
     rows: dict[str, dict[str, float]] = {}
     seconds: dict[str, float] = {}
@@ -177,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         zs[name] = zscores(member, ROOMS, CLASSES, cache, progress=False)
         seconds[name] = time.perf_counter() - start
         label = f"{name} ({len(member.members)} phrasings, PMI)" if isinstance(member, Blend) else name
-        report(label, squash(zs[name]) if name != "procthor" else omega(member, ROOMS, CLASSES, cache, False))
+        report(label, omega(member, ROOMS, CLASSES, cache, False) if name in TABLES else squash(zs[name]))
     weights, _ = choose(zs, refs)
     report(f"ensemble, weights chosen on all 4 {weights}", squash(combine(list(zs.values()), list(weights.values()))))
     default = {n: w for n, w in DEFAULT_WEIGHTS.items() if n in zs}

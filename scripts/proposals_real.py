@@ -5,8 +5,10 @@
 For each real building in ``../shared/data`` (Gibson 3D Scene Graph Allensville, Benevolence,
 Collierville; Matterport3D 17DRP5sb8fy) and each seed, a third of the building's objects (those
 whose label maps to a class; rounded up) is hidden at random. Every room then gets the blind
-nodes ``composition.propose_room`` proposes from its visible objects alone: the room type is *not*
-given (a plain scene graph), it is inferred through the room-type posterior. A proposal is right
+nodes ``composition.propose_room`` proposes from its visible objects and its box: the room type is
+*not* given (a plain scene graph), it is inferred through the room-type posterior. Two settings:
+"single room" (a robot that has seen one room: the labeller's vocabulary is judged from the room's
+own labels) and "whole building" (from every visible label of the building). A proposal is right
 when its class is among the classes of the room's hidden objects; precision is over proposals,
 recall over (room, hidden class) pairs. Doors and windows are never proposed and not counted.
 Printed for several thresholds ``min_probability`` (the default is ``PROPOSAL_PROBABILITY``), and
@@ -30,11 +32,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ontology_auc import BUILDINGS, load_building
 
 from beliefscene.composition import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
-from beliefscene.labels import map_label
+from beliefscene.labels import coco_labelled_probability, map_label
 from beliefscene.ontology import Ontology, default_ontology, load_ontology
 from beliefscene.scene import SceneGraph
 
-THRESHOLDS = (0.3, 0.4, PROPOSAL_PROBABILITY, 0.6)
+THRESHOLDS = tuple(sorted({0.1, 0.15, PROPOSAL_PROBABILITY, 0.25, 0.3, 0.4, 0.5}))
 
 
 def hidden_split(scene: SceneGraph, rng: random.Random) -> list[tuple[list[str], set[str]]]:
@@ -61,14 +63,16 @@ def run(
     propose,
     seeds: int,
 ) -> dict[str, dict[str, float]]:
-    """Precision, recall and proposals per room of ``propose(scene, room_index, visible) -> set`` per building."""
+    """Precision, recall and proposals per room of ``propose(name, scene, room_index, split) -> set`` per
+    building (``split``: ``hidden_split``'s (visible, hidden) classes of every room)."""
     results: dict[str, dict[str, float]] = {}
     total = Counter[str]()
     for name, scene in scenes.items():
         c = Counter[str]()
         for seed in range(seeds):
-            for k, (visible, hidden) in enumerate(hidden_split(scene, random.Random(seed))):
-                guess = propose(name, scene, k, visible)
+            split = hidden_split(scene, random.Random(seed))
+            for k, (_, hidden) in enumerate(split):
+                guess = propose(name, scene, k, split)
                 c["rooms"] += 1
                 c["proposed"] += len(guess)
                 c["right"] += len(guess & hidden)
@@ -100,10 +104,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ontology: Ontology = default_ontology() if args.ontology == "shipped" else load_ontology(args.ontology)
     scenes = {name: load_building(path) for name, path in BUILDINGS.items()}
 
-    def by_ontology(threshold: float):
-        def propose(name: str, scene: SceneGraph, k: int, visible: list[str]) -> set[str]:
-            room = replace(scene.rooms[k], type=None, objects=tuple(_objects(scene.rooms[k], visible)), blind=())
-            return {b.label for b in propose_room(room, ontology, min_probability=threshold, use_room_type=False)}
+    def by_ontology(threshold: float, whole_building: bool):
+        def propose(name: str, scene: SceneGraph, k: int, split: list[tuple[list[str], set[str]]]) -> set[str]:
+            room = replace(scene.rooms[k], type=None, objects=tuple(_objects(scene.rooms[k], split[k][0])), blind=())
+            coco = None  # the room's own labels: a single-room scene graph
+            if whole_building:
+                seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in _objects(r, visible))
+                coco = coco_labelled_probability(o.raw_label or o.label for o in seen)
+            nodes = propose_room(room, ontology, min_probability=threshold, use_room_type=False, coco_probability=coco)
+            return {b.label for b in nodes}
 
         return propose
 
@@ -117,13 +126,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                     seen.update(names)
         frequency[name] = [c for c, _ in seen.most_common()]
 
-    def by_frequency(name: str, scene: SceneGraph, k: int, visible: list[str]) -> set[str]:
-        return set([c for c in frequency[name] if c not in visible][:2])
+    def by_frequency(name: str, scene: SceneGraph, k: int, split: list[tuple[list[str], set[str]]]) -> set[str]:
+        return set([c for c in frequency[name] if c not in split[k][0]][:2])
 
     results: dict[str, object] = {"ontology": args.ontology, "seeds": args.seeds, "max_per_room": MAX_PROPOSALS}
-    for threshold in THRESHOLDS:
-        key = f"ontology, min_probability {threshold}" + (" (default)" if threshold == PROPOSAL_PROBABILITY else "")
-        results[key] = run(scenes, by_ontology(threshold), args.seeds)
+    for whole_building in (False, True):
+        for threshold in THRESHOLDS:
+            key = f"{'whole building' if whole_building else 'single room'}, min_probability {threshold}"
+            key += " (default)" if threshold == PROPOSAL_PROBABILITY else ""
+            results[key] = run(scenes, by_ontology(threshold, whole_building), args.seeds)
     results["2 most frequent unseen classes (other buildings)"] = run(scenes, by_frequency, args.seeds)
     for key, value in results.items():
         if isinstance(value, dict):

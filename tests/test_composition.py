@@ -11,6 +11,9 @@ import pytest
 
 from beliefscene.composition import (
     EMPTY,
+    PROPOSAL_PROBABILITY,
+    REPEATS,
+    another_probability,
     compose_scene,
     layout,
     place_blind_nodes,
@@ -232,8 +235,10 @@ def test_bathroom_like_room_gets_toilet_and_sink() -> None:
     out = propose_blind_nodes(scene, ONTOLOGY)
     labels = {b.label for b in out.rooms[0].blind}
     assert {"toilet", "sink"} <= labels
-    assert "door" not in labels and not labels & {"towel", "bathtub", "mirror", "stove", "bed"}
-    assert all(b.probability is not None and 0.5 <= b.probability <= 1 for b in out.rooms[0].blind)
+    assert "door" not in labels and not labels & {"bathtub", "mirror", "stove", "bed"}
+    by_label = {b.label: b for b in out.rooms[0].blind}  # a seen towel comes back only as one more of a set
+    assert "towel" not in by_label or by_label["towel"].probability == another_probability(REPEATS["towel"])
+    assert all(b.probability is not None and PROPOSAL_PROBABILITY <= b.probability <= 1 for b in by_label.values())
     assert scene.rooms[0].blind == ()  # input unchanged
 
 
@@ -249,14 +254,13 @@ def test_room_type_metadata_and_companion_counts() -> None:
 
 
 def test_objects_that_come_in_sets_are_proposed_once_more() -> None:
-    from beliefscene.composition import REPEATS
-
-    objects = (ObjectNode("o1", "chair", (1.0, 1.5, 0.45)), ObjectNode("o2", "towel", (3.0, 1.0, 1.0)))
+    objects = (ObjectNode("o1", "chair", (1.0, 1.5, 0.45)), ObjectNode("o2", "mirror", (3.0, 1.0, 1.5)))
     room = _room((), objects)
     by_label = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (room,)), ONTOLOGY).rooms[0].blind}
-    assert REPEATS["chair"] >= 0.5 > REPEATS["towel"]
-    assert by_label["chair"].count == 1 and by_label["chair"].probability == REPEATS["chair"]
-    assert "towel" not in by_label  # towels come in sets in fewer than half the rooms
+    chair, mirror = another_probability(REPEATS["chair"]), another_probability(REPEATS["mirror"])
+    assert chair >= PROPOSAL_PROBABILITY > mirror
+    assert by_label["chair"].count == 1 and by_label["chair"].probability == chair
+    assert "mirror" not in by_label  # a second mirror is rare
     already = _room((BlindNode("chair"),), objects)  # the chair the robot was told about counts as the second
     blind = propose_blind_nodes(SceneGraph("b", (already,)), ONTOLOGY).rooms[0].blind
     assert [b.label for b in blind].count("chair") == 1

@@ -32,7 +32,7 @@ from beliefscene.composition import (
     propose_room,
 )
 from beliefscene.heatmaps import cell_centres
-from beliefscene.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.labels import CLASS_INDEX, CLASSES, coco_labelled_probability, map_label
 from beliefscene.ontology import Ontology, default_ontology
 from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
@@ -265,7 +265,8 @@ def test_proposals_equal_room_by_room_proposals() -> None:
     scene, _, _ = _random_scene(3, rooms=8)
     scene = replace(scene, rooms=(*scene.rooms, *(replace(room, blind=()) for room in scene.rooms), *house().rooms))
     proposed = propose_blind_nodes(scene, ontology)
+    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
     assert proposed.rooms == tuple(
-        replace(room, blind=room.blind + propose_room(room, ontology)) for room in scene.rooms
+        replace(room, blind=room.blind + propose_room(room, ontology, coco_probability=coco)) for room in scene.rooms
     )
     assert any(len(a.blind) > len(b.blind) for a, b in zip(proposed.rooms, scene.rooms, strict=True))

@@ -12,7 +12,7 @@ import pytest
 from beliefscene import predict
 from beliefscene.cli import main
 from beliefscene.errors import BeliefSceneWarning
-from beliefscene.labels import CLASSES
+from beliefscene.labels import CLASSES, map_label
 from beliefscene.scene import SceneGraph
 from beliefscene.scene_io import load_scene, save_scene
 
@@ -94,7 +94,9 @@ def test_predict_proposes_for_a_plain_scene_graph(
     assert main(["predict", str(plain), "--out", str(out)]) == 0
     completed = load_scene(out)
     labels = {r.id: {b.label for b in r.blind} for r in completed.rooms}
-    assert labels["C_kitchen"] == {"stove", "chair"} and "plant" in labels["A_dining"] and "lamp" in labels["B_waiting"]
+    seen = {r.id: {map_label(o.label) for o in r.objects} for r in completed.rooms}
+    assert {"stove", "chair"} <= labels["C_kitchen"] and "plant" in labels["A_dining"] and "lamp" in labels["B_waiting"]
+    assert labels["C_kitchen"] - {"stove", "chair"} <= seen["C_kitchen"]  # else only one more of a seen set
     assert "chair" in labels["A_dining"]  # 2 dining tables, 5 of 8 chairs seen
     assert _inside(completed) and "proposed" in capsys.readouterr().out
     assert main(["predict", str(plain), "--out", str(out), "--propose", "never"]) == 0

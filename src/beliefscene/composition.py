@@ -20,8 +20,9 @@ from numpy.typing import NDArray
 
 from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.heatmaps import cell_centres, object_footprints
-from beliefscene.labels import CLASSES, map_label, map_room_type
-from beliefscene.scene import BlindNode, Candidate, Room, SceneGraph
+from beliefscene.labels import CLASSES, COCO_CLASSES, coco_labelled_probability, map_label, map_room_type
+from beliefscene.room_priors import geometry_log_likelihood, room_type_prior
+from beliefscene.scene import BlindNode, Bounds, Candidate, Room, SceneGraph
 from beliefscene.search import half_size_prior, plan_scores
 
 EMPTY = -1
@@ -406,8 +407,10 @@ class OntologyLike(Protocol):
     def matrix(self) -> NDArray[np.floating]: ...
 
 
-PROPOSAL_PROBABILITY = 0.5
-"""Propose a class when its expected presence in the room reaches this probability."""
+PROPOSAL_PROBABILITY = 0.2
+"""Propose a class when the probability that one is there, unseen, reaches this. Chosen as the
+threshold (0.05 steps) of the largest F1 on the procedural validation split of the 3 000-building
+dataset (``python scripts/eval_proposals.py DATA --split val --thresholds ...``), no real data."""
 
 PROPOSAL_EPSILON = 0.05
 """Added to Omega before the room-type likelihood, so one unexpected class does not veto a type."""
@@ -423,13 +426,18 @@ COMPANIONS: dict[tuple[str, str], int] = {
 seen fewer times than that is proposed for the missing instances."""
 
 REPEATS: dict[str, float] = {
-    "book": 0.43, "cabinet": 0.1, "chair": 0.57, "clock": 0.05, "counter": 0.43, "curtain": 1.0, "cushion": 0.69,
+    "book": 0.43, "cabinet": 0.1, "chair": 0.57, "clock": 0.05, "counter": 0.43, "curtain": 0.6, "cushion": 0.69,
     "desk": 0.38, "lamp": 0.34, "microwave": 0.1, "mirror": 0.06, "nightstand": 0.52, "picture": 0.34, "plant": 0.12,
     "shelf": 0.19, "stool": 0.21, "table": 0.4, "toilet": 0.07, "towel": 0.28, "tv": 0.12, "vase": 0.07,
 }  # fmt: skip
 """Objects that come in sets: the share of rooms holding one object of the class that hold two or
 more, in the procedural world the model is trained on (``python scripts/derive_repeats.py``; no
 real data). A seen class is proposed once more when its share reaches ``min_probability``."""
+
+SEEN_SHARE = 2 / 3
+"""Share of a room's objects a plain scene graph is taken to show, each object on its own: the
+proposal protocol's (a third hidden). An expected class that was not seen is then probably absent;
+0 would treat every unseen class as possibly there."""
 
 NOT_PROPOSED: tuple[str, ...] = ("door", "window")
 """Structure, not objects a robot searches for: never proposed."""
@@ -452,12 +460,19 @@ def room_type_posterior(
     room_type: str | None = None,
     epsilon: float = PROPOSAL_EPSILON,
     omega: NDArray[np.float64] | None = None,
+    bounds: Bounds | None = None,
+    seen_share: float = 0.0,
+    nameable: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
-    """P(room type | observed classes) ``[R]``.
+    """P(room type | observed classes, room box) ``[R]``.
 
-    A known ``room_type`` of the ontology gives a one-hot posterior. Otherwise a uniform prior times,
-    per distinct observed class c, the likelihood ``epsilon + Omega[t, c]`` (presence only: in a
-    partial scene an unseen class is not an absent one). ``omega``: ``_aligned_matrix(ontology, classes)``
+    A known ``room_type`` of the ontology gives a one-hot posterior. Otherwise the prior of how
+    common each type is in homes (``room_priors.room_type_prior``) times, per distinct observed
+    class c, the likelihood ``epsilon + Omega[t, c]``; with ``seen_share`` s > 0, times, per class
+    not observed, ``1 - s nameable_c Omega[t, c]`` (the chance it is absent or was missed;
+    ``nameable`` ``[C]``: the chance the scene's labeller can name the class, default 1); with
+    ``bounds``, times the likelihood of the box's area and aspect ratio
+    (``room_priors.geometry_log_likelihood``). ``omega``: ``_aligned_matrix(ontology, classes)``
     when the caller has it already.
     """
     rooms = list(ontology.rooms)
@@ -469,7 +484,15 @@ def room_type_posterior(
     omega = _aligned_matrix(ontology, classes) if omega is None else omega
     index = {name: j for j, name in enumerate(classes)}
     cols = sorted({index[c] for c in observed if c in index})
-    log_post = np.log(epsilon + omega[:, cols]).sum(axis=1) if cols else np.zeros(len(rooms))
+    log_post = np.log(room_type_prior(rooms))
+    if cols:
+        log_post += np.log(epsilon + omega[:, cols]).sum(axis=1)
+    if seen_share > 0.0:
+        unseen = np.setdiff1d(np.arange(len(classes)), cols)
+        reach = seen_share * (np.ones(len(classes)) if nameable is None else nameable)[unseen]
+        log_post += np.log1p(-reach * omega[:, unseen]).sum(axis=1)
+    if bounds is not None:
+        log_post += geometry_log_likelihood(bounds, rooms)
     post = np.exp(log_post - log_post.max())
     return np.asarray(post / post.sum(), np.float64)
 
@@ -482,33 +505,54 @@ def propose_room(
     max_per_room: int = MAX_PROPOSALS,
     use_room_type: bool = True,
     omega: NDArray[np.float64] | None = None,
+    coco_probability: float | None = None,
+    seen_share: float = SEEN_SHARE,
 ) -> tuple[BlindNode, ...]:
     """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``
-    (``omega``: as for ``room_type_posterior``)."""
+    (``omega``: as for ``room_type_posterior``; ``coco_probability``: P(the scene is labelled with
+    COCO names), by default ``labels.coco_labelled_probability`` of the room's own labels)."""
+    if not 0.0 <= seen_share < 1.0:
+        raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
     counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
     blinded: Counter[str] = Counter()
     for b in room.blind:
         if (c := map_label(b.label)) is not None:
             blinded[c] += b.count
+    if coco_probability is None:
+        coco_probability = coco_labelled_probability(o.raw_label or o.label for o in room.objects)
     omega = _aligned_matrix(ontology, classes) if omega is None else omega
-    post = room_type_posterior(list(counts), ontology, classes, room.type if use_room_type else None, omega=omega)
-    expected = post @ omega  # [C] presence probability
+    nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
+    room_type = room.type if use_room_type else None
+    post = room_type_posterior(
+        list(counts), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
+        nameable=nameable,
+    )  # fmt: skip
+    reach = nameable * omega  # [R, C] P(present and nameable | type)
+    missed = post @ (reach * (1.0 - seen_share) / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
+    probability = {name: float(missed[j]) for j, name in enumerate(classes)}
+    for name in counts:
+        probability[name] = another_probability(REPEATS.get(name, 0.0), seen_share)
     index = {name: j for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
-    probability = {name: float(expected[j]) for j, name in enumerate(classes)}
-    for j, name in enumerate(classes):
-        if name not in counts and name not in blinded and name not in NOT_PROPOSED and expected[j] >= min_probability:
+    for name in classes:
+        wanted = name not in NOT_PROPOSED and not blinded.get(name) and probability[name] >= min_probability
+        if wanted and (name not in counts or name in REPEATS):
             missing[name] = 1
-    for name in counts:
-        if name in index and not blinded.get(name) and REPEATS.get(name, 0.0) >= min_probability:
-            missing[name], probability[name] = 1, REPEATS[name]
     for (anchor, companion), per_anchor in COMPANIONS.items():
         if counts.get(anchor) and companion in index and companion not in NOT_PROPOSED:
             short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
-            if short > 0 and (companion in counts or expected[index[companion]] >= min_probability):
+            if short > 0 and (companion in counts or probability[companion] >= min_probability):
                 missing[companion] = max(missing.get(companion, 0), short)
     ranked = sorted(missing, key=lambda name: (-probability[name], name))[:max_per_room]
     return tuple(BlindNode(label=name, count=missing[name], probability=probability[name]) for name in ranked)
+
+
+def another_probability(repeat_share: float, seen_share: float = SEEN_SHARE) -> float:
+    """P(one more object of a class is there, unseen | one seen), for a class of which a room with one
+    holds two with probability ``repeat_share`` (``REPEATS``) and each is seen with ``seen_share``:
+    ``2 r (1 - s) / (2 r (1 - s) + 1 - r)``."""
+    more = 2.0 * repeat_share * (1.0 - seen_share)
+    return more / (more + 1.0 - repeat_share) if more > 0.0 else 0.0
 
 
 def propose_blind_nodes(
@@ -521,21 +565,27 @@ def propose_blind_nodes(
 ) -> SceneGraph:
     """A BSG from a plain 3D scene graph: every room gains proposed blind nodes (appended after any it has).
 
-    Rule per room: the room-type posterior from the observed classes (``room_type_posterior``; the
-    room's ``type`` when ``use_room_type`` and the ontology knows it) gives each class an expected
-    presence ``q_c = sum_t P(t | observed) Omega[t, c]``. Proposed: every unobserved class with
-    ``q_c >= min_probability`` (count 1), one more of every seen class that comes in sets
-    (``REPEATS`` share >= ``min_probability``; probability = that share), and companions seen fewer
-    times than ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable,
-    each with ``probability = q_c`` unless said otherwise.
-    Classes the room already has as blind nodes count as seen; doors and windows are never proposed.
+    Rule per room (``docs/composition.md`` section 3): the room-type posterior
+    (``room_type_posterior``: the room's ``type`` when ``use_room_type`` and the ontology knows it,
+    else home frequencies, the room's box, the classes seen and those not seen) gives each class not
+    seen the probability ``p_c`` that one is there, missed (``SEEN_SHARE`` of the objects taken as
+    seen); classes no COCO name maps to are weighted by the chance that the scene's labeller is not
+    a COCO one (``labels.coco_labelled_probability`` of every object label of the scene). Proposed:
+    every such class with ``p_c >= min_probability`` (count 1), one more of a seen class that comes
+    in sets (``another_probability`` of its ``REPEATS`` share), and companions seen fewer times than
+    ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable, each with its
+    ``probability``. Classes the room already has as blind nodes are not proposed; doors and windows
+    never are.
     """
     omega = _aligned_matrix(ontology, classes)  # once for all rooms
+    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
     rooms = tuple(
         replace(
             room,
             blind=room.blind
-            + propose_room(room, ontology, classes, min_probability, max_per_room, use_room_type, omega=omega),
+            + propose_room(
+                room, ontology, classes, min_probability, max_per_room, use_room_type, omega, coco_probability=coco
+            ),
         )
         for room in scene.rooms
     )

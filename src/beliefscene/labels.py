@@ -10,6 +10,7 @@ ignored by the model and counted in reports. See ``docs/classes.md`` for why eac
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from functools import lru_cache
 from importlib import resources
 
@@ -180,3 +181,47 @@ CLASS_SIZE_M: dict[str, tuple[float, float, float]] = {
 }  # fmt: skip
 """Typical full size (dx, dy, dz, metres) of an object of each class (``DEFAULT_SIZE_M``: any other
 label): the bounding box of a predicted spark_dsg node, and the size prior of a search plan."""
+
+
+COCO_NAMES: frozenset[str] = frozenset({
+    "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat", "traffic light",
+    "fire hydrant", "stop sign", "parking meter", "bench", "bird", "cat", "dog", "horse", "sheep", "cow",
+    "elephant", "bear", "zebra", "giraffe", "backpack", "umbrella", "handbag", "tie", "suitcase", "frisbee", "skis",
+    "snowboard", "sports ball", "kite", "baseball bat", "baseball glove", "skateboard", "surfboard",
+    "tennis racket", "bottle", "wine glass", "cup", "fork", "knife", "spoon", "bowl", "banana", "apple", "sandwich",
+    "orange", "broccoli", "carrot", "hot dog", "pizza", "donut", "cake", "chair", "couch", "potted plant", "bed",
+    "dining table", "toilet", "tv", "laptop", "mouse", "remote", "keyboard", "cell phone", "microwave", "oven",
+    "toaster", "sink", "refrigerator", "book", "clock", "vase", "scissors", "teddy bear", "hair drier", "toothbrush",
+})  # fmt: skip
+"""The 80 object names of COCO: the label set of common detectors and of the Gibson 3D Scene Graph."""
+
+COCO_CLASSES: frozenset[str] = frozenset(c for name in COCO_NAMES if (c := map_label(name)) is not None)
+"""The classes a COCO-named scene graph can contain at all (sink, vase, dining_table, ...; no
+cabinet, curtain or lamp)."""
+
+COCO_SHARE_OF_OPEN_LABELS = 0.16
+"""Share of Matterport3D's annotated object instances (walls, floors, ceilings, doors and windows
+left out) whose free-form raw category is one of the COCO names: 16.4 % of 26 665 (the counts of
+Matterport3D's ``category_mapping.tsv``). How often an open-vocabulary labeller happens to say a
+COCO name."""
+
+COCO_PRIOR = 0.5
+"""P(a scene graph's objects are named with COCO's names) before looking at its labels."""
+
+
+def coco_labelled_probability(raw_labels: Iterable[str], prior: float = COCO_PRIOR) -> float:
+    """P(the labeller names objects with COCO's 80 names | the scene's observed raw labels).
+
+    Two hypotheses: a COCO labeller (every label is a COCO name) or an open one (each distinct label
+    is a COCO name with probability ``COCO_SHARE_OF_OPEN_LABELS``). One label outside COCO rules the
+    first out; each distinct COCO name multiplies its odds by 1 / 0.16. No labels: the prior.
+    Labels are compared as written, up to case and spacing: ``dining_table`` (a class name) is not
+    COCO's ``dining table``.
+    """
+    distinct = {" ".join(label.lower().split()) for label in raw_labels}
+    if distinct - COCO_NAMES or prior <= 0.0:
+        return 0.0
+    if prior >= 1.0:
+        return 1.0
+    odds = prior / (1.0 - prior) * COCO_SHARE_OF_OPEN_LABELS ** -len(distinct)
+    return odds / (1.0 + odds)

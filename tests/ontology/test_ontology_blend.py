@@ -101,7 +101,7 @@ def test_gemma_provider() -> None:
 
 
 def test_new_providers_are_listed() -> None:
-    assert {"procthor", "gemma", "llama-cpp-pmi", "blend"} <= set(PROVIDERS)
+    assert {"procthor", "procedural", "gemma", "llama-cpp-pmi", "blend"} <= set(PROVIDERS)
     with pytest.raises(BeliefSceneError, match="unknown ontology provider"):
         make_provider("nope")
 
@@ -117,4 +117,4 @@ def test_shipped_ontology_agrees_with_real_buildings() -> None:
     from ontology_auc import references
 
     auc = {name: agreement_auc(default_ontology(), ref) for name, ref in references().items()}
-    assert min(auc.values()) > 0.78, auc
+    assert min(auc.values()) >= 0.85, auc

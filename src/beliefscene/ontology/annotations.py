@@ -43,7 +43,23 @@ def placement_table() -> tuple[tuple[str, ...], np.ndarray]:
     return tuple(r[0] for r in body), np.array([[float(v) for v in r[1:5]] for r in body], dtype=np.float64)
 
 
-class AnnotationProvider:
+class TableProvider:
+    """A provider whose raw scores are already presence values in [0, 1] (``UNKNOWN``: no answer)."""
+
+    @staticmethod
+    def _known(raw: np.ndarray) -> np.ndarray:
+        raw = np.asarray(raw, dtype=np.float64)
+        return np.where(raw < 0, np.nan, raw)
+
+    def calibrate(self, raw: np.ndarray) -> np.ndarray:
+        known = self._known(raw)
+        return np.where(np.isnan(known), NEUTRAL, known)
+
+    def zscore(self, raw: np.ndarray) -> np.ndarray:
+        return standard_z(self._known(raw))
+
+
+class AnnotationProvider(TableProvider):
     """Omega from ProcTHOR's people-written placement annotations (no model, instantaneous)."""
 
     name = "procthor"
@@ -67,14 +83,3 @@ class AnnotationProvider:
         for r, w in mix.items():
             row += w * self._weights[:, TABLE_ROOMS.index(r)]
         return [float(row[self._index[c]]) if c in self._index else UNKNOWN for c in classes]
-
-    def _known(self, raw: np.ndarray) -> np.ndarray:
-        raw = np.asarray(raw, dtype=np.float64)
-        return np.where(raw < 0, np.nan, raw)
-
-    def calibrate(self, raw: np.ndarray) -> np.ndarray:
-        known = self._known(raw)
-        return np.where(np.isnan(known), NEUTRAL, known)
-
-    def zscore(self, raw: np.ndarray) -> np.ndarray:
-        return standard_z(self._known(raw))

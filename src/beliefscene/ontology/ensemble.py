@@ -6,8 +6,9 @@ blend is the weighted mean over the members that know a cell, standardised again
 ``sigmoid(slope * z + offset)``; a cell no member knows gets ``NEUTRAL``. Weights need not sum to 1.
 
 ``DEFAULT_WEIGHTS`` are the shipped ontology's: chosen by ``scripts/ontology_auc.py`` on the real
-buildings in ``../shared/data`` (grid search over the weights, the data used to choose the weights
-only, never as a source).
+buildings in ``../shared/data`` (grid search over the weights maximising the smallest ROC AUC, the
+data used to choose the weights only, never as a source). The search gives the language models
+weight 0: on top of the generator's rules (``procedural``) they lower the smallest AUC.
 """
 
 from __future__ import annotations
@@ -93,7 +94,13 @@ GEMMA_PHRASINGS = 1
 """Phrasings (the first of ``PHRASINGS``) asked of each model in the blend. Gemma 3 is about 5 times
 slower than SmolLM2 (its 262k-token vocabulary); all four phrasings: ``phrasings(provider)``."""
 
-DEFAULT_WEIGHTS: dict[str, float] = {"procthor": 2.0, "smollm2": 0.5, "gemma3": 0.0, "embedding": 0.5}
+DEFAULT_WEIGHTS: dict[str, float] = {
+    "procthor": 0.5,
+    "smollm2": 0.0,
+    "gemma3": 0.0,
+    "embedding": 0.5,
+    "procedural": 2.0,
+}
 """Weights of the shipped blend's sources (see the module docstring for how they were chosen)."""
 
 
@@ -102,6 +109,7 @@ def default_blend(weights: dict[str, float] | None = None) -> Blend:
     (``GEMMA_PHRASINGS``), double-centred PMI, and the embedding similarity; sources of weight 0
     are not loaded."""
     from beliefscene.ontology.annotations import AnnotationProvider
+    from beliefscene.ontology.procedural import ProceduralProvider
     from beliefscene.ontology.providers import EmbeddingProvider, gemma_gguf
 
     weights = dict(DEFAULT_WEIGHTS if weights is None else weights)
@@ -110,6 +118,7 @@ def default_blend(weights: dict[str, float] | None = None) -> Blend:
         "smollm2": lambda: phrasings(LlamaCppProvider(), PHRASINGS[:SMOLLM_PHRASINGS]),
         "gemma3": lambda: phrasings(LlamaCppProvider(gemma_gguf()), PHRASINGS[:GEMMA_PHRASINGS]),
         "embedding": lambda: EmbeddingProvider(),
+        "procedural": lambda: ProceduralProvider(),
     }
     unknown = sorted(set(weights) - set(factories))
     if unknown:

@@ -34,7 +34,10 @@ import numpy as np
 from beliefscene.errors import BeliefSceneError
 from beliefscene.ontology.core import class_words, room_words, with_article
 
-PROVIDERS = ("llama-cpp", "gemma", "llama-cpp-pmi", "procthor", "embedding", "ensemble", "blend", "ollama", "openai")
+PROVIDERS = (
+    "llama-cpp", "gemma", "llama-cpp-pmi", "procthor", "procedural", "embedding", "ensemble", "blend", "ollama",
+    "openai",
+)  # fmt: skip
 
 _LLM_EXTRA = "pip install 'beliefscene[llm]'"
 _EMB_EXTRA = "pip install 'beliefscene[embedding]'"
@@ -476,17 +479,20 @@ def make_provider(name: str, model: str | None = None, base_url: str | None = No
 
     ``gemma``: ``llama-cpp`` with Gemma 3 270M (``gemma_gguf``); ``llama-cpp-pmi``: a GGUF model
     (default SmolLM2) asked with every phrasing of ``PHRASINGS``, double-centred PMI, averaged;
-    ``procthor``: the people-written annotations (``annotations``); ``blend``: the shipped recipe
+    ``procthor``: the people-written annotations (``annotations``); ``procedural``: the procedural
+    generator's furnishing rules (``ontology.procedural``); ``blend``: the shipped recipe
     (``ensemble.default_blend``).
     """
     from beliefscene.ontology.annotations import AnnotationProvider
     from beliefscene.ontology.ensemble import default_blend, phrasings
+    from beliefscene.ontology.procedural import ProceduralProvider
 
     factories: dict[str, Callable[[], Any]] = {
         "llama-cpp": lambda: LlamaCppProvider(model),
         "gemma": lambda: LlamaCppProvider(model or gemma_gguf()),
         "llama-cpp-pmi": lambda: phrasings(LlamaCppProvider(model)),
         "procthor": lambda: AnnotationProvider(),
+        "procedural": lambda: ProceduralProvider(),
         "ollama": lambda: OllamaProvider(model, base_url),
         "openai": lambda: OpenAIProvider(model, base_url),
         "embedding": lambda: EmbeddingProvider(model),
