@@ -432,7 +432,8 @@ REPEATS: dict[str, float] = {
 }  # fmt: skip
 """Objects that come in sets: the share of rooms holding one object of the class that hold two or
 more, in the procedural world the model is trained on (``python scripts/derive_repeats.py``; no
-real data). A seen class is proposed once more when its share reaches ``min_probability``."""
+real data; curtains counted per window). A seen class is proposed once more when
+``another_probability`` of its share reaches ``min_probability``."""
 
 SEEN_SHARE = 2 / 3
 """Share of a room's objects a plain scene graph is taken to show, each object on its own: the
