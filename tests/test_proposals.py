@@ -6,7 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beliefscene.composition import another_probability, propose_blind_nodes, propose_room, room_type_posterior
+from beliefscene.composition import (
+    REPEATS,
+    another_probability,
+    propose_blind_nodes,
+    propose_room,
+    room_type_posterior,
+)
 from beliefscene.labels import COCO_CLASSES, coco_labelled_probability
 from beliefscene.ontology import default_ontology
 from beliefscene.room_priors import geometry_log_likelihood, room_type_prior
@@ -73,3 +79,13 @@ def test_a_building_judges_the_vocabulary_from_all_its_rooms() -> None:
     together = propose_blind_nodes(SceneGraph("s", (bathroom, bedroom)), ONTOLOGY, min_probability=0.05)
     in_building = {b.label for b in together.rooms[0].blind}
     assert alone <= COCO_CLASSES and in_building - COCO_CLASSES  # "pillow" elsewhere: not a COCO labeller
+
+
+def test_repeats_are_the_training_worlds() -> None:
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from derive_repeats import repeat_shares
+
+    assert repeat_shares() == REPEATS, "the generator changed: run scripts/derive_repeats.py and update REPEATS"

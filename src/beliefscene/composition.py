@@ -407,7 +407,7 @@ class OntologyLike(Protocol):
     def matrix(self) -> NDArray[np.floating]: ...
 
 
-PROPOSAL_PROBABILITY = 0.2
+PROPOSAL_PROBABILITY = 0.25
 """Propose a class when the probability that one is there, unseen, reaches this. Chosen as the
 threshold (0.05 steps) of the largest F1 on the procedural validation split of the 3 000-building
 dataset (``python scripts/eval_proposals.py DATA --split val --thresholds ...``), no real data."""
@@ -426,14 +426,14 @@ COMPANIONS: dict[tuple[str, str], int] = {
 seen fewer times than that is proposed for the missing instances."""
 
 REPEATS: dict[str, float] = {
-    "book": 0.43, "cabinet": 0.1, "chair": 0.57, "clock": 0.05, "counter": 0.43, "curtain": 0.6, "cushion": 0.69,
-    "desk": 0.38, "lamp": 0.34, "microwave": 0.1, "mirror": 0.06, "nightstand": 0.52, "picture": 0.34, "plant": 0.12,
-    "shelf": 0.19, "stool": 0.21, "table": 0.4, "toilet": 0.07, "towel": 0.28, "tv": 0.12, "vase": 0.07,
+    "book": 0.45, "cabinet": 0.08, "chair": 0.56, "clock": 0.05, "counter": 0.26, "curtain": 0.34, "cushion": 0.57,
+    "desk": 0.19, "lamp": 0.42, "microwave": 0.08, "mirror": 0.03, "nightstand": 0.38, "picture": 0.46, "plant": 0.35,
+    "shelf": 0.17, "table": 0.23, "toilet": 0.06, "towel": 0.45, "tv": 0.08, "vase": 0.43,
 }  # fmt: skip
 """Objects that come in sets: the share of rooms holding one object of the class that hold two or
-more, in the procedural world the model is trained on (``python scripts/derive_repeats.py``; no
-real data; curtains counted per window). A seen class is proposed once more when
-``another_probability`` of its share reaches ``min_probability``."""
+more, in the domain-randomised procedural world the model is trained on (``python
+scripts/derive_repeats.py``; no real data; curtains counted per window). A seen class is proposed
+once more when ``another_probability`` of its share reaches ``min_probability``."""
 
 SEEN_SHARE = 2 / 3
 """Share of a room's objects a plain scene graph is taken to show, each object on its own: the

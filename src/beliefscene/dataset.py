@@ -379,14 +379,21 @@ def summarise(dataset: HeatmapDataset) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- building a dataset
 
 
-def _procedural_job(job: tuple[int, int, int, int, bool]) -> EncodedBuilding:
+def procedural_building(index: int, seed: int, realism: bool = True) -> SceneGraph:
+    """Building ``index`` of the procedural dataset of master ``seed``, as it is trained on
+    (domain-randomised unless ``realism`` is False)."""
     from beliefscene.sources.procedural import building_seed, generate_building
     from beliefscene.sources.procedural.realism import randomise
 
-    index, seed, grid, samples, realism = job
     scene = generate_building(building_seed(seed, index))
-    if realism:
-        scene = randomise(scene, np.random.default_rng([building_seed(seed, index), 2]))
+    return randomise(scene, np.random.default_rng([building_seed(seed, index), 2])) if realism else scene
+
+
+def _procedural_job(job: tuple[int, int, int, int, bool]) -> EncodedBuilding:
+    from beliefscene.sources.procedural import building_seed
+
+    index, seed, grid, samples, realism = job
+    scene = procedural_building(index, seed, realism)
     return encode_building(scene, grid, samples, seed=building_seed(seed, index) + 1)
 
 
