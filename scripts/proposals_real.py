@@ -8,7 +8,8 @@ whose label maps to a class; rounded up) is hidden at random. Every room then ge
 nodes ``composition.propose_room`` proposes from its visible objects and its box: the room type is
 *not* given (a plain scene graph), it is inferred through the room-type posterior. Two settings:
 "single room" (a robot that has seen one room: the labeller's vocabulary is judged from the room's
-own labels) and "whole building" (from every visible label of the building). A proposal is right
+own labels) and "whole building" (from every visible label of the building); and, for reference, a
+single room whose type the scene graph gives (one-hot posterior). A proposal is right
 when its class is among the classes of the room's hidden objects; precision is over proposals,
 recall over (room, hidden class) pairs. Doors and windows are never proposed and not counted.
 Printed for several thresholds ``min_probability`` (the default is ``PROPOSAL_PROBABILITY``), and
@@ -104,14 +105,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ontology: Ontology = default_ontology() if args.ontology == "shipped" else load_ontology(args.ontology)
     scenes = {name: load_building(path) for name, path in BUILDINGS.items()}
 
-    def by_ontology(threshold: float, whole_building: bool):
+    def by_ontology(threshold: float, whole_building: bool, known_type: bool = False):
         def propose(name: str, scene: SceneGraph, k: int, split: list[tuple[list[str], set[str]]]) -> set[str]:
-            room = replace(scene.rooms[k], type=None, objects=tuple(_objects(scene.rooms[k], split[k][0])), blind=())
+            room = replace(scene.rooms[k], objects=tuple(_objects(scene.rooms[k], split[k][0])), blind=())
             coco = None  # the room's own labels: a single-room scene graph
             if whole_building:
                 seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in _objects(r, visible))
                 coco = coco_labelled_probability(o.raw_label or o.label for o in seen)
-            nodes = propose_room(room, ontology, min_probability=threshold, use_room_type=False, coco_probability=coco)
+            nodes = propose_room(
+                room, ontology, min_probability=threshold, use_room_type=known_type, coco_probability=coco
+            )
             return {b.label for b in nodes}
 
         return propose
@@ -135,6 +138,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             key = f"{'whole building' if whole_building else 'single room'}, min_probability {threshold}"
             key += " (default)" if threshold == PROPOSAL_PROBABILITY else ""
             results[key] = run(scenes, by_ontology(threshold, whole_building), args.seeds)
+    key = f"single room, room type given, min_probability {PROPOSAL_PROBABILITY} (default)"
+    results[key] = run(scenes, by_ontology(PROPOSAL_PROBABILITY, False, known_type=True), args.seeds)
     results["2 most frequent unseen classes (other buildings)"] = run(scenes, by_frequency, args.seeds)
     for key, value in results.items():
         if isinstance(value, dict):
