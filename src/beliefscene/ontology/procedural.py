@@ -20,7 +20,7 @@ import numpy as np
 
 from beliefscene.labels import CLASSES
 from beliefscene.ontology.annotations import UNKNOWN, TableProvider
-from beliefscene.ontology.core import scene_room_counts
+from beliefscene.ontology.core import cooccurrence_ontology, scene_room_counts
 
 BUILDINGS = 400
 SEED = 123
@@ -47,15 +47,14 @@ def presence_table(buildings: int = BUILDINGS, seed: int = SEED) -> dict[str, np
     """Generated room type -> share ``[C]`` (``labels.CLASSES`` order) of its rooms holding each class."""
     from beliefscene.sources.procedural import generate_buildings
 
-    present: dict[str, np.ndarray] = {}
-    rooms: dict[str, int] = {}
+    types: list[str | None] = []
+    counts: list[np.ndarray] = []
     for building in generate_buildings(buildings, seed=seed):
-        types, counts = scene_room_counts(building)  # [rooms], [rooms, C]
-        for room_type, row in zip(types, counts, strict=True):
-            if room_type is not None:
-                present[room_type] = present.get(room_type, np.zeros(len(CLASSES))) + (row > 0)
-                rooms[room_type] = rooms.get(room_type, 0) + 1
-    return {t: present[t] / rooms[t] for t in present}
+        room_types, room_counts = scene_room_counts(building)  # [rooms], [rooms, C]
+        types.extend(room_types)
+        counts.append(room_counts)
+    shares = cooccurrence_ontology(types, np.concatenate(counts), CLASSES)
+    return dict(zip(shares.rooms, shares.matrix, strict=True))
 
 
 class ProceduralProvider(TableProvider):
