@@ -533,14 +533,13 @@ def propose_room(
     probability = {name: float(missed[j]) for j, name in enumerate(classes)}
     for name in counts:
         probability[name] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    index = {name: j for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
     for name in classes:
         wanted = name not in NOT_PROPOSED and not blinded.get(name) and probability[name] >= min_probability
         if wanted and (name not in counts or name in REPEATS):
             missing[name] = 1
     for (anchor, companion), per_anchor in COMPANIONS.items():
-        if counts.get(anchor) and companion in index and companion not in NOT_PROPOSED:
+        if counts.get(anchor) and companion in classes and companion not in NOT_PROPOSED:
             short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
             if short > 0 and (companion in counts or probability[companion] >= min_probability):
                 missing[companion] = max(missing.get(companion, 0), short)
