@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from beliefscene.dataset import build_procedural, encode_building, load_dataset
-from beliefscene.graph import BatchBuilder
-from beliefscene.sources.procedural import building_seed, generate_building
+from beliefscene.data.dataset import build_procedural, encode_building, load_dataset
+from beliefscene.learning.batch import BatchBuilder
+from beliefscene.procedural import building_seed, generate_building
 
 
 def main() -> None:

@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from spark_dsg.zmq import DsgReceiver, DsgSender
 
-from beliefscene.dsg_write import scene_to_dsg
-from beliefscene.files import atomic_write_json
-from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.core.files import atomic_write_json
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.io.dsg_writer import scene_to_dsg
 
 ROOT = Path(__file__).resolve().parents[1]
 FURNITURE = [("bed", (1.6, 2.0, 0.6)), ("sofa", (2.0, 0.9, 0.8)), ("table", (1.0, 0.6, 0.75)),
@@ -124,7 +124,7 @@ def main() -> None:
     for rooms in args.rooms:
         sub_port, pub_port = free_port(), free_port()
         log = Path(f"/tmp/bench_live_{os.getpid()}_{rooms}.log")
-        command = [sys.executable, "-m", "beliefscene.cli", "live", "--threads", "1",
+        command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--threads", "1",
                    "--sub", f"tcp://127.0.0.1:{sub_port}", "--pub", f"tcp://127.0.0.1:{pub_port}"]  # fmt: skip
         if shutil.which("taskset"):
             command = ["taskset", "-c", "0", *command]

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter
 
-from beliefscene.metrics import (
+from beliefscene.learning.metrics import (
     METRIC_NAMES,
     OBJECT_METRICS,
     ROOM_METRICS,

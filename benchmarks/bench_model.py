@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from beliefscene.dataset import build_procedural
-from beliefscene.graph import GraphBatch, scene_to_batch
-from beliefscene.inference import keep_freed_memory
-from beliefscene.models import CECI, build_model
-from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.data.dataset import build_procedural
+from beliefscene.learning.batch import GraphBatch, scene_to_batch
+from beliefscene.learning.inference import keep_freed_memory
+from beliefscene.learning.models import CECI, build_model
 
 
 def fifty_room_building() -> SceneGraph:
@@ -57,7 +57,7 @@ def inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: bool, repe
 
 def median_plan_ms(repeats: int = 20) -> float:
     """Median wall time of the search plan of one class map (one blind node's candidates), milliseconds."""
-    from beliefscene.search import plan_scores
+    from beliefscene.composition.plans import plan_scores
 
     q = np.random.default_rng(0).random((1, 16, 16))
     times = []
@@ -99,7 +99,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         dataset = build_procedural(args.buildings, Path(tmp) / "data", seed=0)
-        from beliefscene.graph import BatchBuilder
+        from beliefscene.learning.batch import BatchBuilder
 
         builder = BatchBuilder(dataset)
         results["train_room_samples"] = dataset.meta["summary"]["splits"]["train"]

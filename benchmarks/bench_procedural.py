@@ -12,7 +12,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from beliefscene.sources.procedural import generate_buildings
+from beliefscene.procedural import generate_buildings
 
 RESULTS = Path(__file__).resolve().parent / "results" / "procedural.json"
 

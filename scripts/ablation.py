@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.dataset import build_procedural, load_dataset
-from beliefscene.evaluate import evaluate_predictor, model_outputs, planned
-from beliefscene.inference import load_run
-from beliefscene.train import PRESETS, TrainConfig, train
+from beliefscene.data.dataset import build_procedural, load_dataset
+from beliefscene.learning.evaluate import evaluate_predictor, model_outputs, planned
+from beliefscene.learning.inference import load_run
+from beliefscene.learning.train import PRESETS, TrainConfig, train
 
 VARIANTS = {"conv, plain data": ("conv", "plain"), "conv, randomised": ("conv", "real"), "search": ("search", "real")}
 METRICS = ("search_cost", "search_over_half", "hit_at_10")

@@ -15,9 +15,9 @@ import argparse
 
 import numpy as np
 
-from beliefscene.composition import NOT_PROPOSED
-from beliefscene.dataset import procedural_building
-from beliefscene.labels import CLASSES
+from beliefscene.composition.placement import NOT_PROPOSED
+from beliefscene.core.labels import CLASSES
+from beliefscene.data.dataset import procedural_building
 from beliefscene.ontology import scene_room_counts
 
 MIN_ROOMS = 100

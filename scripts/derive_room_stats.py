@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from beliefscene.labels import CLASSES, map_label, map_room_type
+from beliefscene.core.labels import CLASSES, map_label, map_room_type
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 

@@ -17,11 +17,11 @@ from collections import Counter
 
 import numpy as np
 
-from beliefscene.composition import PROPOSAL_PROBABILITY, propose_room
-from beliefscene.dataset import HeatmapDataset, load_dataset
-from beliefscene.labels import CLASSES, coco_labelled_probability
+from beliefscene.composition.placement import PROPOSAL_PROBABILITY, propose_room
+from beliefscene.core.labels import CLASSES, coco_labelled_probability
+from beliefscene.core.scene import Bounds, ObjectNode, Room
+from beliefscene.data.dataset import HeatmapDataset, load_dataset
 from beliefscene.ontology import cooccurrence_ontology, default_ontology, load_ontology
-from beliefscene.scene import Bounds, ObjectNode, Room
 
 
 def _room(dataset: HeatmapDataset, room: int, visible: list[int], known_type: bool) -> Room:

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.dataset import build_procedural, load_dataset
-from beliefscene.evaluate import evaluate_run
-from beliefscene.metrics import METRIC_NAMES
-from beliefscene.train import PRESETS, TrainConfig, ontology_params, pick_device, train
+from beliefscene.data.dataset import build_procedural, load_dataset
+from beliefscene.learning.evaluate import evaluate_run
+from beliefscene.learning.metrics import METRIC_NAMES
+from beliefscene.learning.train import PRESETS, TrainConfig, ontology_params, pick_device, train
 
 VARIANTS = {
     "base": ("base", None),

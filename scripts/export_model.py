@@ -20,8 +20,8 @@ from pathlib import Path
 
 import torch
 
-from beliefscene.checkpoints import load_checkpoint
-from beliefscene.models import default_params
+from beliefscene.learning.checkpoints import load_checkpoint
+from beliefscene.learning.models import default_params
 
 TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "model"
 

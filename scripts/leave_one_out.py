@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.cli import main as cli
+from beliefscene.cli.main import main as cli
 
 DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 METRICS = ("search_cost", "search_over_half", "hit_at_10", "wasserstein_2d")

@@ -29,8 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.errors import Issues
-from beliefscene.labels import CLASSES
+from beliefscene.core.errors import Issues
+from beliefscene.core.labels import CLASSES
+from beliefscene.core.scene import SceneGraph
+from beliefscene.io.gibson import load_gibson
+from beliefscene.io.mp3d import load_house
 from beliefscene.ontology import ROOMS, Ontology, QueryCache, agreement_auc, cooccurrence_ontology, default_cache_path
 from beliefscene.ontology.annotations import AnnotationProvider
 from beliefscene.ontology.build import build_ontology, omega, zscores
@@ -47,9 +50,6 @@ from beliefscene.ontology.ensemble import (
 )
 from beliefscene.ontology.procedural import ProceduralProvider
 from beliefscene.ontology.providers import PHRASINGS, EmbeddingProvider, LlamaCppProvider, gemma_gguf
-from beliefscene.scene import SceneGraph
-from beliefscene.sources.gibson import load_gibson
-from beliefscene.sources.mp3d import load_house
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
@@ -105,7 +105,7 @@ def plot(matrix: np.ndarray, auc: dict[str, float], path: Path, title: str) -> N
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from beliefscene.files import atomic_save_figure
+    from beliefscene.core.files import atomic_save_figure
     from beliefscene.ontology.core import class_words, room_words
 
     fig, (ax, side) = plt.subplots(1, 2, figsize=(15.5, 8.2), gridspec_kw={"width_ratios": [6.0, 1.0]})

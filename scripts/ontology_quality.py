@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefscene.errors import Issues
+from beliefscene.core.errors import Issues
+from beliefscene.io.gibson import load_gibson
+from beliefscene.io.mp3d import load_house
 from beliefscene.ontology import (
     Ontology,
     QueryCache,
@@ -32,8 +34,6 @@ from beliefscene.ontology import (
     plot_ontology,
     scene_room_counts,
 )
-from beliefscene.sources.gibson import load_gibson
-from beliefscene.sources.mp3d import load_house
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 SOURCES = {"mp3d": DATA / "mp3d" / "17DRP5sb8fy.house", "gibson": DATA / "gibson3dsg" / "3DSceneGraph_Allensville.npz"}

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefscene.vocabulary import OTHER, OpenVocabulary
+from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary
 
 PHRASES = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "free_form_labels.tsv"
 

@@ -20,13 +20,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from beliefscene.dataset import build_from_scenes
-from beliefscene.graph import BatchBuilder
-from beliefscene.inference import load_run
-from beliefscene.metrics import search_cost
-from beliefscene.search import plan_scores
-from beliefscene.sources.procedural import generate_building
-from beliefscene.sources.procedural.realism import WALL_MOUNTED, randomise
+from beliefscene.composition.plans import plan_scores
+from beliefscene.data.dataset import build_from_scenes
+from beliefscene.learning.batch import BatchBuilder
+from beliefscene.learning.inference import load_run
+from beliefscene.learning.metrics import search_cost
+from beliefscene.procedural import generate_building
+from beliefscene.procedural.realism import WALL_MOUNTED, randomise
 
 
 def main() -> int:

@@ -32,10 +32,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ontology_auc import BUILDINGS, load_building
 
-from beliefscene.composition import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
-from beliefscene.labels import coco_labelled_probability, map_label
+from beliefscene.composition.placement import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
+from beliefscene.core.labels import coco_labelled_probability, map_label
+from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology import Ontology, default_ontology, load_ontology
-from beliefscene.scene import SceneGraph
 
 THRESHOLDS = tuple(sorted({0.1, 0.15, PROPOSAL_PROBABILITY, 0.25, 0.3, 0.4, 0.5}))
 

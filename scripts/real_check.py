@@ -21,11 +21,11 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from beliefscene.dataset import build_from_scenes
-from beliefscene.errors import Issues
-from beliefscene.evaluate import baseline_methods, evaluate_predictor, format_per_class, planned
-from beliefscene.inference import load_run
-from beliefscene.sources import iter_source
+from beliefscene.core.errors import Issues
+from beliefscene.data.dataset import build_from_scenes
+from beliefscene.io.registry import iter_source
+from beliefscene.learning.evaluate import baseline_methods, evaluate_predictor, format_per_class, planned
+from beliefscene.learning.inference import load_run
 
 DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 
@@ -89,7 +89,7 @@ def main() -> int:
         if not datasets:
             print(f"skipped: no Gibson or Matterport files under {args.shared}")
             return 0
-        from beliefscene.dataset import load_dataset
+        from beliefscene.data.dataset import load_dataset
 
         for run in runs:
             predictor = load_run(run)

@@ -24,14 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefscene.dataset import build_from_scenes, load_dataset
-from beliefscene.errors import Issues
-from beliefscene.graph import BatchBuilder
-from beliefscene.labels import map_label
-from beliefscene.scene import SceneGraph
-from beliefscene.sources import load_any
-from beliefscene.sources.procedural import building_seed, generate_building
-from beliefscene.sources.procedural.realism import randomise
+from beliefscene.core.errors import Issues
+from beliefscene.core.labels import map_label
+from beliefscene.core.scene import SceneGraph
+from beliefscene.data.dataset import build_from_scenes, load_dataset
+from beliefscene.io.registry import load_any
+from beliefscene.learning.batch import BatchBuilder
+from beliefscene.procedural import building_seed, generate_building
+from beliefscene.procedural.realism import randomise
 
 DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CLASSES = ("sofa", "bed", "table", "chair", "sink", "oven", "refrigerator", "plant", "book", "tv")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 
 
 def bedroom(room_id: str = "r0", x0: float = 0.0) -> Room:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import beliefscene
-from beliefscene.scene_io import load_scene as load_scene_json
+from beliefscene.io.scene_json import load_scene as load_scene_json
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "field_test.json"

@@ -11,11 +11,11 @@ from typing import Any
 import pytest
 import torch
 
-from beliefscene.checkpoints import LAST_KEYS, load_checkpoint
-from beliefscene.dataset import build_from_scenes
-from beliefscene.errors import BeliefSceneError
-from beliefscene.files import atomic_torch_save
-from beliefscene.train import TrainConfig, train
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.files import atomic_torch_save
+from beliefscene.data.dataset import build_from_scenes
+from beliefscene.learning.checkpoints import LAST_KEYS, load_checkpoint
+from beliefscene.learning.train import TrainConfig, train
 from scenes import house
 
 

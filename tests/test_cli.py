@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from beliefscene import files
-from beliefscene.cli import main
+from beliefscene.cli.main import main
+from beliefscene.core import files
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
@@ -155,7 +155,7 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
     command = [
         sys.executable,
         "-m",
-        "beliefscene.cli",
+        "beliefscene.cli.main",
         "convert",
         str(_scene(tmp_path)),
         "--out",
@@ -173,23 +173,23 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
 def test_broken_pipe_in_a_command_is_exit_141_without_a_message(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    import beliefscene.sources
+    import beliefscene.cli.commands
 
     def gone(_args: object) -> int:
         raise BrokenPipeError(32, "Broken pipe")
 
-    monkeypatch.setattr(beliefscene.sources, "cli_convert", gone)
+    monkeypatch.setattr(beliefscene.cli.commands, "cli_convert", gone)
     assert main(["convert", str(_scene(tmp_path)), "--out", str(tmp_path / "o.json")]) == 141
     assert capsys.readouterr().err == ""
 
 
 def test_choices_come_from_the_registries(capsys: pytest.CaptureFixture[str]) -> None:
-    from beliefscene.dataset import SPLITS
-    from beliefscene.metrics import OBJECT_METRICS, ROOM_METRICS
-    from beliefscene.models import MODELS
-    from beliefscene.predict import PROPOSE_MODES
-    from beliefscene.sources import SOURCES
-    from beliefscene.train import LOSSES, PRESETS
+    from beliefscene.data.dataset import SPLITS
+    from beliefscene.io.registry import SOURCES
+    from beliefscene.learning.metrics import OBJECT_METRICS, ROOM_METRICS
+    from beliefscene.learning.models import MODELS
+    from beliefscene.learning.train import LOSSES, PRESETS
+    from beliefscene.pipeline.complete import PROPOSE_MODES
 
     code, err = _run(["train", "--data", "d", "--out", "r", "--model", "nonsense"], capsys)
     assert code == 2 and "argument --model: invalid choice: 'nonsense'" in _one_error_line(err)
@@ -210,7 +210,7 @@ def test_building_the_parser_imports_no_registry() -> None:
     import subprocess
     import sys
 
-    code = "import sys; from beliefscene.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    code = "import sys; from beliefscene.cli.main import build_parser; build_parser(); print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
@@ -218,14 +218,14 @@ def test_building_the_parser_imports_no_registry() -> None:
 def test_every_source_kind_has_a_loader_and_generate_reads_dsg(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from beliefscene.errors import BeliefSceneError
-    from beliefscene.sources import SOURCES, _loader
+    from beliefscene.core.errors import BeliefSceneError
+    from beliefscene.io.registry import SOURCES, _loader
 
     assert all(callable(_loader(kind)) for kind in SOURCES)
     with pytest.raises(BeliefSceneError, match="unknown source kind 'nope'"):
         _loader("nope")
     pytest.importorskip("spark_dsg")
-    from beliefscene.dsg_write import save_dsg
+    from beliefscene.io.dsg_writer import save_dsg
     from dsg_graphs import hydra_graph
 
     save_dsg(hydra_graph(3), tmp_path / "graph.sparkdsg")

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from beliefscene.composition import (
+from beliefscene.composition.placement import (
     EMPTY,
     PROPOSAL_PROBABILITY,
     REPEATS,
@@ -21,10 +21,10 @@ from beliefscene.composition import (
     resolve_threshold,
     room_type_posterior,
 )
-from beliefscene.errors import BeliefSceneWarning
-from beliefscene.heatmaps import cell_centres, expected_occupancy, room_footprints
-from beliefscene.labels import CLASS_INDEX, CLASSES
-from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.core.errors import BeliefSceneWarning
+from beliefscene.core.heatmaps import cell_centres, expected_occupancy, room_footprints
+from beliefscene.core.labels import CLASS_INDEX, CLASSES
+from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 
 C = len(CLASSES)
 S = 8

@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from beliefscene.composition import (
+from beliefscene.composition.placement import (
     EMPTY,
     MIN_DISTANCE_M,
     OTHER,
@@ -31,11 +31,11 @@ from beliefscene.composition import (
     propose_blind_nodes,
     propose_room,
 )
-from beliefscene.heatmaps import cell_centres
-from beliefscene.labels import CLASS_INDEX, CLASSES, coco_labelled_probability, map_label
+from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
+from beliefscene.core.heatmaps import cell_centres
+from beliefscene.core.labels import CLASS_INDEX, CLASSES, coco_labelled_probability, map_label
+from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.ontology import Ontology, default_ontology
-from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
-from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
 from scenes import house
 
 
@@ -236,8 +236,8 @@ def _shifted(room: Room, dx: float, room_id: str) -> Room:
 
 
 def test_completion_with_the_shipped_model_equals_the_straightforward_placement() -> None:
-    from beliefscene.inference import load_run
-    from beliefscene.predict import complete_scene
+    from beliefscene.learning.inference import load_run
+    from beliefscene.pipeline.complete import complete_scene
 
     rooms = tuple(_shifted(room, 8.0 * k, f"{room.id}_{k}") for k in range(4) for room in house().rooms)
     scene = SceneGraph("houses", rooms)

@@ -6,12 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.dataset import assign_splits, build_from_scenes, load_dataset
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.graph import BatchBuilder, batch_to_scene, sample_to_data
-from beliefscene.labels import CLASS_INDEX
-from beliefscene.scene_io import scene_to_dict
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.labels import CLASS_INDEX
+from beliefscene.data.dataset import assign_splits, build_from_scenes, load_dataset
+from beliefscene.io.scene_json import scene_to_dict
+from beliefscene.learning.batch import BatchBuilder, batch_to_scene, sample_to_data
 from scenes import house
 
 
@@ -155,7 +155,7 @@ META_DAMAGE = {
     "no classes": (lambda f: _rewrite_meta(f, _without("classes")), "meta.json has no 'classes'"),
     "grid a string": (lambda f: _rewrite_meta(f, _with("grid", "16")), "meta.json 'grid' is str"),
     "grid true": (lambda f: _rewrite_meta(f, _with("grid", True)), "meta.json 'grid' is bool"),
-    "grid huge": (lambda f: _rewrite_meta(f, _with("grid", 10**9)), "grid 1000000000 is not between 2 and 1024"),
+    "grid huge": (lambda f: _rewrite_meta(f, _with("grid", 10**9)), "grid is 1000000000, not between 2 and 1024"),
     "classes empty": (lambda f: _rewrite_meta(f, _with("classes", [])), "'classes' must be a non-empty list"),
     "classes numbers": (lambda f: _rewrite_meta(f, _with("classes", [1, 2])), "'classes' must be a non-empty list"),
     "other format": (lambda f: _rewrite_meta(f, _with("format", "x/9")), "unsupported dataset format 'x/9'"),
@@ -227,7 +227,7 @@ def test_a_generate_stopped_while_writing_leaves_the_old_dataset_whole(pristine,
     def stopped(*args, **kwargs):  # arrays.npz is written, then the process dies before meta.json
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("beliefscene.dataset.atomic_write_json", stopped)
+    monkeypatch.setattr("beliefscene.data.dataset.atomic_write_json", stopped)
     with pytest.raises(KeyboardInterrupt):
         build_from_scenes(iter([house(f"h{i}") for i in range(6)]), folder, "test", seed=1, workers=1, samples=2)
     assert {name: (folder / name).read_bytes() for name in before} == before

@@ -2,8 +2,8 @@
 
 import json
 
-from beliefscene.demo import run_demo
-from beliefscene.scene_io import load_scene
+from beliefscene.cli.demo import run_demo
+from beliefscene.io.scene_json import load_scene
 
 
 def test_demo_runs_end_to_end(tmp_path, capsys) -> None:

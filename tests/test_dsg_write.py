@@ -12,19 +12,19 @@ import pytest
 
 spark_dsg = pytest.importorskip("spark_dsg")
 
-from beliefscene.cli import main  # noqa: E402
-from beliefscene.dsg_write import (  # noqa: E402
+from beliefscene.cli.main import main  # noqa: E402
+from beliefscene.core.labels import CLASS_SIZE_M, CLASSES, map_label  # noqa: E402
+from beliefscene.core.scene import BlindNode, Bounds, Candidate, Room, SceneGraph  # noqa: E402
+from beliefscene.io.dsg import from_dsg  # noqa: E402
+from beliefscene.io.dsg_writer import (  # noqa: E402
     METADATA_KEY,
     PREDICTED_SYMBOL,
     add_predictions,
-    complete_dsg,
     label_ids,
     predicted_nodes,
     scene_to_dsg,
 )
-from beliefscene.labels import CLASS_SIZE_M, CLASSES, map_label  # noqa: E402
-from beliefscene.scene import BlindNode, Bounds, Candidate, Room, SceneGraph  # noqa: E402
-from beliefscene.sources.dsg import from_dsg  # noqa: E402
+from beliefscene.pipeline.complete import complete_dsg  # noqa: E402
 from dsg_graphs import L, S, hydra_graph, room_boxes, spark_json  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
@@ -32,7 +32,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 
 @pytest.fixture(scope="module")
 def predictor() -> Any:
-    from beliefscene.inference import load_run
+    from beliefscene.learning.inference import load_run
 
     return load_run(None)
 
@@ -172,7 +172,7 @@ def test_complete_dsg_in_memory_leaves_the_input_alone(predictor: Any) -> None:
 
 
 def test_matterport_house_through_spark_dsg(shared_data: Path, predictor: Any) -> None:
-    from beliefscene.sources.mp3d import load_house
+    from beliefscene.io.mp3d import load_house
 
     house = shared_data / "mp3d" / "17DRP5sb8fy.house"
     if not house.is_file():
@@ -196,7 +196,7 @@ def test_bad_spark_dsg_input_is_one_error(tmp_path: Path, capsys: pytest.Capture
 
 
 def test_rounded_maps_are_pythons_round_exactly() -> None:
-    from beliefscene.dsg_write import rounded
+    from beliefscene.io.dsg_writer import rounded
 
     rng = np.random.default_rng(0)
     ties = np.arange(-200, 200) / 64  # exact binary halves of the 5th decimal (1/64 = 0.015625)

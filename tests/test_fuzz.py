@@ -24,11 +24,11 @@ pytest.importorskip("hypothesis")
 from hypothesis import given
 from hypothesis import strategies as st
 
-from beliefscene.cli import main
-from beliefscene.dataset import build_from_scenes, load_dataset, summarise
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.scene_io import load_scene
-from beliefscene.sources.mp3d import load_house
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.data.dataset import build_from_scenes, load_dataset, summarise
+from beliefscene.io.mp3d import load_house
+from beliefscene.io.scene_json import load_scene
 from scenes import house
 
 TINY = Path(__file__).resolve().parent / "fixtures" / "tiny.house"

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from beliefscene.heatmaps import (
+from beliefscene.core.heatmaps import (
     cell_of,
     expected_occupancy,
     footprint_masks,
@@ -12,8 +12,8 @@ from beliefscene.heatmaps import (
     room_footprints,
     sampled_occupancy,
 )
-from beliefscene.labels import CLASS_INDEX
-from beliefscene.scene import Bounds
+from beliefscene.core.labels import CLASS_INDEX
+from beliefscene.core.scene import Bounds
 from scenes import bedroom
 
 BOX = Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 3.0))  # 16 x 16 cells of 0.25 m
@@ -91,7 +91,7 @@ def _footprint_masks_reference(bounds, centres, sizes, yaws, grid):
 
 
 def _random_rooms(seed: int, count: int = 12):
-    from beliefscene.scene import ObjectNode, Room
+    from beliefscene.core.scene import ObjectNode, Room
 
     rng = np.random.default_rng(seed)
     labels = ["bed", "table", "chair", "spaceship", "lamp", "sofa", "fridge"]
@@ -111,7 +111,7 @@ def _random_rooms(seed: int, count: int = 12):
 
 @pytest.mark.parametrize("grid", [8, 16])
 def test_building_wide_footprints_equal_room_by_room_footprints(grid: int) -> None:
-    from beliefscene.heatmaps import scene_footprints
+    from beliefscene.core.heatmaps import scene_footprints
 
     rooms = _random_rooms(grid)
     room_index, classes, masks = scene_footprints(rooms, grid)
@@ -132,9 +132,9 @@ def test_building_wide_footprints_equal_room_by_room_footprints(grid: int) -> No
 
 
 def test_scene_to_batch_equals_room_by_room_rasterisation() -> None:
-    from beliefscene.graph import scene_to_batch
-    from beliefscene.labels import CLASSES, map_label
-    from beliefscene.scene import BlindNode, SceneGraph
+    from beliefscene.core.labels import CLASSES, map_label
+    from beliefscene.core.scene import BlindNode, SceneGraph
+    from beliefscene.learning.batch import scene_to_batch
 
     rooms = [*_random_rooms(3)]
     rooms[0] = type(rooms[0])(rooms[0].id, rooms[0].bounds, objects=rooms[0].objects, blind=(BlindNode("lamp", 2),))

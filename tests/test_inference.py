@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import torch
 
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneError
-from beliefscene.inference import load_run, shipped_model_dir
-from beliefscene.models import build_model
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.learning.inference import load_run
+from beliefscene.learning.models import build_model
+from beliefscene.learning.run import shipped_model_dir
 from test_checkpoints import crafted_checkpoint
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
@@ -56,7 +57,7 @@ def test_crafted_best_pt_runs_no_code(run: Path, tmp_path: Path, via: str, name:
         ('"conv"', r"a JSON str, not an object"),
         ('{"grid": 16, "classes": []}', r"no 'model' entry"),
         ('{"model": "conv", "model_params": [1], "grid": 16, "classes": []}', r"'model_params' is not an object"),
-        ('{"model": "conv", "grid": "16", "classes": []}', r"'grid' is '16', not a positive whole number"),
+        ('{"model": "conv", "grid": "16", "classes": []}', r"'grid' is '16', not a whole number"),
         ('{"model": "conv", "grid": 16, "classes": "bed"}', r"'classes' is not a list of class names"),
         ('{"model": "cnn", "grid": 16, "classes": []}', r"unknown model 'cnn'"),
         ('{"model": "conv", "model_params": {"colour": 1}, "grid": 16, "classes": []}', r"cannot build model 'conv'"),

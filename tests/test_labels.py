@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from beliefscene.labels import CLASSES, lookup_label, map_label, map_label_first, map_room_type, synonym_table
+from beliefscene.core.labels import CLASSES, lookup_label, map_label, map_label_first, map_room_type, synonym_table
 
 STRUCTURAL = {"void", "wall", "floor", "ceiling", "column", "beam", "stairs", "railing", "unlabeled"}
 """mpcat40 groups that are building structure or annotation markers: never an object class."""
@@ -177,8 +177,8 @@ def test_count_weighted_coverage(shared_data: Path):
 
 
 def test_real_house_object_share(shared_data: Path):
-    from beliefscene.errors import Issues
-    from beliefscene.sources.mp3d import parse_house
+    from beliefscene.core.errors import Issues
+    from beliefscene.io.mp3d import parse_house
 
     parsed = parse_house(shared_data / "mp3d" / "17DRP5sb8fy.house", Issues())
     objects = [parsed.categories[c] for _, _, c, _, _ in parsed.objects if c >= 0]

@@ -23,7 +23,7 @@ zmq = pytest.importorskip("zmq")
 
 from spark_dsg.zmq import DsgReceiver, DsgSender  # noqa: E402
 
-from beliefscene.dsg_write import predicted_nodes, scene_to_dsg  # noqa: E402
+from beliefscene.io.dsg_writer import predicted_nodes, scene_to_dsg  # noqa: E402
 from dsg_graphs import L, hydra_graph, room_boxes  # noqa: E402
 
 START_TIMEOUT_S = 60.0
@@ -49,7 +49,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     sub_port, pub_port = _free_port(), _free_port()
     log = tmp_path_factory.mktemp("live") / "stdout.txt"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    command = [sys.executable, "-m", "beliefscene.cli", "live", "--sub", f"tcp://127.0.0.1:{sub_port}",
+    command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--sub", f"tcp://127.0.0.1:{sub_port}",
                "--pub", f"tcp://127.0.0.1:{pub_port}", "--threads", "1"]  # fmt: skip
     with log.open("w") as out:
         process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True, env=env)
@@ -124,7 +124,7 @@ def test_garbage_then_a_good_graph(live: Live) -> None:
 
 
 def test_matterport_house_graph_from_a_reconnected_sender(live: Live, shared_data: Path) -> None:
-    from beliefscene.sources.mp3d import load_house
+    from beliefscene.io.mp3d import load_house
 
     house = shared_data / "mp3d" / "17DRP5sb8fy.house"
     if not house.is_file():

@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 from scipy.optimize import linprog
 
-from beliefscene.metrics import (
+from beliefscene.learning.metrics import (
     METRIC_NAMES,
     OBJECT_METRICS,
     ROOM_METRICS,

@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene import predict
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneWarning
-from beliefscene.labels import CLASSES, map_label
-from beliefscene.scene import SceneGraph
-from beliefscene.scene_io import load_scene, save_scene
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneWarning
+from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.scene import SceneGraph
+from beliefscene.io import completion_file
+from beliefscene.io.scene_json import load_scene, save_scene
+from beliefscene.pipeline import complete as pipeline_complete
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 
@@ -22,7 +23,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
 @pytest.fixture
 def shipped_model() -> None:
     """The shipped default model (``predict`` loads it when ``--run`` is not given)."""
-    from beliefscene.inference import shipped_model_dir
+    from beliefscene.learning.run import shipped_model_dir
 
     assert (shipped_model_dir() / "config.json").is_file(), "the package ships a default model"
 
@@ -48,7 +49,7 @@ def test_predict_writes_completed_scene_and_heatmaps(
     completed = load_scene(out)
     assert all(b.position is not None and b.cell is not None and b.count == 1 for r in completed.rooms for b in r.blind)
     assert sum(len(r.blind) for r in completed.rooms) == 4 and _inside(completed)
-    maps, room_ids, classes = predict.load_heatmaps(out.parent / data["heatmaps"])
+    maps, room_ids, classes = completion_file.load_heatmaps(out.parent / data["heatmaps"])
     assert maps.shape == (3, len(CLASSES), 16, 16) and room_ids == tuple(r.id for r in completed.rooms)
     assert classes == CLASSES
     with np.load(out.parent / data["heatmaps"]) as raw:
@@ -89,7 +90,7 @@ def _plain_example(tmp_path: Path) -> Path:
 def test_predict_proposes_for_a_plain_scene_graph(
     shipped_model: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    monkeypatch.setattr(predict, "_default_ontology", _Ontology)
+    monkeypatch.setattr(pipeline_complete, "_default_ontology", _Ontology)
     plain, out = _plain_example(tmp_path), tmp_path / "completed.json"
     assert main(["predict", str(plain), "--out", str(out)]) == 0
     completed = load_scene(out)
@@ -119,8 +120,8 @@ def test_predict_bad_scene_is_one_line_error(tmp_path: Path, capsys: pytest.Capt
 
 
 def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: Path, tmp_path: Path) -> None:
-    from beliefscene.sources.mp3d import load_house
-    from beliefscene.transforms import blind
+    from beliefscene.core.hiding import blind
+    from beliefscene.io.mp3d import load_house
 
     bsg, hidden = blind(load_house(shared_data / "mp3d" / "17DRP5sb8fy.house"), np.random.default_rng(0))
     scene_path, out = tmp_path / "house_bsg.json", tmp_path / "completed.json"
@@ -132,7 +133,7 @@ def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: 
 
 
 def test_bfloat16_prediction_stays_close_to_float32(shipped_model: None, tmp_path: Path) -> None:
-    from beliefscene.inference import load_run
+    from beliefscene.learning.inference import load_run
 
     scene = load_scene(EXAMPLE)
     full = load_run(None).predict_scene(scene)

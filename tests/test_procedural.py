@@ -8,11 +8,11 @@ from functools import lru_cache
 
 import pytest
 
-from beliefscene.errors import Issues
-from beliefscene.labels import CLASSES, ROOM_TYPES
-from beliefscene.scene import ObjectNode, Room, SceneGraph
-from beliefscene.scene_io import validate_scene
-from beliefscene.sources.procedural import building_seed, generate_building, generate_buildings
+from beliefscene.core.errors import Issues
+from beliefscene.core.labels import CLASSES, ROOM_TYPES
+from beliefscene.core.scene import ObjectNode, Room, SceneGraph
+from beliefscene.io.scene_json import validate_scene
+from beliefscene.procedural import building_seed, generate_building, generate_buildings
 
 WALL_CLASSES = {"door", "window", "curtain", "picture", "mirror", "towel", "clock"}
 

@@ -6,17 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beliefscene.composition import (
+from beliefscene.composition.placement import (
     REPEATS,
     another_probability,
     propose_blind_nodes,
     propose_room,
     room_type_posterior,
 )
-from beliefscene.labels import COCO_CLASSES, coco_labelled_probability
+from beliefscene.core.labels import COCO_CLASSES, coco_labelled_probability
+from beliefscene.core.room_priors import geometry_log_likelihood, room_type_prior
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.ontology import default_ontology
-from beliefscene.room_priors import geometry_log_likelihood, room_type_prior
-from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
 
 ONTOLOGY = default_ontology()
 

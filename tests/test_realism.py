@@ -4,8 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from beliefscene.sources.procedural import generate_building
-from beliefscene.sources.procedural.realism import DEFAULT_REALISM, randomise
+from beliefscene.procedural import generate_building
+from beliefscene.procedural.realism import DEFAULT_REALISM, randomise
 
 
 def _mid_room_share(scenes, label: str) -> float:

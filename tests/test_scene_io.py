@@ -9,10 +9,10 @@ from typing import Any
 
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.scene import BlindNode
-from beliefscene.scene_io import (
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.scene import BlindNode
+from beliefscene.io.scene_json import (
     MAX_BLIND_COUNT,
     MAX_BLIND_PER_ROOM,
     MAX_COORDINATE_M,

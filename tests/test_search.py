@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 import torch
 
-from beliefscene.composition import CANDIDATES, place_blind_nodes
-from beliefscene.dataset import build_from_scenes
-from beliefscene.evaluate import evaluate_predictor, format_tables
-from beliefscene.graph import BatchBuilder
-from beliefscene.inference import load_run
-from beliefscene.metrics import search_cost, search_over_half
-from beliefscene.models import CECI, build_model, search_loss
-from beliefscene.scene import BlindNode, Bounds, Room
-from beliefscene.scene_io import load_scene, scene_schema, scene_to_dict
-from beliefscene.search import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
-from beliefscene.train import TrainConfig, train
+from beliefscene.composition.placement import CANDIDATES, place_blind_nodes
+from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
+from beliefscene.core.scene import BlindNode, Bounds, Room
+from beliefscene.data.dataset import build_from_scenes
+from beliefscene.io.scene_json import load_scene, scene_schema, scene_to_dict
+from beliefscene.learning.batch import BatchBuilder
+from beliefscene.learning.evaluate import evaluate_predictor, format_tables
+from beliefscene.learning.inference import load_run
+from beliefscene.learning.metrics import search_cost, search_over_half
+from beliefscene.learning.models import CECI, build_model, search_loss
+from beliefscene.learning.train import TrainConfig, train
 from scenes import house
 
 TINY = {"num_classes": 35, "grid": 16, "hidden": 32, "dropout": 0.0, "spatial_channels": 8}
@@ -112,7 +112,7 @@ def test_candidates_are_the_ranked_search_list() -> None:
 
 
 def test_candidates_survive_the_scene_json(tmp_path) -> None:
-    from beliefscene.scene import SceneGraph
+    from beliefscene.core.scene import SceneGraph
 
     search = np.full((35, 16, 16), 1 / 256, np.float32)
     room = place_blind_nodes(_room(), np.zeros((35, 16, 16), np.float32), search=search)
@@ -181,8 +181,8 @@ def test_the_size_prior_follows_the_class_and_the_room() -> None:
 
 
 def test_a_size_prior_of_weight_zero_is_the_plan_without_one() -> None:
-    from beliefscene.labels import CLASSES
-    from beliefscene.search import plan_pairs
+    from beliefscene.composition.plans import plan_pairs
+    from beliefscene.core.labels import CLASSES
 
     search = np.random.default_rng(0).random((2, 35, 16, 16))
     rooms, classes = np.array([0, 1, 1]), np.array([3, 0, 7])
@@ -206,8 +206,8 @@ def test_a_small_object_is_sought_where_the_map_is_high() -> None:
 def test_train_defaults_to_the_shipped_architecture_and_records_its_sizes(dataset) -> None:
     import argparse
 
-    from beliefscene.models import SHIPPED_ARCHITECTURE, SIZES
-    from beliefscene.train import make_config
+    from beliefscene.learning.models import SHIPPED_ARCHITECTURE, SIZES
+    from beliefscene.learning.train import make_config
 
     flags = dict(epochs=None, batch_size=None, lr=None, loss=None, search_weight=None, ontology=None)
     args = argparse.Namespace(preset="fast", model=None, data=str(dataset.path), seed=0, **flags)

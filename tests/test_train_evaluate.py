@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 import torch
 
-from beliefscene.cli import main
-from beliefscene.dataset import build_from_scenes
-from beliefscene.evaluate import evaluate_run
-from beliefscene.graph import BatchBuilder
-from beliefscene.inference import load_run
-from beliefscene.models import build_model
-from beliefscene.train import TrainConfig, train
+from beliefscene.cli.main import main
+from beliefscene.data.dataset import build_from_scenes
+from beliefscene.learning.batch import BatchBuilder
+from beliefscene.learning.evaluate import evaluate_run
+from beliefscene.learning.inference import load_run
+from beliefscene.learning.models import build_model
+from beliefscene.learning.train import TrainConfig, train
 from scenes import house
 
 TINY = {"num_classes": 35, "grid": 16, "hidden": 32, "dropout": 0.0}
@@ -97,7 +97,7 @@ def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
     command = [
         *launcher,
         "-m",
-        "beliefscene.cli",
+        "beliefscene.cli.main",
         "train",
         "--data",
         str(dataset.path),
@@ -119,7 +119,7 @@ def test_the_gcn_layers_equal_pyg_gcnconv(widths) -> None:
     from torch_geometric.nn import GCNConv
     from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
-    from beliefscene.models import NormalisedGCNConv
+    from beliefscene.learning.models import NormalisedGCNConv
 
     torch.manual_seed(0)
     reference, fast = GCNConv(*widths), NormalisedGCNConv(*widths)
@@ -130,7 +130,7 @@ def test_the_gcn_layers_equal_pyg_gcnconv(widths) -> None:
 
 
 def test_the_spatial_branch_equals_plain_convolutions() -> None:
-    from beliefscene.models import SpatialBranch
+    from beliefscene.learning.models import SpatialBranch
 
     torch.manual_seed(0)
     branch = SpatialBranch(2 * 5, 8, 6, separable=True)
@@ -150,8 +150,8 @@ def test_the_spatial_branch_equals_plain_convolutions() -> None:
 
 @pytest.mark.parametrize("name", ["search", "conv", "base"])
 def test_inference_in_place_gives_the_maps_and_gradients_training_gives(name) -> None:
-    from beliefscene.graph import scene_to_batch
-    from beliefscene.models import build_model
+    from beliefscene.learning.batch import scene_to_batch
+    from beliefscene.learning.models import build_model
     from scenes import house
 
     torch.manual_seed(0)
@@ -171,7 +171,7 @@ def test_inference_in_place_gives_the_maps_and_gradients_training_gives(name) ->
 
 
 def test_runs_from_before_a_size_parameter_existed_load_with_its_old_value(dataset, tmp_path) -> None:
-    from beliefscene.inference import load_run
+    from beliefscene.learning.inference import load_run
 
     run = tmp_path / "run"
     params = {**TINY, "spatial_channels": 8, "separable": False}
@@ -217,7 +217,7 @@ def test_a_run_killed_mid_training_resumes_with_a_consistent_history(dataset, tm
     import time
 
     run = tmp_path / "run"
-    command = [sys.executable, "-m", "beliefscene.cli", "train", "--data", str(dataset.path), "--out", str(run),
+    command = [sys.executable, "-m", "beliefscene.cli.main", "train", "--data", str(dataset.path), "--out", str(run),
                "--model", "base", "--epochs", "200"]  # fmt: skip
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

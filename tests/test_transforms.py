@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from beliefscene.dataset import encode_building
-from beliefscene.demo import DEMO_SEED, example_building
-from beliefscene.labels import map_label
-from beliefscene.scene import Bounds, ObjectNode, Room, SceneGraph
-from beliefscene.sources.procedural import building_seed, generate_building
-from beliefscene.transforms import MAX_HIDDEN_FRACTION, blind, choose_hidden
+from beliefscene.cli.demo import DEMO_SEED, example_building
+from beliefscene.core.hiding import MAX_HIDDEN_FRACTION, blind, choose_hidden
+from beliefscene.core.labels import map_label
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.data.dataset import encode_building
+from beliefscene.procedural import building_seed, generate_building
 
 
 def _room(room_id: str, labels: list[str], x0: float) -> Room:

@@ -1,4 +1,4 @@
-"""Open vocabulary (``beliefscene.vocabulary``): labels outside the synonym table mapped by meaning with
+"""Open vocabulary (``beliefscene.ontology.vocabulary``): labels outside the synonym table mapped by meaning with
 the real all-MiniLM-L6-v2 model, on free-form detector phrases and on every raw label of the real data."""
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.composition import OTHER_CLASSES, place_blind_nodes
-from beliefscene.labels import CLASSES, lookup_label, map_label
-from beliefscene.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
-from beliefscene.scene_io import load_scene, save_scene, scene_from_dict, scene_to_dict
-from beliefscene.vocabulary import OTHER, OpenVocabulary, report_lines, resolve_labels
+from beliefscene.cli.main import main
+from beliefscene.composition.placement import OTHER_CLASSES, place_blind_nodes
+from beliefscene.core.labels import CLASSES, lookup_label, map_label
+from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.io.scene_json import load_scene, save_scene, scene_from_dict, scene_to_dict
+from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary, report_lines, resolve_labels
 
 PHRASES = Path(__file__).resolve().parent / "fixtures" / "free_form_labels.tsv"
 TARGETS = {*CLASSES, OTHER}
@@ -135,7 +135,8 @@ def test_other_blind_nodes_are_placed_by_the_small_object_classes() -> None:
 
 def test_import_does_not_load_the_embedding_stack() -> None:
     code = (
-        "import sys, beliefscene, beliefscene.vocabulary, beliefscene.predict, beliefscene.cli; "
+        "import sys, beliefscene, beliefscene.ontology.vocabulary, beliefscene.pipeline.complete; "
+        "import beliefscene.cli.main; "
         "print('sentence_transformers' in sys.modules, 'torch' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -146,7 +147,7 @@ def test_import_does_not_load_the_embedding_stack() -> None:
 
 
 def _gibson_labels(shared_data: Path) -> list[str]:
-    from beliefscene.sources.gibson import read_npz
+    from beliefscene.io.gibson import read_npz
 
     labels: list[str] = []
     for path in sorted((shared_data / "gibson3dsg").glob("*.npz")):
@@ -189,7 +190,7 @@ def _hide_a_third(scene: SceneGraph) -> SceneGraph:
 def test_predict_benevolence_places_every_blind_node(
     shared_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from beliefscene.sources import load_any
+    from beliefscene.io.registry import load_any
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     scene = _hide_a_third(load_any(shared_data / "gibson3dsg" / "3DSceneGraph_Benevolence.npz"))

@@ -1,22 +1,18 @@
 """beliefscene: commonsense scene composition on Belief Scene Graphs.
 
-The pipeline, stage -> module -> main function (the design: ``docs/design.md``)::
+The package is layered; a layer imports only the layers below it (``docs/design.md``)::
 
-    read a source    sources/                         sources.load_any, sources.procedural.generate_building
-    scene graph      scene, scene_io, labels          scene_io.load_scene, scene_io.save_scene, labels.map_label
-    heatmaps         heatmaps                         heatmaps.room_footprints, heatmaps.expected_occupancy
-    BSG samples      transforms                       transforms.choose_hidden, transforms.blind
-    dataset          dataset                          dataset.build_procedural, dataset.load_dataset
-    graph            graph                            graph.BatchBuilder.build, graph.scene_to_batch
-    model            models                           models.build_model (registry models.MODELS)
-    training         train                            train.train (presets train.PRESETS)
-    evaluation       metrics, evaluate                metrics.room_metrics, evaluate.evaluate_predictor
-    inference        inference                        inference.load_run, Predictor.predict_scene
-    composition      composition, search              composition.compose_scene, search.plan_scores
-    completion       predict, api                     predict.complete_scene, api.save_completion
-    robot output     dsg_write, live                  dsg_write.complete_dsg, live.run_live
-    ontology         ontology/                        ontology.build_ontology, ontology.default_ontology
-    the main job     demo                             demo.run_demo
+    cli/          the command line: parser (main), command handlers (commands), the demo
+    pipeline/     use cases: complete a scene or a spark_dsg graph (complete), serve Hydra (live)
+    figures/      floor plans, per-room compositions, 3D scene graphs, search plans
+    navigation/   the building search: connectivity, travel in metres, the planner, its evaluation
+    learning/     batches, models, the run folder, training, inference, metrics, evaluation
+    ontology/     Omega: providers, their registry, the blend, building, quality, open vocabulary
+    composition/  placing blind nodes, proposing them, search plans inside a room
+    data/         heatmap datasets: format and building
+    io/           file formats: scene JSON, Matterport3D, Gibson 3DSG, Spark-DSG, completion files
+    procedural/   the procedural building generator
+    core/         the data model, labels, errors, atomic files, the grid, heatmaps, hiding
 
 The Python API (everything in ``__all__``; loaded on first use, so ``import beliefscene`` stays light)::
 
@@ -39,25 +35,25 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-_API = {
-    "load_scene": "beliefscene.api",
-    "save_completion": "beliefscene.api",
-    "complete_scene": "beliefscene.predict",
-    "Completion": "beliefscene.predict",
-    "load_run": "beliefscene.inference",
-    "Predictor": "beliefscene.inference",
-    "save_scene": "beliefscene.scene_io",
-    "complete_dsg": "beliefscene.dsg_write",
-    "scene_to_dsg": "beliefscene.dsg_write",
-    "predicted_nodes": "beliefscene.dsg_write",
-    "from_dsg": "beliefscene.sources.dsg",
-    "SceneGraph": "beliefscene.scene",
-    "Room": "beliefscene.scene",
-    "ObjectNode": "beliefscene.scene",
-    "BlindNode": "beliefscene.scene",
-    "Candidate": "beliefscene.scene",
-    "Bounds": "beliefscene.scene",
-    "BeliefSceneError": "beliefscene.errors",
+_API = {  # name -> "module" (same name there) or "module:attribute"
+    "load_scene": "beliefscene.io.registry:load_any",
+    "save_completion": "beliefscene.io.completion_file",
+    "complete_scene": "beliefscene.pipeline.complete",
+    "Completion": "beliefscene.core.completion",
+    "load_run": "beliefscene.learning.inference",
+    "Predictor": "beliefscene.learning.inference",
+    "save_scene": "beliefscene.io.scene_json",
+    "complete_dsg": "beliefscene.pipeline.complete",
+    "scene_to_dsg": "beliefscene.io.dsg_writer",
+    "predicted_nodes": "beliefscene.io.dsg_writer",
+    "from_dsg": "beliefscene.io.dsg",
+    "SceneGraph": "beliefscene.core.scene",
+    "Room": "beliefscene.core.scene",
+    "ObjectNode": "beliefscene.core.scene",
+    "BlindNode": "beliefscene.core.scene",
+    "Candidate": "beliefscene.core.scene",
+    "Bounds": "beliefscene.core.scene",
+    "BeliefSceneError": "beliefscene.core.errors",
 }
 __all__ = [
     "BeliefSceneError",
@@ -82,21 +78,24 @@ __all__ = [
 ]  # fmt: skip
 
 if TYPE_CHECKING:
-    from beliefscene.api import load_scene, save_completion
-    from beliefscene.dsg_write import complete_dsg, predicted_nodes, scene_to_dsg
-    from beliefscene.errors import BeliefSceneError
-    from beliefscene.inference import Predictor, load_run
-    from beliefscene.predict import Completion, complete_scene
-    from beliefscene.scene import BlindNode, Bounds, Candidate, ObjectNode, Room, SceneGraph
-    from beliefscene.scene_io import save_scene
-    from beliefscene.sources.dsg import from_dsg
+    from beliefscene.core.completion import Completion
+    from beliefscene.core.errors import BeliefSceneError
+    from beliefscene.core.scene import BlindNode, Bounds, Candidate, ObjectNode, Room, SceneGraph
+    from beliefscene.io.completion_file import save_completion
+    from beliefscene.io.dsg import from_dsg
+    from beliefscene.io.dsg_writer import predicted_nodes, scene_to_dsg
+    from beliefscene.io.registry import load_any as load_scene
+    from beliefscene.io.scene_json import save_scene
+    from beliefscene.learning.inference import Predictor, load_run
+    from beliefscene.pipeline.complete import complete_dsg, complete_scene
 
 
 def __getattr__(name: str) -> Any:
-    module = _API.get(name)
-    if module is None:
+    target = _API.get(name)
+    if target is None:
         raise AttributeError(f"module 'beliefscene' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    module, _, attribute = target.partition(":")
+    value = getattr(importlib.import_module(module), attribute or name)
     globals()[name] = value
     return value
 

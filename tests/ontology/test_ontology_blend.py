@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.errors import BeliefSceneError
+from beliefscene.core.errors import BeliefSceneError
 from beliefscene.ontology import NEUTRAL, QueryCache, agreement_auc, build_ontology, default_ontology, save_ontology
 from beliefscene.ontology.annotations import AnnotationProvider, placement_table
 from beliefscene.ontology.core import load_ontology
 from beliefscene.ontology.ensemble import Blend, combine, phrasings, squash
-from beliefscene.ontology.providers import PROVIDERS, LlamaCppProvider, default_gguf, gemma_gguf, make_provider
+from beliefscene.ontology.providers import LlamaCppProvider, default_gguf, gemma_gguf
+from beliefscene.ontology.registry import PROVIDERS, make_provider
 
 ROOMS = ("bathroom", "kitchen", "bedroom", "garage")
 CLASSES = ("toilet", "refrigerator", "bed", "fireplace")

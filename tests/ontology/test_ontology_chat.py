@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from beliefscene.errors import BeliefSceneError
+from beliefscene.core.errors import BeliefSceneError
 from beliefscene.ontology import QueryCache, build_ontology
 from beliefscene.ontology.providers import OllamaProvider, OpenAIProvider, parse_answer
 

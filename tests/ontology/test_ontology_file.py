@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.errors import BeliefSceneError
-from beliefscene.labels import CLASSES
+from beliefscene.cli.commands import cli_ontology_export
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.labels import CLASSES
 from beliefscene.ontology import NEUTRAL, Ontology, default_ontology, load_ontology, save_ontology
-from beliefscene.ontology.cli import cli_export
 
 
 def _tiny() -> Ontology:
@@ -89,6 +89,6 @@ def test_default_ontology_is_sensible() -> None:
 
 def test_cli_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "o.json"
-    assert cli_export(argparse.Namespace(out=str(out))) == 0
+    assert cli_ontology_export(argparse.Namespace(out=str(out))) == 0
     assert load_ontology(out).rooms == default_ontology().rooms
     assert str(out) in capsys.readouterr().out

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from beliefscene.errors import BeliefSceneError
+from beliefscene.core.errors import BeliefSceneError
 from beliefscene.ontology import QueryCache, build_ontology
 from beliefscene.ontology.providers import LlamaCppProvider, default_gguf
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.cli import main
+from beliefscene.cli.main import main
 from beliefscene.ontology import NEUTRAL, QueryCache, build_ontology, load_ontology
 from beliefscene.ontology.annotations import UNKNOWN
 from beliefscene.ontology.ensemble import DEFAULT_WEIGHTS
@@ -33,7 +33,7 @@ def test_ontology_build_with_the_procedural_provider(tmp_path: Path, capsys: pyt
     omega = load_ontology(out)
     assert omega.value("kitchen", "stove") > 0.5 > omega.value("kitchen", "bed")
     assert omega.value("gym", "bed") == NEUTRAL
-    assert "sources.procedural rules" in omega.provenance["model"]
+    assert "beliefscene.procedural rules" in omega.provenance["model"]
     assert "23 queries, 0 from cache" in capsys.readouterr().out
     stored = QueryCache(cache)
     again = build_ontology(ProceduralProvider(), cache=stored, command="again", progress=False)

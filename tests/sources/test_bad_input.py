@@ -10,10 +10,10 @@ from typing import Any
 
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.scene_io import load_scene
-from beliefscene.sources.mp3d import load_house
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.io.mp3d import load_house
+from beliefscene.io.scene_json import load_scene
 
 TINY = Path(__file__).resolve().parents[1] / "fixtures" / "tiny.house"
 

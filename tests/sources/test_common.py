@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from beliefscene.scene import Bounds, Room
-from beliefscene.sources.common import adjacency_edges, rooms_adjacent
+from beliefscene.core.scene import Bounds, Room
+from beliefscene.io.common import adjacency_edges, rooms_adjacent
 
 
 def _rooms(seed: int, n: int) -> list[Room]:

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.scene_io import load_scene, save_scene, scene_schema
-from beliefscene.sources import iter_source, load_any, source_files
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.io.registry import iter_source, load_any, source_files
+from beliefscene.io.scene_json import load_scene, save_scene, scene_schema
 
 TINY = Path(__file__).resolve().parents[1] / "fixtures" / "tiny.house"
 

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 
 spark_dsg = pytest.importorskip("spark_dsg")
 
-from beliefscene.sources import load_any  # noqa: E402
-from beliefscene.sources.dsg import from_dsg, load_dsg  # noqa: E402
+from beliefscene.io.dsg import from_dsg, load_dsg  # noqa: E402
+from beliefscene.io.registry import load_any  # noqa: E402
 
 
 def _f32(*values: float) -> np.ndarray:

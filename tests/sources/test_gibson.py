@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from beliefscene.cli import main
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.sources.gibson import load_gibson, read_npz, scene_from_3dsg
+from beliefscene.cli.main import main
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.io.gibson import load_gibson, read_npz, scene_from_3dsg
 
 
 def _room(rid: int, category: str, location: list[float], size: list[float], floor: str = "A") -> dict[str, Any]:

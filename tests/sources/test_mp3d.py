@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from beliefscene.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.sources.common import canonical_yaw, rooms_adjacent
-from beliefscene.sources.mp3d import load_house, object_box
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.io.common import canonical_yaw, rooms_adjacent
+from beliefscene.io.mp3d import load_house, object_box
 
 TINY = Path(__file__).resolve().parents[1] / "fixtures" / "tiny.house"
 
@@ -84,7 +84,7 @@ def test_canonical_yaw_range_and_swap():
 
 
 def test_rooms_meeting_at_a_corner_are_not_adjacent():
-    from beliefscene.scene import Bounds, Room
+    from beliefscene.core.scene import Bounds, Room
 
     a = Room("a", Bounds((0, 0, 0), (4, 4, 2.5)))
     corner = Room("b", Bounds((4.1, 4.1, 0), (6, 6, 2.5)))

@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon, Rectangle
 
-from beliefscene.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
-from beliefscene.scene import ObjectNode, SceneGraph
+from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
+from beliefscene.core.scene import ObjectNode, SceneGraph
 
 BLIND_COLOUR = "#d62728"
 THIN = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock"})

@@ -15,11 +15,11 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Polygon, Rectangle
 from numpy.typing import NDArray
 
-from beliefscene.composition import EMPTY, argmax_layout, layout, resolve_threshold
-from beliefscene.files import atomic_save_figure
-from beliefscene.heatmaps import occupancy, room_footprints
-from beliefscene.labels import CLASSES, map_label
-from beliefscene.scene import Room, SceneGraph
+from beliefscene.composition.placement import EMPTY, argmax_layout, layout, resolve_threshold
+from beliefscene.core.files import atomic_save_figure
+from beliefscene.core.heatmaps import occupancy, room_footprints
+from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.scene import Room, SceneGraph
 
 BLIND_COLOUR = "#00b000"
 OBJECT_COLOUR = "#ff8000"

@@ -15,10 +15,10 @@ import numpy as np
 import plotly.graph_objects as go
 from numpy.typing import NDArray
 
-from beliefscene.files import atomic_write_text
-from beliefscene.heatmaps import cell_centres
-from beliefscene.labels import CLASSES, map_label
-from beliefscene.scene import Room, SceneGraph
+from beliefscene.core.files import atomic_write_text
+from beliefscene.core.heatmaps import cell_centres
+from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.scene import Room, SceneGraph
 
 BUILDING_COLOUR = "#0018ec"
 ROOM_COLOUR = "#ff0000"

@@ -16,8 +16,9 @@ from beliefscene.ontology.core import (
     save_ontology,
     scene_room_counts,
 )
-from beliefscene.ontology.providers import PROVIDERS, Provider, make_provider
 from beliefscene.ontology.quality import agreement_auc, plot_ontology, roc_auc
+from beliefscene.ontology.registry import PROVIDERS, make_provider
+from beliefscene.ontology.scores import Provider
 
 __all__ = [
     "NEUTRAL",

@@ -17,7 +17,7 @@ from importlib import resources
 import numpy as np
 
 from beliefscene.ontology.core import NEUTRAL
-from beliefscene.ontology.providers import standard_z
+from beliefscene.ontology.scores import standard_z
 
 TABLE = "resources/procthor/placement.tsv"
 TABLE_ROOMS: tuple[str, ...] = ("kitchen", "living_room", "bedroom", "bathroom")

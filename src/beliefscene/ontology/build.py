@@ -11,11 +11,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from beliefscene.labels import CLASSES
+from beliefscene.core.labels import CLASSES
 from beliefscene.ontology.cache import QueryCache, cache_key
 from beliefscene.ontology.core import ROOMS, Ontology
-from beliefscene.ontology.ensemble import Blend, combine, squash
-from beliefscene.ontology.providers import EnsembleProvider, Provider
+from beliefscene.ontology.ensemble import Blend, EnsembleProvider, combine, squash
+from beliefscene.ontology.scores import Provider
 
 
 def raw_matrix(

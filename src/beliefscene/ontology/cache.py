@@ -8,19 +8,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
-from beliefscene.errors import BeliefSceneError
-from beliefscene.files import atomic_write_text
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.files import atomic_write_text, user_cache_path
 
 CACHE_FORMAT = "beliefscene.ontology-cache/1"
 
 
 def default_cache_path() -> Path:
     """``$XDG_CACHE_HOME/beliefscene/ontology-cache.json`` (default ``~/.cache/...``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "beliefscene" / "ontology-cache.json"
+    return user_cache_path("ontology-cache.json")
 
 
 def cache_key(provider: str, model: str, prompt: str) -> str:

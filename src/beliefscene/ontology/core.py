@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from beliefscene.errors import BeliefSceneError
-from beliefscene.files import atomic_write_text
-from beliefscene.labels import CLASSES
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.files import atomic_write_text
+from beliefscene.core.labels import CLASSES
 
 if TYPE_CHECKING:
-    from beliefscene.scene import SceneGraph
+    from beliefscene.core.scene import SceneGraph
 
 FORMAT = "beliefscene.ontology/1"
 
@@ -175,7 +175,7 @@ def default_ontology() -> Ontology:
 def scene_room_counts(scene: SceneGraph) -> tuple[list[str | None], np.ndarray]:
     """Room types and ``[rooms, classes]`` object counts of one building (the input of
     ``cooccurrence_ontology``; labels that map to no class are ignored)."""
-    from beliefscene.labels import CLASS_INDEX, map_label
+    from beliefscene.core.labels import CLASS_INDEX, map_label
 
     counts = np.zeros((len(scene.rooms), len(CLASSES)))
     for k, room in enumerate(scene.rooms):

@@ -19,14 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from beliefscene.ontology.core import NEUTRAL
-from beliefscene.ontology.providers import (
-    PHRASINGS,
-    PMI_OFFSET,
-    PMI_SLOPE,
-    LlamaCppProvider,
-    Provider,
-    standard_z,
-)
+from beliefscene.ontology.providers import PHRASINGS, LlamaCppProvider
+from beliefscene.ontology.scores import PMI_OFFSET, PMI_SLOPE, Provider, standard_z
 
 
 @dataclass(frozen=True)
@@ -125,3 +119,14 @@ def default_blend(weights: dict[str, float] | None = None) -> Blend:
         raise ValueError(f"unknown blend sources {unknown} (choose from {', '.join(factories)})")
     members = tuple((factories[name](), w) for name, w in weights.items() if w > 0)
     return Blend(members)
+
+
+class EnsembleProvider:
+    """The mean of the calibrated matrices of its members (default: llama-cpp and embedding)."""
+
+    name = "ensemble"
+
+    def __init__(self, members: Sequence[Provider]):
+        self.members = tuple(members)
+        self.model = " + ".join(f"{m.name}:{m.model}" for m in self.members)
+        self.prompt = " | ".join(m.prompt for m in self.members)

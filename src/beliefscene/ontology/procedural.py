@@ -18,7 +18,7 @@ from importlib import resources
 
 import numpy as np
 
-from beliefscene.labels import CLASSES
+from beliefscene.core.labels import CLASSES
 from beliefscene.ontology.annotations import UNKNOWN, TableProvider
 from beliefscene.ontology.core import cooccurrence_ontology, scene_room_counts
 
@@ -36,7 +36,7 @@ def rules_digest() -> str:
     """First 12 hex digits of the SHA-256 of the generator's source files: names the rules in the
     provenance and in the query cache's key, so changed rules are asked afresh."""
     digest = hashlib.sha256()
-    folder = resources.files("beliefscene.sources.procedural")
+    folder = resources.files("beliefscene.procedural")
     for name in sorted(f.name for f in folder.iterdir() if f.name.endswith(".py")):
         digest.update(folder.joinpath(name).read_bytes())
     return digest.hexdigest()[:12]
@@ -45,7 +45,7 @@ def rules_digest() -> str:
 @lru_cache(maxsize=2)
 def presence_table(buildings: int = BUILDINGS, seed: int = SEED) -> dict[str, np.ndarray]:
     """Generated room type -> share ``[C]`` (``labels.CLASSES`` order) of its rooms holding each class."""
-    from beliefscene.sources.procedural import generate_buildings
+    from beliefscene.procedural import generate_buildings
 
     types: list[str | None] = []
     counts: list[np.ndarray] = []
@@ -65,7 +65,7 @@ class ProceduralProvider(TableProvider):
 
     def __init__(self, buildings: int = BUILDINGS, seed: int = SEED) -> None:
         self.buildings, self.seed = buildings, seed
-        self.model = f"beliefscene.sources.procedural rules {rules_digest()} ({buildings} buildings, seed {seed})"
+        self.model = f"beliefscene.procedural rules {rules_digest()} ({buildings} buildings, seed {seed})"
 
     def query_text(self, room: str, classes: Sequence[str]) -> str:
         return f"procedural|{self.buildings}|{self.seed}|{room}|" + "|".join(classes)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
-from beliefscene.files import atomic_save_figure
+from beliefscene.core.files import atomic_save_figure
 from beliefscene.ontology.core import Ontology, class_words, room_words
 
 

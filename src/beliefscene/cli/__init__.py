@@ -1,0 +1,1 @@
+"""The command line: the parser (``main``), the command handlers (``commands``) and the demo."""

@@ -1,0 +1,236 @@
+"""The command handlers: one function ``cli_NAME(args) -> exit code`` per command of ``cli.main``.
+
+Each handler imports the stages it runs when it runs, so building the parser stays light; the library
+modules below hold no command-line code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.files import atomic_write_text
+
+if TYPE_CHECKING:
+    from beliefscene.ontology.core import Ontology
+
+
+def cli_generate(args: argparse.Namespace) -> int:
+    """``beliefscene generate SOURCE ...``: build and write a dataset, print its summary."""
+    from beliefscene.core.files import check_replaceable_folder
+    from beliefscene.data.dataset import DATASET_FILES, build_from_scenes, build_procedural
+    from beliefscene.io.registry import iter_source
+
+    check_replaceable_folder(args.out, DATASET_FILES)
+    if args.source == "procedural":
+        if args.inputs:
+            raise BeliefSceneError("generate procedural takes no input files (use --buildings)")
+        dataset = build_procedural(
+            args.buildings, args.out, args.seed, args.grid, args.samples_per_building, args.workers, not args.plain
+        )
+        issues = Issues()
+    else:
+        if not args.inputs:
+            raise BeliefSceneError(f"generate {args.source} needs input files or folders")
+        issues = Issues(strict=args.strict)
+        scenes = iter_source(args.source, list(args.inputs), issues)
+        dataset = build_from_scenes(
+            scenes, args.out, args.source, args.seed, args.grid, args.samples_per_building, args.workers, issues
+        )
+    summary = dataset.meta["summary"]
+    print(
+        f"wrote {args.out}: {summary['buildings']} buildings, {summary['rooms']} rooms, "
+        f"{summary['samples']} room samples (train/val/test {summary['splits']['train']}/"
+        f"{summary['splits']['val']}/{summary['splits']['test']}), grid {summary['grid']}, "
+        f"{summary['disk_bytes'] / 1e6:.1f} MB"
+    )
+    if issues.summary():
+        print(issues.summary())
+    return 0
+
+
+def cli_convert(args: argparse.Namespace) -> int:
+    """``beliefscene convert INPUT --out SCENE.json [--strict]``: any source -> scene JSON; ``--out
+    GRAPH.sparkdsg``: -> a spark_dsg graph (``io.dsg_writer.scene_to_dsg``; the placed blind nodes of a
+    completed scene become predicted objects)."""
+    from beliefscene.io.dsg_writer import add_predictions, save_dsg, scene_to_dsg
+    from beliefscene.io.kinds import DSG_SUFFIX
+    from beliefscene.io.registry import describe, load_any
+    from beliefscene.io.scene_json import save_scene
+
+    issues = Issues(strict=bool(getattr(args, "strict", False)))
+    scene = load_any(args.input, issues)
+    if Path(args.out).suffix.lower() == DSG_SUFFIX:
+        graph, rooms = scene_to_dsg(scene)
+        add_predictions(graph, scene, rooms=rooms)
+        save_dsg(graph, args.out)
+    else:
+        save_scene(scene, args.out)
+    for line in describe(scene):
+        print(line)
+    if issues.summary():
+        print(issues.summary())
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cli_info(args: argparse.Namespace) -> int:
+    """``beliefscene info DATA [--json]``."""
+    from beliefscene.data.dataset import load_dataset, summarise
+
+    dataset = load_dataset(args.data)
+    summary = summarise(dataset)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{summary['path']}: {summary['source']} data, grid {summary['grid']}, {len(summary['classes'])} classes")
+    print(f"  {summary['buildings']} buildings, {summary['rooms']} rooms, {summary['objects']} objects")
+    print(f"  {summary['samples']} room samples in {summary['graph_samples']} building samples")
+    print("  splits (room samples): " + ", ".join(f"{k} {v}" for k, v in summary["splits"].items()))
+    top = sorted(summary["objects_per_class"].items(), key=lambda kv: -kv[1])[:10]
+    print("  most frequent classes: " + ", ".join(f"{c} {n}" for c, n in top))
+    return 0
+
+
+def cli_train(args: argparse.Namespace) -> int:
+    """``beliefscene train --data D --out R [--model M] [--preset P] ...``."""
+    import os
+
+    from beliefscene.data.dataset import load_dataset
+    from beliefscene.learning.run import RunFolder
+    from beliefscene.learning.train import make_config, pick_device, resume_config, train
+
+    run = Path(args.out)
+    if args.resume:
+        config = resume_config(args, run)
+    else:
+        if RunFolder(run).config.is_file():
+            raise BeliefSceneError("a run already exists here; use --resume to continue or another --out", run)
+        config = make_config(args, load_dataset(args.data))
+    summary = train(config, run, resume=args.resume, device=pick_device(args.device))
+    if int(os.environ.get("RANK", "0")) == 0:
+        print(
+            f"run {run}: {summary['epochs']} epochs, best validation {config.loss} {summary['best_val_loss']:.6f} "
+            f"at epoch {summary['best_epoch']}; checkpoints best.pt / last.pt, curve training_curve.png"
+        )
+    return 0
+
+
+def cli_evaluate(args: argparse.Namespace) -> int:
+    """``beliefscene evaluate --run R --data D [--split S] --out REPORT.json``."""
+    from beliefscene.learning.evaluate import evaluate_run, format_tables
+
+    report = evaluate_run(args.run, args.data, args.split)
+    atomic_write_text(args.out, json.dumps(report, indent=1) + "\n")
+    print(format_tables(report))
+    print(f"\nreport written to {args.out}")
+    return 0
+
+
+def cli_predict(args: argparse.Namespace) -> int:
+    """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
+    from beliefscene.composition.placement import count_placed
+    from beliefscene.io.completion_file import write_completion, write_dsg_completion
+    from beliefscene.io.dsg import from_dsg, load_graph
+    from beliefscene.io.kinds import is_dsg_file, writes_dsg
+    from beliefscene.io.scene_json import load_scene
+    from beliefscene.learning.inference import load_run
+    from beliefscene.ontology.vocabulary import report_lines, resolve_labels
+    from beliefscene.pipeline.complete import complete_scene, has_blind_nodes, write_figures
+
+    issues = Issues()
+    graph = None  # the input spark_dsg graph, kept to write a completed graph (issue 11)
+    if is_dsg_file(args.scene):
+        graph = load_graph(args.scene)
+        scene = from_dsg(graph, Path(args.scene).stem, args.scene, issues)
+    else:
+        scene = load_scene(args.scene, issues)
+    mapped = 0
+    if not getattr(args, "strict_labels", False):  # open vocabulary (issue 10): unknown labels mapped by meaning
+        scene, matches = resolve_labels(scene, source=args.scene)
+        mapped = len(matches)
+        for line in report_lines(matches):
+            print(line)
+    if issues.unknown_labels and not mapped:
+        warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
+    predictor = load_run(args.run, bfloat16=args.bf16)
+    completion = complete_scene(scene, predictor, args.threshold, args.propose, source=args.scene)
+    if not has_blind_nodes(completion.input):
+        warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
+    if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
+        out, npz = write_dsg_completion(completion, args.out, graph)
+    else:
+        out, npz = write_completion(completion, args.out)
+    placed, unplaced = count_placed(completion.completed)
+    rooms = len(completion.completed.rooms)
+    proposed = f" ({completion.proposed} proposed)" if completion.proposed else ""
+    print(f"completed {rooms} rooms: placed {placed} blind nodes{proposed}, {unplaced} left unplaced")
+    print(f"{'graph' if writes_dsg(args.out, args.scene) else 'scene'} -> {out}\nheatmaps -> {npz}")
+    if args.figures:
+        figures = write_figures(completion, args.figures, args.threshold)
+        print(f"figures -> {args.figures} ({len(figures)} files)")
+    return 0
+
+
+def cli_live(args: argparse.Namespace) -> int:
+    """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]``."""
+    from beliefscene.io.dsg import spark
+    from beliefscene.learning.inference import load_run
+    from beliefscene.pipeline.live import run_live, warm_up
+
+    spark()
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    predictor = load_run(args.run)
+    warm_up(predictor)
+    return run_live(args, predictor)
+
+
+def cli_ontology_build(args: argparse.Namespace) -> int:
+    """Build an ontology with ``--provider`` and write it to ``--out``."""
+    from beliefscene.ontology.build import build_ontology
+    from beliefscene.ontology.cache import QueryCache, default_cache_path
+    from beliefscene.ontology.core import save_ontology
+    from beliefscene.ontology.registry import make_provider
+
+    provider = make_provider(args.provider, args.model, args.base_url)
+    cache = QueryCache(args.cache or default_cache_path())
+    command = shlex.join(["beliefscene", *sys.argv[1:]])
+    ontology = build_ontology(provider, cache=cache, command=command)
+    path = save_ontology(ontology, args.out)
+    print(f"wrote {path}: {_summary(ontology)}; {cache.misses} queries, {cache.hits} from cache {cache.path}")
+    return 0
+
+
+def cli_ontology_export(args: argparse.Namespace) -> int:
+    """Write the shipped default ontology to ``--out``."""
+    from beliefscene.ontology.core import default_ontology, save_ontology
+
+    ontology = default_ontology()
+    path = save_ontology(ontology, args.out)
+    print(f"wrote {path}: {_summary(ontology)}")
+    return 0
+
+
+def cli_demo(args: argparse.Namespace) -> int:
+    """``beliefscene demo [--out DIR] [--retrain]``."""
+    from beliefscene.cli.demo import run_demo
+
+    run_demo(args.out, retrain=args.retrain)
+    return 0
+
+
+def _summary(ontology: Ontology) -> str:
+    source = ontology.provenance
+    return (
+        f"{len(ontology.rooms)} room types x {len(ontology.classes)} classes, mean {ontology.matrix.mean():.2f}, "
+        f"provider {source.get('provider')} ({source.get('model')})"
+    )

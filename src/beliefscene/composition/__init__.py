@@ -1,0 +1,1 @@
+"""Placing blind nodes (``placement``), proposing them, and search plans inside a room (``plans``)."""

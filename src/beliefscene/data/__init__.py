@@ -1,0 +1,1 @@
+"""Heatmap datasets: their format on disk and how they are built from scenes."""

@@ -1,0 +1,169 @@
+"""Hydra / Spark-DSG scene graphs (``spark_dsg.DynamicSceneGraph``) -> SceneGraph. Needs the ``[dsg]`` extra.
+
+Rooms come from the ROOMS layer, objects from the OBJECTS layer. An object belongs to the room that
+is its nearest ancestor through parent edges (Hydra links objects to places and places to rooms;
+a direct room -> object edge works too); an object without one goes to the room whose box contains
+it, else it is skipped with a warning. A room's box is its bounding box when valid, else the box
+around its descendants (places and objects) grown by ``ROOM_MARGIN_M``. Labels come from the layer's
+labelspace (``semantic_label`` -> category name) and fall back to the node's ``name``. Room-room edges
+are the ROOMS layer's own edges, or computed from the boxes when it has none. Objects with
+``is_predicted`` set (the nodes ``beliefscene predict`` adds, ``io.dsg_writer``) are not observations and
+are left out.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from beliefscene.core.errors import BeliefSceneError, Issues
+from beliefscene.core.labels import map_label, map_room_type
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph, Vec3
+from beliefscene.io.common import adjacency_edges, canonical_yaw
+from beliefscene.io.scene_json import validate_scene
+
+ROOM_MARGIN_M = 0.25
+"""Margin around a room's descendants when the room has no valid bounding box."""
+
+
+def spark() -> Any:
+    """The ``spark_dsg`` module (read here, written by ``io.dsg_writer``), or one clear error when the
+    ``[dsg]`` extra is not installed."""
+    try:
+        import spark_dsg
+    except ImportError:
+        raise BeliefSceneError("Spark-DSG graphs need spark_dsg: pip install 'beliefscene[dsg]'") from None
+    return spark_dsg
+
+
+def _node_id(symbol: Any) -> str:
+    """``NodeSymbol('R', 3)`` -> ``"R3"``."""
+    return f"{symbol.category}{symbol.category_id}"
+
+
+def _vec3(values: Any) -> Vec3:
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def _names(graph: Any, layer: str) -> dict[int, str]:
+    """A layer's labelspace, label -> name (read once per graph, not once per node)."""
+    return {int(label): str(name) for label, name in graph.get_labelspace(layer).labels_to_names.items()}
+
+
+def _category(names: dict[int, str], attrs: Any) -> str | None:
+    """The labelspace name (``names``: ``_names``) of a node's ``semantic_label`` (None when unset or unknown)."""
+    if attrs.semantic_label == attrs.NO_SEMANTIC_LABEL:
+        return None
+    return names.get(int(attrs.semantic_label)) or None
+
+
+def _box_and_yaw(box: Any) -> tuple[Vec3 | None, float]:
+    """Full size ``(dx, dy, dz)`` in the box frame and yaw (rad) of a bounding box; ``(None, 0)`` if invalid."""
+    if not box.is_valid():
+        return None, 0.0
+    dx, dy, dz = _vec3(box.dimensions)
+    rotation = box.world_R_center
+    yaw, dx, dy = canonical_yaw(math.atan2(float(rotation[1][0]), float(rotation[0][0])), dx, dy)
+    return (dx, dy, dz), yaw
+
+
+def _room_of(graph: Any, node: Any, rooms_key: Any, depth: int = 4) -> int | None:
+    """The id (int) of the nearest ancestor of ``node`` in the ROOMS layer, following parent edges."""
+    current = node
+    for _ in range(depth):
+        parent = current.get_parent()
+        if parent is None:
+            return None
+        current = graph.get_node(parent)
+        if current.layer == rooms_key:
+            return int(parent)
+    return None
+
+
+def _descendant_box(graph: Any, node: Any, depth: int = 3) -> Bounds | None:
+    """The box around a node's descendants (positions and valid bounding boxes), grown by the margin."""
+    points: list[Vec3] = []
+    frontier = [node]
+    for _ in range(depth):
+        children = [graph.get_node(c) for n in frontier for c in n.children()]
+        for child in children:
+            box = child.attributes.bounding_box
+            points.extend([_vec3(box.min), _vec3(box.max)] if box.is_valid() else [_vec3(child.attributes.position)])
+        frontier = children
+    if not points:
+        return None
+    lo = tuple(min(p[k] for p in points) - ROOM_MARGIN_M for k in range(3))
+    hi = tuple(max(p[k] for p in points) + ROOM_MARGIN_M for k in range(3))
+    return Bounds((lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2]))
+
+
+def _rooms(graph: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room]:
+    rooms: dict[int, Room] = {}
+    names = _names(graph, spark.DsgLayers.ROOMS)
+    for node in graph.get_layer(spark.DsgLayers.ROOMS).nodes:
+        attrs = node.attributes
+        box = attrs.bounding_box
+        bounds = Bounds(_vec3(box.min), _vec3(box.max)) if box.is_valid() else _descendant_box(graph, node)
+        if bounds is None:
+            issues.report("room without extent", "room has no bounding box and no descendants", path,
+                          f"room {_node_id(node.id)}")  # fmt: skip
+            continue
+        raw_type = attrs.name or _category(names, attrs)
+        room_type = map_room_type(raw_type) or map_room_type(_category(names, attrs))
+        rooms[int(node.id.value)] = Room(_node_id(node.id), bounds, room_type)
+    return rooms
+
+
+def _object(names: dict[int, str], node: Any) -> ObjectNode:
+    attrs = node.attributes
+    raw = _category(names, attrs) or attrs.name or f"class {attrs.semantic_label}"
+    size, yaw = _box_and_yaw(attrs.bounding_box)
+    return ObjectNode(_node_id(node.id), map_label(raw) or raw, _vec3(attrs.position), size, yaw, raw_label=raw)
+
+
+def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: Issues | None = None) -> SceneGraph:
+    """Convert an in-memory ``spark_dsg.DynamicSceneGraph`` into a validated SceneGraph (``source="dsg"``)."""
+    spark_dsg = spark()
+    path = Path(path)
+    issues = issues if issues is not None else Issues()
+    rooms = _rooms(graph, spark_dsg, path, issues)
+    rooms_key = graph.get_layer(spark_dsg.DsgLayers.ROOMS).key
+    objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
+    names = _names(graph, spark_dsg.DsgLayers.OBJECTS)
+    for node in graph.get_layer(spark_dsg.DsgLayers.OBJECTS).nodes:
+        if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
+            continue
+        obj = _object(names, node)
+        room = _room_of(graph, node, rooms_key)
+        if room not in rooms:
+            room = next((k for k, r in rooms.items() if r.bounds.contains_xy(obj.position[0], obj.position[1])), None)
+        if room is None:
+            issues.report("object without room", "object has no room ancestor and lies in no room", path,
+                          f"object {obj.id}")  # fmt: skip
+            continue
+        objects[room].append(obj)
+    room_list = [Room(r.id, r.bounds, r.type, r.level, tuple(objects[k])) for k, r in rooms.items()]
+    ids = {key: room.id for key, room in rooms.items()}
+    layer_edges = graph.get_layer(spark_dsg.DsgLayers.ROOMS).edges
+    edges = tuple((ids[e.source], ids[e.target]) for e in layer_edges if e.source in ids and e.target in ids)
+    scene = SceneGraph(name, tuple(room_list), source="dsg", edges=edges or adjacency_edges(room_list),
+                       meta={"path": str(path)})  # fmt: skip
+    return validate_scene(scene, path, issues)
+
+
+def load_graph(path: str | Path) -> Any:
+    """Read a Spark-DSG file (``.json`` or ``.sparkdsg``) with spark_dsg; one clear error naming the file."""
+    spark_dsg = spark()
+    path = Path(path)
+    if not path.is_file():
+        raise BeliefSceneError("file not found" if not path.exists() else "not a file", path)
+    try:
+        return spark_dsg.DynamicSceneGraph.load(str(path))
+    except (RuntimeError, ValueError) as error:
+        raise BeliefSceneError(f"not a readable Spark-DSG scene graph ({error})", path) from None
+
+
+def load_dsg(path: str | Path, issues: Issues | None = None) -> SceneGraph:
+    """Load a Spark-DSG file (``.json`` or ``.sparkdsg``, as written by Hydra) as a SceneGraph."""
+    return from_dsg(load_graph(path), Path(path).stem, path, issues)

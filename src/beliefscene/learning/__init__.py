@@ -1,0 +1,1 @@
+"""Learning: batches, models, the run folder, checkpoints, training, inference, metrics and evaluation."""
