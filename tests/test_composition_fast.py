@@ -19,8 +19,8 @@ from beliefscene.composition.placement import (
     OTHER,
     OTHER_CLASSES,
     SIMILAR_FRACTION,
-    _aligned_matrix,
     _pick_cell,
+    aligned_matrix,
     candidates_at,
     compose_scene,
     inside_mask,
@@ -261,7 +261,7 @@ def _aligned_matrix_reference(ontology: Ontology, classes: tuple[str, ...]) -> n
 def test_proposals_equal_room_by_room_proposals() -> None:
     ontology = default_ontology()
     classes = (*CLASSES[:20], "unicorn", *CLASSES[20:])
-    assert np.array_equal(_aligned_matrix(ontology, classes), _aligned_matrix_reference(ontology, classes))
+    assert np.array_equal(aligned_matrix(ontology, classes), _aligned_matrix_reference(ontology, classes))
     scene, _, _ = _random_scene(3, rooms=8)
     scene = replace(scene, rooms=(*scene.rooms, *(replace(room, blind=()) for room in scene.rooms), *house().rooms))
     proposed = propose_blind_nodes(scene, ontology)

@@ -12,7 +12,7 @@ import shlex
 import sys
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.files import atomic_write_text
@@ -234,3 +234,80 @@ def _summary(ontology: Ontology) -> str:
         f"{len(ontology.rooms)} room types x {len(ontology.classes)} classes, mean {ontology.matrix.mean():.2f}, "
         f"provider {source.get('provider')} ({source.get('model')})"
     )
+
+
+def cli_search(args: argparse.Namespace) -> int:
+    """``beliefscene search SCENE --target LABEL [--start ROOM|X,Y,Z] [--connectivity F] --out PLAN.json``."""
+    from beliefscene.io.registry import load_any
+    from beliefscene.learning.inference import load_run
+    from beliefscene.navigation.search import plan_search, plan_to_dict
+    from beliefscene.ontology.vocabulary import resolve_labels
+
+    scene = load_any(args.scene, Issues())
+    scene, _matches = resolve_labels(scene, source=args.scene)
+    predictor = None if args.run is None else load_run(args.run)
+    result = plan_search(
+        scene, args.target, args.start, args.sensing_radius, predictor, None, args.connectivity, args.scene
+    )
+    atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
+    for line in search_summary(result):
+        print(line)
+    if args.figure:
+        from beliefscene.figures.plan import plot_plan
+
+        plot_plan(scene, result, args.figure)
+        print(f"figure -> {args.figure}")
+    print(f"plan -> {args.out}")
+    return 0
+
+
+def search_summary(result: Any) -> list[str]:
+    """The lines ``search`` prints: target, connectivity, where to look first, the expected distance."""
+    plan = result.plan
+    source = result.connectivity.source + (" (guessed: touching boxes)" if result.connectivity.fallback else "")
+    lines = [f"target {result.target!r} -> class {result.target_class}; connectivity: {source}"]
+    if result.observed:
+        lines.append(f"a {result.target_class} is in the graph: {plan.waypoints[0].distance:.1f} m away in room "
+                     f"{plan.waypoints[0].room}")  # fmt: skip
+        return lines
+    ranked = sorted(result.room_probabilities.items(), key=lambda kv: -kv[1])[:5]
+    lines.append("most likely rooms: " + ", ".join(f"{room} {p:.2f}" for room, p in ranked))
+    lines.append(f"visit order: {' -> '.join(plan.room_order)}")
+    total = plan.waypoints[-1].distance if plan.waypoints else 0.0
+    exact = "exact" if plan.exact else "heuristic"
+    lines.append(f"expected distance until found {plan.expected_distance:.1f} m ({exact} order); "
+                 f"{len(plan.waypoints)} waypoints, {total:.1f} m to cover every reachable room")  # fmt: skip
+    return lines
+
+
+def cli_evaluate_search(args: argparse.Namespace) -> int:
+    """``beliefscene evaluate-search --data BUILDING... [--connectivity F...] --out REPORT.json``."""
+    from tqdm import tqdm
+
+    from beliefscene.io.registry import load_any
+    from beliefscene.learning.inference import load_run
+    from beliefscene.navigation.connectivity import connectivity_for
+    from beliefscene.navigation.evaluation import Building, episode_count, evaluate_building, format_report, report
+    from beliefscene.ontology import default_ontology
+
+    files = list(args.connectivity or [])
+    if files and len(files) != len(args.data):
+        raise BeliefSceneError(f"--connectivity names {len(files)} files for {len(args.data)} buildings")
+    buildings = []
+    for i, path in enumerate(args.data):
+        scene = load_any(path, Issues())
+        buildings.append(Building(scene, connectivity_for(scene, files[i] if files else None, path)))
+    predictor, ontology = load_run(args.run), default_ontology()
+    seeds = list(range(args.seeds))
+    per_building = {}
+    total = sum(episode_count(b.scene, len(seeds), args.starts) for b in buildings)
+    with tqdm(total=total, desc="search episodes", unit="episode") as bar:
+        for building in buildings:
+            per_building[building.scene.id] = evaluate_building(
+                building, predictor, ontology, seeds, args.sensing_radius, args.starts, progress=bar.update
+            )
+    result = report(per_building, args.sensing_radius, seeds)
+    atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
+    print(format_report(result))
+    print(f"\nreport written to {args.out}")
+    return 0

@@ -29,10 +29,12 @@ HANDLERS = {
     "ontology build": "beliefscene.cli.commands:cli_ontology_build",
     "ontology export": "beliefscene.cli.commands:cli_ontology_export",
     "demo": "beliefscene.cli.commands:cli_demo",
+    "search": "beliefscene.cli.commands:cli_search",
+    "evaluate-search": "beliefscene.cli.commands:cli_evaluate_search",
 }
 
 
-OUTPUT_FILES = {"convert", "evaluate", "predict", "ontology build", "ontology export"}
+OUTPUT_FILES = {"convert", "evaluate", "predict", "ontology build", "ontology export", "search", "evaluate-search"}
 """Commands whose ``--out`` is a file; the others (generate, train, demo) write a folder."""
 
 
@@ -219,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_train,
         _add_evaluate,
         _add_predict_live,
+        _add_search,
         _add_ontology,
         _add_demo,
     ):
@@ -339,6 +342,45 @@ def _add_predict_live(sub: Subcommands) -> None:
     live.add_argument("--max-versions", type=positive_int, default=None, help="stop after N messages")
 
 
+def start_point(text: str) -> str | tuple[float, float, float]:
+    """An argparse type: ``X,Y,Z`` metres, or a room id."""
+    parts = text.split(",")
+    if len(parts) != 3:
+        return text
+    try:
+        x, y, z = (float(part) for part in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a room id or X,Y,Z in metres, not {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite point")
+    return (x, y, z)
+
+
+def _add_search(sub: Subcommands) -> None:
+    """``beliefscene`` subcommands: finding an object in a building, and evaluating that."""
+    se = sub.add_parser("search", help="plan the search for an object in a building (metres, through doors)")
+    se.add_argument("scene", help="scene graph: scene JSON, .house, .npz, .sparkdsg / Spark-DSG JSON")
+    se.add_argument("--target", required=True, help="what to find: a class, a synonym or any everyday label")
+    se.add_argument("--start", type=start_point, default=None, metavar="ROOM_ID|X,Y,Z",
+                    help="where the robot is (default: the first room)")  # fmt: skip
+    se.add_argument("--connectivity", default=None,
+                    help="Gibson building.yaml or Matterport *_connectivity.json (default: beside it)")  # fmt: skip
+    se.add_argument("--sensing-radius", type=positive_float, default=1.0, help="metres (default 1.0)")
+    se.add_argument("--run", default=None, help="run folder (default: the shipped model)")
+    se.add_argument("--out", required=True, help="plan JSON (beliefscene.plan/1)")
+    se.add_argument("--figure", default=None, help="PNG of the plan on the floor plan")
+
+    es = sub.add_parser("evaluate-search", help="evaluate the building search against baselines on buildings")
+    es.add_argument("--data", nargs="+", required=True, metavar="BUILDING", help="scene graph files")
+    es.add_argument("--connectivity", nargs="*", default=None, metavar="FILE",
+                    help="one connectivity file per building, in order (default: found beside each)")  # fmt: skip
+    es.add_argument("--seeds", type=positive_int, default=3, help="hiding seeds per episode (default 3)")
+    es.add_argument("--starts", type=positive_int, default=None, help="start rooms per target (default: all)")
+    es.add_argument("--sensing-radius", type=positive_float, default=1.0, help="metres (default 1.0)")
+    es.add_argument("--run", default=None, help="run folder (default: the shipped model)")
+    es.add_argument("--out", required=True, help="report JSON")
+
+
 def _add_ontology(sub: Subcommands) -> None:
     """``beliefscene`` subcommands: building and exporting Omega."""
     onto = sub.add_parser("ontology", help="spatial ontology (room type x class matrix)")
@@ -385,6 +427,8 @@ def check_outputs(args: argparse.Namespace) -> None:
         check(out)
     if getattr(args, "figures", None):
         check_output_folder(args.figures)
+    if getattr(args, "figure", None):
+        check_output_file(args.figure)
 
 
 BROKEN_PIPE_EXIT = 141

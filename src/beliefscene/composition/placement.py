@@ -443,7 +443,7 @@ NOT_PROPOSED: tuple[str, ...] = ("door", "window")
 """Structure, not objects a robot searches for: never proposed."""
 
 
-def _aligned_matrix(ontology: OntologyLike, classes: Sequence[str]) -> NDArray[np.float64]:
+def aligned_matrix(ontology: OntologyLike, classes: Sequence[str]) -> NDArray[np.float64]:
     """Omega ``[R, C]`` with columns in ``classes`` order (0 for classes the ontology lacks)."""
     source = {name: j for j, name in enumerate(ontology.classes)}
     matrix = np.asarray(ontology.matrix, np.float64)
@@ -472,7 +472,7 @@ def room_type_posterior(
     not observed, ``1 - s nameable_c Omega[t, c]`` (the chance it is absent or was missed;
     ``nameable`` ``[C]``: the chance the scene's labeller can name the class, default 1); with
     ``bounds``, times the likelihood of the box's area and aspect ratio
-    (``room_priors.geometry_log_likelihood``). ``omega``: ``_aligned_matrix(ontology, classes)``
+    (``room_priors.geometry_log_likelihood``). ``omega``: ``aligned_matrix(ontology, classes)``
     when the caller has it already.
     """
     rooms = list(ontology.rooms)
@@ -481,7 +481,7 @@ def room_type_posterior(
         post = np.zeros(len(rooms), np.float64)
         post[rooms.index(mapped)] = 1.0
         return post
-    omega = _aligned_matrix(ontology, classes) if omega is None else omega
+    omega = aligned_matrix(ontology, classes) if omega is None else omega
     index = {name: j for j, name in enumerate(classes)}
     cols = sorted({index[c] for c in observed if c in index})
     log_post = np.log(room_type_prior(rooms))
@@ -495,6 +495,42 @@ def room_type_posterior(
         log_post += geometry_log_likelihood(bounds, rooms)
     post = np.exp(log_post - log_post.max())
     return np.asarray(post / post.sum(), np.float64)
+
+
+def unseen_presence(
+    room: Room,
+    ontology: OntologyLike,
+    classes: Sequence[str] = CLASSES,
+    use_room_type: bool = True,
+    omega: NDArray[np.float64] | None = None,
+    coco_probability: float | None = None,
+    seen_share: float = SEEN_SHARE,
+) -> NDArray[np.float64]:
+    """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
+
+    A class not seen: the room-type posterior (``room_type_posterior``) times the chance that the
+    class is there and nameable by the scene's labeller, given that it was not seen (``seen_share``
+    of the objects taken as seen). A seen class: ``another_probability`` of its ``REPEATS`` share.
+    ``omega`` and ``coco_probability`` as for ``propose_room``.
+    """
+    if not 0.0 <= seen_share < 1.0:
+        raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
+    seen = {c for o in room.objects if (c := map_label(o.label)) is not None}
+    if coco_probability is None:
+        coco_probability = coco_labelled_probability(o.raw_label or o.label for o in room.objects)
+    omega = aligned_matrix(ontology, classes) if omega is None else omega
+    nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
+    room_type = room.type if use_room_type else None
+    post = room_type_posterior(
+        list(seen), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
+        nameable=nameable,
+    )  # fmt: skip
+    reach = nameable * omega  # [R, C] P(present and nameable | type)
+    presence = post @ (reach * (1.0 - seen_share) / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
+    for j, name in enumerate(classes):
+        if name in seen:
+            presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
+    return np.asarray(presence, np.float64)
 
 
 def propose_room(
@@ -511,27 +547,13 @@ def propose_room(
     """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``
     (``omega``: as for ``room_type_posterior``; ``coco_probability``: P(the scene is labelled with
     COCO names), by default ``labels.coco_labelled_probability`` of the room's own labels)."""
-    if not 0.0 <= seen_share < 1.0:
-        raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
     counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
     blinded: Counter[str] = Counter()
     for b in room.blind:
         if (c := map_label(b.label)) is not None:
             blinded[c] += b.count
-    if coco_probability is None:
-        coco_probability = coco_labelled_probability(o.raw_label or o.label for o in room.objects)
-    omega = _aligned_matrix(ontology, classes) if omega is None else omega
-    nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
-    room_type = room.type if use_room_type else None
-    post = room_type_posterior(
-        list(counts), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
-        nameable=nameable,
-    )  # fmt: skip
-    reach = nameable * omega  # [R, C] P(present and nameable | type)
-    missed = post @ (reach * (1.0 - seen_share) / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
-    probability = {name: float(missed[j]) for j, name in enumerate(classes)}
-    for name in counts:
-        probability[name] = another_probability(REPEATS.get(name, 0.0), seen_share)
+    presence = unseen_presence(room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
+    probability = {name: float(presence[j]) for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
     for name in classes:
         wanted = name not in NOT_PROPOSED and not blinded.get(name) and probability[name] >= min_probability
@@ -576,7 +598,7 @@ def propose_blind_nodes(
     ``probability``. Classes the room already has as blind nodes are not proposed; doors and windows
     never are.
     """
-    omega = _aligned_matrix(ontology, classes)  # once for all rooms
+    omega = aligned_matrix(ontology, classes)  # once for all rooms
     coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
     rooms = tuple(
         replace(

@@ -1,0 +1,169 @@
+"""Time the search planner on synthetic buildings: rooms on a grid, joined by doors, searched for one target.
+
+A building of R rooms (4 x 4 m, on a grid 10 rooms wide) whose doors form a random spanning tree of the grid
+plus 30 % of the other walls; travel runs in straight lines inside a room and through doors between rooms
+(shortest door-to-door paths). Every room gets a 16 x 16 heatmap of a few Gaussian blobs, covered by
+``room_spots`` at a 1 m sensing radius; room probabilities are sparse (Dirichlet 0.3, a fifth of the rooms
+at zero). Planning time includes the travel queries. Prints the median and max of each case and writes
+``benchmarks/results/bench_planner.json``.
+
+    python benchmarks/bench_planner.py [--runs 20] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from beliefscene.navigation.planner import ORDERS, RoomBelief, Vec3, plan_orders, room_spots
+
+RESULTS = Path(__file__).resolve().parent / "results" / "bench_planner.json"
+ROOM = 4.0  # metres, the side of every room
+COLUMNS = 10  # rooms per grid row
+GRID = 16  # heatmap cells per side
+RADIUS = 1.0  # sensing radius, metres
+# name, rooms, share of rooms without probability, orders planned together (``plan_orders``)
+CASES = (
+    ("50 rooms, heuristic", 50, 0.2, ("optimal",)),
+    ("15 rooms, exact", 15, 0.0, ("optimal",)),
+    ("50 rooms, all orders", 50, 0.2, ORDERS),
+)
+
+
+class DoorTravel:
+    """Straight lines inside a room, and through the doors between rooms (door-to-door shortest paths)."""
+
+    def __init__(self, lows: dict[str, NDArray[np.float64]], doors: Sequence[tuple[str, str, Vec3]]) -> None:
+        self.lows = lows
+        points = np.array([d[2] for d in doors], np.float64)
+        self.points = points
+        rooms = {room: [i for i, d in enumerate(doors) if room in d[:2]] for room in lows}
+        width = max(len(v) for v in rooms.values())
+        self.doors = {room: np.array(v + [-1] * (width - len(v)), np.intp) for room, v in rooms.items()}
+        weights = np.zeros((len(doors), len(doors)))
+        for indices in rooms.values():
+            for i in indices:
+                for j in indices:
+                    weights[i, j] = np.linalg.norm(points[i] - points[j]) if i != j else 0.0
+        self.between = dijkstra(csr_matrix(weights), directed=False)
+
+    def _to_doors(self, pairs: Sequence[tuple[Vec3, str]]) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+        """Door indices ``[m, w]`` of each pair's room (-1: none) and the straight distances to them."""
+        index = np.stack([self.doors[room] for _, room in pairs])
+        points = np.array([p for p, _ in pairs], np.float64)
+        distance = np.linalg.norm(points[:, None, :] - self.points[index], axis=2)
+        return index, np.where(index >= 0, distance, np.inf)
+
+    def distances(
+        self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]
+    ) -> NDArray[np.float64]:
+        """``[len(sources), len(targets)]`` metres."""
+        source_doors, source_legs = self._to_doors(sources)
+        target_doors, target_legs = self._to_doors(targets)
+        to_door = np.min(source_legs[:, :, None] + self.between[source_doors], axis=1)  # [m, doors]
+        via = np.min(to_door[:, target_doors] + target_legs[None], axis=2)
+        a = np.array([p for p, _ in sources], np.float64)
+        b = np.array([p for p, _ in targets], np.float64)
+        same = np.array([r for _, r in sources])[:, None] == np.array([r for _, r in targets])[None, :]
+        return np.where(same, np.linalg.norm(a[:, None] - b[None], axis=2), via)
+
+
+def building(rng: np.random.Generator, count: int, zero: float) -> tuple[DoorTravel, list[RoomBelief]]:
+    """A grid building of ``count`` rooms with its travel model and one target's beliefs (a share ``zero`` of
+    the rooms without probability)."""
+    cells = [(i // COLUMNS, i % COLUMNS) for i in range(count)]
+    lows = {f"r{i}": np.array([c * ROOM, r * ROOM]) for i, (r, c) in enumerate(cells)}
+    walls = [
+        (i, j) for i in range(count) for j in range(i + 1, count) if abs(np.subtract(cells[i], cells[j])).sum() == 1
+    ]
+    parent = list(range(count))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    doors: list[tuple[str, str, Vec3]] = []
+    for k in rng.permutation(len(walls)):
+        i, j = walls[k]
+        if root(i) != root(j) or rng.random() < 0.3:
+            parent[root(i)] = root(j)
+            (ri, ci), (rj, cj) = cells[i], cells[j]
+            along = rng.uniform(0.5, ROOM - 0.5)
+            if ri == rj:
+                point = (max(ci, cj) * ROOM, ri * ROOM + along, 0.0)
+            else:
+                point = (ci * ROOM + along, max(ri, rj) * ROOM, 0.0)
+            doors.append((f"r{i}", f"r{j}", point))
+    probability = rng.dirichlet(np.full(count, 0.3)) * (rng.random(count) >= zero)
+    probability /= probability.sum()
+    rows, cols = np.mgrid[0:GRID, 0:GRID]
+    beliefs = []
+    for i, room in enumerate(lows):
+        heat = np.zeros((GRID, GRID))
+        for _ in range(int(rng.integers(1, 4))):
+            centre, spread = rng.uniform(0, GRID, 2), rng.uniform(1.0, 4.0)
+            heat += np.exp(-((rows - centre[0]) ** 2 + (cols - centre[1]) ** 2) / (2 * spread**2))
+        spots, probs = room_spots(lows[room], lows[room] + ROOM, 0.0, heat, RADIUS)
+        beliefs.append(RoomBelief(room, float(probability[i]), spots, probs))
+    return DoorTravel(lows, doors), beliefs
+
+
+def time_case(rng: np.random.Generator, rooms: int, zero: float, orders: Sequence[str], runs: int) -> list[float]:
+    """Planning milliseconds on ``runs`` fresh buildings (``orders`` planned together on each)."""
+    out = []
+    for _ in range(runs):
+        travel, beliefs = building(rng, rooms, zero)
+        start = time.perf_counter()
+        plans = plan_orders((ROOM / 2, ROOM / 2, 0.0), "r0", beliefs, travel, orders)
+        out.append((time.perf_counter() - start) * 1e3)
+        assert plans["optimal"].exact == (rooms <= 15)
+    return out
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(handle, "w") as file:
+        file.write(text)
+    os.replace(temporary, path)
+
+
+def main() -> None:
+    """Run the benchmark and write the JSON results."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    time_case(rng, 50, 0.2, ("optimal",), 2)  # warm-up: the caches of move tables and permutations
+    results = {}
+    for name, rooms, zero, orders in CASES:
+        ms = time_case(rng, rooms, zero, orders, args.runs)
+        results[name] = {"rooms": rooms, "orders": list(orders), "median_ms": round(float(np.median(ms)), 2)}
+        results[name]["max_ms"] = round(float(np.max(ms)), 2)
+        print(f"{name:22s} median {results[name]['median_ms']:7.2f} ms  max {results[name]['max_ms']:7.2f} ms")
+    report = {
+        "runs": args.runs,
+        "seed": args.seed,
+        "sensing_radius": RADIUS,
+        "cases": results,
+        "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine()},
+    }
+    write_atomic(RESULTS, json.dumps(report, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

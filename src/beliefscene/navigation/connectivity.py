@@ -1,0 +1,530 @@
+"""Room connectivity of a building: the doors, stairs and passages that lead from room to room.
+
+``connectivity_for`` takes the best source there is:
+
+1. a connectivity file, given or found beside the scene file by name: the Gibson ``building.yaml`` of
+   "Optimal Scene Graph Planning" (``3DSceneGraph_<B>.npz`` -> ``<B>/building.yaml``) or the Matterport3D
+   simulator's navigation graph (``<house>.house`` -> ``<house>_connectivity.json``);
+2. what the scene carries: the room edges of a Spark-DSG (Hydra) scene, the doors of a procedural one;
+3. else the rooms whose boxes touch, every shared wall taken for a door (``fallback=True``, one warning).
+
+Gibson maps: pixel ``(i, j)`` of a floor is the point ``grid_map_origin + (i + 0.5, j + 0.5) *
+grid_map_resolution`` (x from i, y from j; the room grids reach 3 cm past the 3DSG room boxes on every
+side). A door is the mean of the door cells the two rooms list for each other (either side listing
+them is enough: Benevolence's utility room lists none of the cells its corridor lists), at the floor's
+``ground_z``. Rooms of two floors are joined by stairs only: from the lower floor's ``up_stairs_portal``
+(in its staircase room) to the upper floor's ``down_stairs_portal``, costing ``up_stairs_cost`` (the
+3-D distance between the two points).
+
+Matterport: an unobstructed line between included viewpoints of two rooms is a passage from one
+viewpoint to the other (ends on the rooms' floors, cost the viewpoints' 3-D distance). A viewpoint's
+room is the region of its panorama (the house's ``P name index region 0 x y z`` lines); every viewpoint
+must be a panorama of the house lying within ``MATCH_TOLERANCE_M`` of it.
+
+Files are read as data only (YAML by a safe loader); a malformed or mismatching file is one
+BeliefSceneError naming it. Rooms that no portal reaches are kept.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.files import one_line, read_json
+from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
+from beliefscene.io.common import adjacency_edges
+
+__all__ = [
+    "Connectivity",
+    "Portal",
+    "box_portal",
+    "connectivity_file_beside",
+    "connectivity_for",
+    "read_connectivity",
+    "read_panoramas",
+    "shared_point",
+]
+
+MATCH_TOLERANCE_M = 0.1
+"""A file matches the scene when its room centres (Gibson) or viewpoints (Matterport) lie this close to the scene's."""
+STAIRS_M_PER_RISE = 1.7
+"""Walking metres per metre climbed, for stairs of unknown length (Gibson's: 4.2-4.6 m for 2.6-2.7 m floors)."""
+STAIRS_RISE_M = 1.0
+"""A Matterport passage climbing more than this is a staircase."""
+DOOR_OBJECT_WALL_M = 0.1
+"""A procedural door object this close to two rooms' shared wall is their door."""
+
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # safe: plain data only, never runs code
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Portal:
+    """A way from one room to another: ``ends[i]`` is the point (metres) on the side of ``rooms[i]``;
+    ``cost`` the metres to go from one end to the other (0 for a door, the stairs' length for stairs)."""
+
+    rooms: tuple[str, str]
+    ends: tuple[Vec3, Vec3]
+    kind: str  # "door" | "stairs" | "passage" | "touching"
+    cost: float = 0.0
+
+
+@dataclass(frozen=True)
+class Connectivity:
+    """The portals of a building, where they come from, and whether they are guessed from touching boxes."""
+
+    portals: tuple[Portal, ...]
+    source: str  # "gibson-map" | "mp3d-navigation" | "dsg" | "procedural" | "touching-boxes"
+    fallback: bool  # True when guessed from touching room boxes (walls become doors)
+
+
+class _Malformed(ValueError):
+    """A missing or mistyped field of a connectivity file; ``where`` names the record."""
+
+    def __init__(self, message: str, where: str | None = None) -> None:
+        super().__init__(message)
+        self.where = where
+
+
+# --- entry points ---------------------------------------------------------------------------------------------
+
+
+def connectivity_for(
+    scene: SceneGraph,
+    path: str | Path | None = None,
+    scene_path: str | Path | None = None,
+    issues: Issues | None = None,
+) -> Connectivity:
+    """The room connectivity of ``scene``.
+
+    From ``path`` (a Gibson ``building.yaml`` or a Matterport ``*_connectivity.json``, told apart by content),
+    else from the file named after ``scene_path`` (default: the scene's ``meta["path"]``) when it exists, else
+    from the scene itself (Spark-DSG room edges, procedural doors), else from touching room boxes (warns once).
+    Skipped oddities of a file (a room the scene lacks) go to ``issues``.
+    """
+    issues = issues if issues is not None else Issues()
+    meta_path = scene.meta.get("path")
+    if scene_path is None and isinstance(meta_path, str):
+        scene_path = meta_path
+    if path is None:
+        path = connectivity_file_beside(scene_path)
+    if path is not None:
+        return read_connectivity(scene, path, scene_path, issues)
+    if scene.source == "procedural":
+        return Connectivity(procedural_portals(scene), "procedural", fallback=False)
+    if scene.source == "dsg" and scene.edges:
+        return Connectivity(_edge_portals(scene, scene.edges, "passage"), "dsg", fallback=False)
+    return _touching_boxes(scene)
+
+
+def connectivity_file_beside(scene_path: str | Path | None) -> Path | None:
+    """The connectivity file named after a scene file, when it exists: ``.../3DSceneGraph_<B>.npz`` ->
+    ``.../<B>/building.yaml``, ``.../<house>.house`` -> ``.../<house>_connectivity.json``."""
+    if scene_path is None:
+        return None
+    scene_path = Path(scene_path)
+    if scene_path.suffix == ".npz" and scene_path.stem.startswith("3DSceneGraph_"):
+        found = scene_path.parent / scene_path.stem.removeprefix("3DSceneGraph_") / "building.yaml"
+    elif scene_path.suffix == ".house":
+        found = scene_path.with_name(f"{scene_path.stem}_connectivity.json")
+    else:
+        return None
+    return found if found.is_file() else None
+
+
+def read_connectivity(
+    scene: SceneGraph, path: str | Path, scene_path: str | Path | None = None, issues: Issues | None = None
+) -> Connectivity:
+    """The portals of a connectivity file (Gibson ``building.yaml`` or Matterport JSON, sniffed) for ``scene``.
+
+    A Matterport file needs the house file for its viewpoints' rooms: ``scene_path``, default the scene's
+    ``meta["path"]``. Every malformed or mismatching file is one BeliefSceneError naming it.
+    """
+    path = Path(path)
+    issues = issues if issues is not None else Issues()
+    text = _read_text(path)
+    try:
+        if text.lstrip().startswith("["):
+            viewpoints = _viewpoints(read_json(path, "Matterport connectivity"))
+            house = _house_path(scene, scene_path, path)
+            portals = _matterport_portals(scene, viewpoints, read_panoramas(house, issues), path, house)
+            return Connectivity(portals, "mp3d-navigation", fallback=False)
+        floors, rooms = _gibson_map(_load_yaml(text, path))
+        _check_gibson_match(scene, rooms, path, issues)
+        return Connectivity(_gibson_portals(scene, floors, rooms, path, issues), "gibson-map", fallback=False)
+    except _Malformed as error:
+        raise BeliefSceneError(one_line(str(error)), path, error.where) from None
+
+
+# --- reading ---------------------------------------------------------------------------------------------------
+
+
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of a file; one BeliefSceneError when it is missing, a folder or binary."""
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise BeliefSceneError("file not found", path) from None
+    except IsADirectoryError:
+        raise BeliefSceneError("is a folder, expected a connectivity file", path) from None
+    except OSError as error:
+        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise BeliefSceneError("not UTF-8 text, expected a building.yaml or a connectivity .json", path) from None
+
+
+def _load_yaml(text: str, path: Path) -> Any:
+    """The plain data of a YAML text (safe loader: tags that would build objects or run code are errors)."""
+    try:
+        return yaml.load(text, Loader=_YAML_LOADER)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        problem = getattr(error, "problem", None) or str(error)
+        raise BeliefSceneError(f"not valid YAML: {one_line(str(problem))}", path, where) from None
+    except RecursionError:
+        raise BeliefSceneError("YAML nested too deeply", path) from None
+
+
+def _field(record: Any, key: str, where: str) -> Any:
+    if not isinstance(record, dict):
+        raise _Malformed(f"expected a table, found {type(record).__name__}", where)
+    if key not in record:
+        raise _Malformed(f"'{key}' is missing", where)
+    return record[key]
+
+
+def _table(record: Any, key: str, where: str) -> dict[Any, Any]:
+    value = _field(record, key, where)
+    if not isinstance(value, dict):
+        raise _Malformed(f"'{key}' is not a table (found {type(value).__name__})", where)
+    return value
+
+
+def _numbers(value: Any, shape: tuple[int, ...], what: str, where: str) -> Array:
+    """``value`` as finite float64 numbers of ``shape`` (-1: any length)."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise _Malformed(f"{what} is not numbers: {one_line(repr(value), 60)}", where) from None
+    fits = array.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, array.shape, strict=True))
+    if not fits or array.size == 0 or not np.isfinite(array).all():
+        wanted = " x ".join("n" if s < 0 else str(s) for s in shape)
+        raise _Malformed(f"{what} is not {wanted} finite numbers: {one_line(repr(value), 60)}", where)
+    return array
+
+
+def _room_id(value: Any, where: str) -> str:
+    """``r<id>``, as ``load_gibson`` names the 3DSG rooms."""
+    if isinstance(value, bool) or not isinstance(value, int | str):
+        raise _Malformed(f"room id {one_line(repr(value), 40)} is neither a number nor text", where)
+    return f"r{value}"
+
+
+# --- Gibson maps -----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Stairs:
+    room: str  # the staircase room
+    point: Array  # [2] metres
+    cost: float  # metres of the flight (inf: closed)
+
+
+@dataclass(frozen=True)
+class _Floor:
+    ground_z: float
+    rooms: tuple[str, ...]
+    up: _Stairs | None
+    down: _Stairs | None
+
+
+@dataclass(frozen=True)
+class _MapRoom:
+    id: str
+    floor: int  # index into the floors
+    location: Array | None  # [2] metres: the room's centre
+    linked: frozenset[str]  # rooms it lists, by connection or door cells
+    doors: dict[str, Array]  # other room -> [k, 2] door cells, metres
+
+
+def _stairs(record: dict[Any, Any], way: str, metres: Any, where: str) -> _Stairs | None:
+    """The ``up``/``down`` stairs of a floor record, None when it has none."""
+    portal, stair = record.get(f"{way}_stairs_portal"), record.get(f"{way}_stairs_id", -1)
+    if portal is None or stair in (-1, None):
+        return None
+    point = metres(_numbers(portal, (2,), f"{way}_stairs_portal", where))
+    cost = record.get(f"{way}_stairs_cost", math.inf)
+    if isinstance(cost, bool) or not isinstance(cost, int | float) or math.isnan(cost) or cost < 0:
+        raise _Malformed(f"{way}_stairs_cost is not a number of metres: {one_line(repr(cost), 40)}", where)
+    return _Stairs(_room_id(stair, where), point, float(cost))
+
+
+def _map_room(key: Any, record: Any, floor: int, metres: Any, where: str) -> _MapRoom:
+    if not isinstance(record, dict):
+        raise _Malformed(f"expected a table, found {type(record).__name__}", where)
+    room_id = _room_id(record.get("id", key), where)
+    cells, connected = record.get("door_grids") or {}, record.get("connected_room_ids") or []
+    if not isinstance(cells, dict) or not isinstance(connected, list):
+        raise _Malformed("'door_grids' is not a table or 'connected_room_ids' not a list", where)
+    doors = {_room_id(k, where): metres(_numbers(v, (-1, 2), f"door cells to {k}", where)) for k, v in cells.items()}
+    location = record.get("location")
+    centre = None if location is None else _numbers(location, (3,), "location", where)[:2]
+    return _MapRoom(room_id, floor, centre, frozenset(_room_id(k, where) for k in connected) | set(doors), doors)
+
+
+def _gibson_map(data: Any) -> tuple[list[_Floor], dict[str, _MapRoom]]:
+    """The floors and rooms of a ``building.yaml``."""
+    if not isinstance(data, dict) or "floors" not in data:
+        raise _Malformed("neither a Gibson building.yaml (no 'floors') nor a Matterport connectivity file (a list)")
+    floors: list[_Floor] = []
+    rooms: dict[str, _MapRoom] = {}
+    for key, record in _table(data, "floors", "the building").items():
+        where = f"floor {key}"
+        origin = _numbers(_field(record, "grid_map_origin", where), (2,), "grid_map_origin", where)
+        resolution = _numbers(_field(record, "grid_map_resolution", where), (2,), "grid_map_resolution", where)
+        ground_z = _numbers(_field(record, "ground_z", where), (), "ground_z", where)
+        if (resolution <= 0).any():
+            raise _Malformed("grid_map_resolution is not positive", where)
+
+        def metres(cells: Array, origin: Array = origin, resolution: Array = resolution) -> Array:
+            return origin + (cells + 0.5) * resolution  # [..., 2] pixel (i, j) -> (x, y) at the cell centre
+
+        table = _table(record, "rooms", where)
+        floor_rooms = [_map_room(k, r, len(floors), metres, f"{where}, room {k}") for k, r in table.items()]
+        rooms.update((room.id, room) for room in floor_rooms)
+        up, down = _stairs(record, "up", metres, where), _stairs(record, "down", metres, where)
+        floors.append(_Floor(float(ground_z), tuple(room.id for room in floor_rooms), up, down))
+    return floors, rooms
+
+
+def _check_gibson_match(scene: SceneGraph, rooms: dict[str, _MapRoom], path: Path, issues: Issues) -> None:
+    """Raise when the map is of another building (no room in common, or a room centre far from the scene's box)."""
+    boxes = {room.id: room.bounds for room in scene.rooms}
+    common = [room for room in rooms.values() if room.id in boxes]
+    if not common:
+        raise BeliefSceneError(f"does not match scene {scene.id}: it has none of the file's rooms", path)
+    for room in common:
+        box = boxes[room.id]
+        if room.location is None:
+            continue
+        off = math.dist(room.location, ((box.min[0] + box.max[0]) / 2, (box.min[1] + box.max[1]) / 2))
+        if off > MATCH_TOLERANCE_M:
+            problem = f"room {room.id} lies {off:.2f} m from the scene's (more than {MATCH_TOLERANCE_M} m)"
+            raise BeliefSceneError(f"does not match scene {scene.id}: {problem}", path)
+    for room_id in sorted({*rooms, *(k for room in rooms.values() for k in room.linked)} - set(boxes)):
+        issues.report("room not in scene", f"room {room_id} is not in scene {scene.id}; its doors are skipped", path)
+
+
+def _gibson_stairs(scene: SceneGraph, floors: list[_Floor], rooms: dict[str, _MapRoom]) -> list[Portal]:
+    """A stairs portal from each floor's up stairs to the room at their top on the floor whose down stairs they are."""
+    boxes = {room.id: room.bounds for room in scene.rooms}
+    portals = []
+    for floor in floors:
+        up = floor.up
+        if up is None or up.room not in boxes or math.isinf(up.cost):
+            continue
+        upper, down = next(((f, f.down) for f in floors if f.down is not None and f.down.room == up.room), (None, None))
+        if upper is None or down is None:
+            continue
+        bottom = (float(up.point[0]), float(up.point[1]), floor.ground_z)
+        top = (float(down.point[0]), float(down.point[1]), upper.ground_z)
+        stair_links = rooms[up.room].linked if up.room in rooms else frozenset()
+        linked = [r for r in upper.rooms if up.room in rooms[r].linked or r in stair_links]
+        holding = [r for r in upper.rooms if r in boxes and boxes[r].contains_xy(top[0], top[1])]
+        for room_id in linked or holding:
+            if room_id in boxes and room_id != up.room:
+                portals.append(Portal((up.room, room_id), (bottom, top), "stairs", up.cost))
+    return portals
+
+
+def _gibson_portals(
+    scene: SceneGraph, floors: list[_Floor], rooms: dict[str, _MapRoom], path: Path, issues: Issues
+) -> tuple[Portal, ...]:
+    """Doors between rooms of a floor (either side's listing counts), then the stairs between floors."""
+    scene_rooms = {room.id: room for room in scene.rooms}
+    stairs = _gibson_stairs(scene, floors, rooms)
+    climbed = {frozenset(p.rooms) for p in stairs}
+    pairs = {frozenset((room.id, other)): (room.id, other) for room in rooms.values() for other in sorted(room.linked)}
+    doors = []
+    for key, (a, b) in pairs.items():
+        if a not in scene_rooms or b not in scene_rooms or b not in rooms:
+            continue
+        if rooms[a].floor != rooms[b].floor:
+            if key not in climbed:
+                problem = f"rooms {a} and {b} are on different floors and no stairs join them; skipped"
+                issues.report("connection across floors", problem, path)
+            continue
+        cells = [rooms[x].doors[y] for x, y in ((a, b), (b, a)) if y in rooms[x].doors]
+        xy = np.concatenate(cells).mean(axis=0) if cells else shared_point(scene_rooms[a].bounds, scene_rooms[b].bounds)
+        end = (float(xy[0]), float(xy[1]), floors[rooms[a].floor].ground_z)
+        doors.append(Portal((a, b), (end, end), "door"))
+    return (*doors, *stairs)
+
+
+# --- Matterport navigation graphs ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Viewpoint:
+    name: str
+    position: Array  # [3] metres
+    included: bool
+    unobstructed: tuple[bool, ...]
+
+
+def _viewpoints(data: Any) -> list[_Viewpoint]:
+    """The viewpoints of a Matterport connectivity file (``pose`` row-major 4 x 4: the translation is the position)."""
+    if not isinstance(data, list) or not data:
+        raise _Malformed("not a Matterport connectivity file: expected a list of viewpoints")
+    viewpoints = []
+    for k, record in enumerate(data):
+        where = f"viewpoint {k}"
+        name, included = _field(record, "image_id", where), _field(record, "included", where)
+        unobstructed = _field(record, "unobstructed", where)
+        pose = _numbers(_field(record, "pose", where), (16,), "pose", where)
+        if not isinstance(name, str) or not isinstance(included, bool):
+            raise _Malformed("'image_id' is not text or 'included' not true/false", where)
+        if not isinstance(unobstructed, list) or len(unobstructed) != len(data):
+            raise _Malformed(f"'unobstructed' is not a list of {len(data)} (one per viewpoint)", where)
+        viewpoints.append(_Viewpoint(name, pose[[3, 7, 11]], included, tuple(bool(u) for u in unobstructed)))
+    return viewpoints
+
+
+def _house_path(scene: SceneGraph, scene_path: str | Path | None, path: Path) -> Path:
+    house = scene_path if scene_path is not None else scene.meta.get("path")
+    if not isinstance(house, str | Path) or Path(house).suffix != ".house":
+        problem = "a Matterport connectivity file needs the scene's .house file (scene_path): its viewpoints' rooms"
+        raise BeliefSceneError(problem, path)
+    return Path(house)
+
+
+def read_panoramas(house: str | Path, issues: Issues | None = None) -> dict[str, tuple[int, Vec3]]:
+    """Panorama name -> (region index, position in metres) from the ``P name index region 0 x y z`` lines of a
+    ``.house`` file; malformed lines are reported to ``issues`` and skipped."""
+    house = Path(house)
+    issues = issues if issues is not None else Issues()
+    try:
+        lines = house.read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError as error:
+        raise BeliefSceneError(f"cannot read the house file: {error.strerror or error}", house) from None
+    panoramas: dict[str, tuple[int, Vec3]] = {}
+    for number, line in enumerate(lines, start=1):
+        tokens = line.split()
+        if not tokens or tokens[0] != "P":
+            continue
+        try:
+            x, y, z = (float(t) for t in tokens[5:8])
+            panoramas[tokens[1]] = (int(tokens[3]), (x, y, z))
+        except (ValueError, IndexError):
+            issues.report("malformed line", "P line is not 'P name index region 0 x y z'", house, f"line {number}")
+    return panoramas
+
+
+def _matterport_portals(
+    scene: SceneGraph, viewpoints: list[_Viewpoint], panoramas: dict[str, tuple[int, Vec3]], path: Path, house: Path
+) -> tuple[Portal, ...]:
+    """A passage for each unobstructed line between included viewpoints of two rooms."""
+    unknown = [v.name for v in viewpoints if v.name not in panoramas]
+    if unknown:
+        problem = f"{len(unknown)} of its {len(viewpoints)} viewpoints are no panorama of the house"
+        raise BeliefSceneError(f"does not match {house.name}: {problem} (first: {unknown[0]})", path)
+    for v in viewpoints:
+        off = math.dist(v.position, panoramas[v.name][1])
+        if off > MATCH_TOLERANCE_M:
+            problem = f"viewpoint {v.name} lies {off:.2f} m from its panorama (more than {MATCH_TOLERANCE_M} m)"
+            raise BeliefSceneError(f"does not match {house.name}: {problem}", path)
+    by_id = {room.id: room for room in scene.rooms}
+    rooms = [by_id.get(f"r{panoramas[v.name][0]}") for v in viewpoints]  # None: a junk region or no region
+    if not any(rooms):
+        raise BeliefSceneError(f"does not match scene {scene.id}: no viewpoint lies in one of its rooms", path)
+    portals = []
+    for i, j in itertools.combinations(range(len(viewpoints)), 2):
+        a, b, u, v = rooms[i], rooms[j], viewpoints[i], viewpoints[j]
+        if a is None or b is None or a.id == b.id or not (u.included and v.included):
+            continue
+        if u.unobstructed[j] or v.unobstructed[i]:
+            ends = (_on_floor(u.position, a), _on_floor(v.position, b))
+            kind = "stairs" if abs(u.position[2] - v.position[2]) > STAIRS_RISE_M else "passage"
+            portals.append(Portal((a.id, b.id), ends, kind, float(np.linalg.norm(u.position - v.position))))
+    return tuple(portals)
+
+
+def _on_floor(position: Array, room: Room) -> Vec3:
+    """``position`` [3] brought down to the floor of ``room``."""
+    return (float(position[0]), float(position[1]), room.bounds.min[2])
+
+
+# --- from the scene itself -------------------------------------------------------------------------------------
+
+
+def shared_point(a: Bounds, b: Bounds) -> tuple[float, float]:
+    """XY middle (metres) of where two boxes meet: on each axis the middle of their overlap (or of their gap)."""
+    return (
+        (max(a.min[0], b.min[0]) + min(a.max[0], b.max[0])) / 2,
+        (max(a.min[1], b.min[1]) + min(a.max[1], b.max[1])) / 2,
+    )
+
+
+def box_portal(a: Room, b: Room, kind: str, xy: tuple[float, float] | None = None) -> Portal:
+    """A portal at ``xy`` (default: ``shared_point`` of the boxes), each end on its room's floor; rooms of two
+    levels are joined by stairs of ``STAIRS_M_PER_RISE`` metres per metre between their floors."""
+    x, y = xy if xy is not None else shared_point(a.bounds, b.bounds)
+    za, zb = a.bounds.min[2], b.bounds.min[2]
+    ends = ((x, y, za), (x, y, zb))
+    if a.level != b.level:
+        return Portal((a.id, b.id), ends, "stairs", STAIRS_M_PER_RISE * abs(zb - za))
+    return Portal((a.id, b.id), ends, kind)
+
+
+def _edge_portals(scene: SceneGraph, edges: Iterable[tuple[str, str]], kind: str) -> tuple[Portal, ...]:
+    rooms = {room.id: room for room in scene.rooms}
+    return tuple(box_portal(rooms[a], rooms[b], kind) for a, b in edges if a in rooms and b in rooms and a != b)
+
+
+def _touching_boxes(scene: SceneGraph) -> Connectivity:
+    """Every pair of touching room boxes (the scene's edges, else computed) joined by a door mid-wall; warns once."""
+    edges = scene.edges or adjacency_edges(scene.rooms)
+    guess = f"{len(edges)} doors guessed from touching room boxes (every shared wall becomes a door)"
+    warnings.warn(f"scene {scene.id}: no connectivity file and no known doors; {guess}", BeliefSceneWarning, 3)
+    return Connectivity(_edge_portals(scene, edges, "touching"), "touching-boxes", fallback=True)
+
+
+def _door_on_wall(a: Room, b: Room) -> tuple[float, float] | None:
+    """XY of a door object of ``a`` or ``b`` standing on their shared wall; None when none does."""
+    lo = np.maximum(a.bounds.min[:2], b.bounds.min[:2])
+    hi = np.minimum(a.bounds.max[:2], b.bounds.max[:2])
+    across = int(np.argmin(hi - lo))  # the wall is the line where the boxes meet on this axis
+    along, line = 1 - across, float(lo[across] + hi[across]) / 2
+    for obj in (*a.objects, *b.objects):
+        p = obj.position
+        if obj.label == "door" and abs(p[across] - line) <= DOOR_OBJECT_WALL_M and lo[along] < p[along] < hi[along]:
+            return (line, p[1]) if across == 0 else (p[0], line)
+    return None
+
+
+def procedural_portals(scene: SceneGraph) -> tuple[Portal, ...]:
+    """Portals of a procedural building's edges: the door object on the rooms' shared wall ("door"), else an
+    open passage mid-wall ("passage"); an edge between levels is the stairs between the two hallways."""
+    rooms = {room.id: room for room in scene.rooms}
+    portals = []
+    for a_id, b_id in scene.edges:
+        if a_id not in rooms or b_id not in rooms:
+            continue
+        a, b = rooms[a_id], rooms[b_id]
+        door = _door_on_wall(a, b) if a.level == b.level else None
+        portals.append(box_portal(a, b, "passage") if door is None else box_portal(a, b, "door", door))
+    return tuple(portals)

@@ -1,0 +1,299 @@
+"""Evaluate building searches on real buildings: distance until found, for the planner and every baseline.
+
+An episode is (building, target class present in it, start room, hiding seed): every instance of the
+target is removed from the graph and a third of the other objects (``HIDDEN_SHARE``, each on its own,
+seeded) are dropped as unseen. The robot finds the target when a waypoint comes within the sensing
+radius of an instance's footprint (XY). Every method plans on the same episode and travel model:
+
+- ``planner``: room presence from the evidence (rooms independent: ``search.plan_independent``), the
+  model's in-room maps, the exact minimum-latency order (``navigation.search``);
+- ``ontology``: rooms by Omega[room type, class], no distance (VLFM / L3MVN style), even in-room spots;
+- ``nearest``: nearest room first (an explorer's tour), even in-room spots;
+- ``greedy``: next room by Omega / distance, even in-room spots;
+- ``latency-ontology``: the exact minimum-latency order on Omega, even in-room spots (the planner's
+  order without the evidence and the model);
+- ``greedy-evidence``: greedy probability / distance on the planner's own beliefs (what the order adds);
+- ``planner-even``: the planner with even in-room spots (what the model's in-room maps add);
+- ``random``: a seeded random room order, even in-room spots;
+- ``oracle``: the travel distance to the nearest instance, less the sensing radius.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.scene import ObjectNode, SceneGraph, Vec3
+from beliefscene.navigation.beliefs import (
+    OntologyLike,
+    SearchMapPredictor,
+    half_size,
+    ontology_probabilities,
+    presence_probabilities,
+    room_beliefs,
+    search_maps,
+)
+from beliefscene.navigation.connectivity import Connectivity
+from beliefscene.navigation.planner import Plan, RoomBelief
+from beliefscene.navigation.planner import plan_search as order_rooms
+from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M, plan_independent
+from beliefscene.navigation.travel import TravelModel
+
+HIDDEN_SHARE = 1 / 3
+"""Share of the other objects an episode drops as unseen (the proposal protocol's third)."""
+METHODS = (
+    "planner", "ontology", "nearest", "greedy", "latency-ontology", "greedy-evidence", "planner-even", "random",
+    "oracle",
+)  # fmt: skip
+ABLATIONS = ("greedy-evidence", "planner-even")
+"""Variants of the planner, not baselines: they are left out of ``best_baseline``."""
+CURVE_MAX_M = 60.0
+"""Success-vs-distance curves are integrated over [0, CURVE_MAX_M] metres (area 1: found at once)."""
+BOOTSTRAP = 1000
+
+
+@dataclass(frozen=True)
+class Building:
+    """A building to evaluate on: its scene graph and its connectivity."""
+
+    scene: SceneGraph
+    connectivity: Connectivity
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One method on one episode: metres until found (inf: not found), the oracle's, rooms entered,
+    whether the first room searched held the target, planning time."""
+
+    building: str
+    target: str
+    start_room: str
+    distance: float
+    oracle: float
+    rooms_entered: int
+    first_room_right: bool
+    planning_ms: float
+
+
+def _footprint_distance(point: Vec3, obj: ObjectNode) -> float:
+    """XY distance (metres) from a point to an object's oriented footprint (its position without a size)."""
+    half = (0.0, 0.0) if obj.size is None else (abs(obj.size[0]) / 2, abs(obj.size[1]) / 2)
+    cos, sin = math.cos(obj.yaw), math.sin(obj.yaw)
+    x, y = point[0] - obj.position[0], point[1] - obj.position[1]
+    u, v = cos * x + sin * y, -sin * x + cos * y  # the point in the object's frame
+    return math.hypot(max(abs(u) - half[0], 0.0), max(abs(v) - half[1], 0.0))
+
+
+def episode_scene(scene: SceneGraph, target: str, rng: np.random.Generator) -> SceneGraph:
+    """The graph the robot has: every ``target`` instance removed, each other object dropped with
+    probability ``HIDDEN_SHARE``."""
+    rooms = []
+    for room in scene.rooms:
+        kept = tuple(o for o in room.objects if map_label(o.label) != target and rng.random() >= HIDDEN_SHARE)
+        rooms.append(replace(room, objects=kept, blind=()))
+    return replace(scene, rooms=tuple(rooms))
+
+
+def _score(plan: Plan, instances: Sequence[tuple[ObjectNode, str]], radius: float) -> tuple[float, int, bool]:
+    """(metres until the first waypoint within ``radius`` of an instance, rooms entered by then, whether
+    the first room searched holds an instance); inf metres when no waypoint sees one."""
+    rooms_with = {room for _, room in instances}
+    entered: list[str] = []
+    for waypoint in plan.waypoints:
+        if not entered or entered[-1] != waypoint.room:
+            entered.append(waypoint.room)
+        if any(_footprint_distance(waypoint.position, obj) <= radius for obj, _ in instances):
+            return (
+                waypoint.distance,
+                len(dict.fromkeys(entered)),
+                bool(plan.room_order) and plan.room_order[0] in rooms_with,
+            )
+    first = bool(plan.room_order) and plan.room_order[0] in rooms_with
+    return math.inf, len(dict.fromkeys(entered)), first
+
+
+def _start(room: Any) -> Vec3:
+    low, high = room.bounds.min, room.bounds.max
+    return ((low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2])
+
+
+def _even(probabilities: NDArray[np.float64], empty: list[RoomBelief]) -> list[RoomBelief]:
+    """The uniform-in-room beliefs ``empty`` with room probabilities ``probabilities`` (normalised)."""
+    total = probabilities.sum()
+    weights = probabilities / total if total > 0 else np.full(len(probabilities), 1.0 / len(probabilities))
+    return [replace(b, probability=float(w)) for b, w in zip(empty, weights, strict=True)]
+
+
+def target_classes(scene: SceneGraph) -> list[str]:
+    """The classes an episode may seek in a building: those it holds, doors and windows aside."""
+    return sorted(
+        {c for room in scene.rooms for o in room.objects if (c := map_label(o.label)) in CLASSES} - set(NOT_TARGETS)
+    )
+
+
+def episode_count(scene: SceneGraph, seeds: int, starts_per_target: int | None) -> int:
+    """How many (target, seed, start room) episodes ``evaluate_building`` runs."""
+    starts = len(scene.rooms) if starts_per_target is None else min(starts_per_target, len(scene.rooms))
+    return len(target_classes(scene)) * seeds * starts
+
+
+def evaluate_building(
+    building: Building,
+    predictor: SearchMapPredictor,
+    ontology: OntologyLike,
+    seeds: Iterable[int] = (0,),
+    sensing_radius: float = SENSING_RADIUS_M,
+    starts_per_target: int | None = None,
+    progress: Callable[[], None] | None = None,
+) -> dict[str, list[Outcome]]:
+    """Every method's outcomes on every episode of one building (``starts_per_target``: a seeded sample of
+    start rooms per target and seed; None: every room)."""
+    scene = building.scene
+    travel = TravelModel(scene, building.connectivity)
+    targets = target_classes(scene)
+    outcomes: dict[str, list[Outcome]] = {name: [] for name in METHODS}
+    for seed in seeds:
+        for target in targets:
+            rng = np.random.default_rng([seed, CLASSES.index(target)])
+            seen = episode_scene(scene, target, rng)
+            instances = [(o, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
+            began = time.perf_counter()
+            evidence = presence_probabilities(seen, target, ontology)
+            maps = search_maps(seen, target, predictor)
+            model_beliefs = room_beliefs(seen, evidence, maps, sensing_radius, predictor.grid, half_size(target))
+            belief_ms = (time.perf_counter() - began) * 1000.0
+            even = room_beliefs(seen, evidence, None, sensing_radius, predictor.grid, half_size(target))
+            prior = _even(ontology_probabilities(seen, target, ontology), even)
+            rooms = list(scene.rooms)
+            if starts_per_target is not None and starts_per_target < len(rooms):
+                picks = np.random.default_rng([seed, CLASSES.index(target), 1]).choice(
+                    len(rooms), starts_per_target, replace=False
+                )
+                rooms = [rooms[i] for i in sorted(picks)]
+            for room in rooms:
+                start = _start(room)
+                near = travel.distances([(start, room.id)], [(o.position, r) for o, r in instances])[0]
+                oracle = max(float(near.min()) - sensing_radius, 0.0)
+                runs: dict[str, tuple[list[RoomBelief], str]] = {
+                    "planner": (model_beliefs, "optimal"),
+                    "ontology": (prior, "probability"),
+                    "nearest": (prior, "nearest"),
+                    "greedy": (prior, "greedy"),
+                    "latency-ontology": (prior, "optimal"),
+                    "greedy-evidence": (model_beliefs, "greedy"),
+                    "planner-even": (even, "optimal"),
+                    "random": (prior, "random"),
+                }
+                for name, (beliefs, order) in runs.items():
+                    t0 = time.perf_counter()
+                    if name in ("planner", "greedy-evidence", "planner-even"):
+                        plan = plan_independent(start, room.id, evidence, beliefs, travel, order, seed)
+                    else:
+                        plan = order_rooms(start, room.id, beliefs, travel, order=order, seed=seed)
+                    ms = (time.perf_counter() - t0) * 1000.0 + (
+                        belief_ms if name in ("planner", "greedy-evidence", "planner-even") else 0.0
+                    )
+                    distance, entered, first = _score(plan, instances, sensing_radius)
+                    outcomes[name].append(Outcome(scene.id, target, room.id, distance, oracle, entered, first, ms))
+                outcomes["oracle"].append(Outcome(scene.id, target, room.id, oracle, oracle, 1, True, 0.0))
+                if progress is not None:
+                    progress()
+    return outcomes
+
+
+def _interval(values: NDArray[np.float64], rng: np.random.Generator) -> list[float]:
+    """95 % bootstrap interval of the mean."""
+    if len(values) < 2:
+        return [float(values.mean()), float(values.mean())] if len(values) else [math.nan, math.nan]
+    means = rng.choice(values, (BOOTSTRAP, len(values)), replace=True).mean(axis=1)
+    return [float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))]
+
+
+def summarise(outcomes: Sequence[Outcome], seed: int = 0) -> dict[str, Any]:
+    """The report entry of one method's outcomes (metres; not-found episodes counted at the longest
+    distance any of them needed, and in ``not_found``)."""
+    if not outcomes:
+        return {"episodes": 0}
+    distance = np.array([o.distance for o in outcomes], np.float64)
+    oracle = np.array([o.oracle for o in outcomes], np.float64)
+    found = np.isfinite(distance)
+    cap = float(distance[found].max()) if found.any() else CURVE_MAX_M
+    walked = np.where(found, distance, cap)
+    spl = np.where(found, np.where(walked > 0, oracle / np.maximum(walked, oracle), 1.0), 0.0)
+    grid = np.linspace(0.0, CURVE_MAX_M, 241)
+    curve = ((walked[None, :] <= grid[:, None]) & found[None, :]).mean(axis=1)  # P(found within d metres)
+    return {
+        "episodes": len(outcomes),
+        "distance": {"mean": float(walked.mean()), "median": float(np.median(walked)),
+                     "p90": float(np.percentile(walked, 90)),
+                     "interval95": _interval(walked, np.random.default_rng(seed))},
+        "oracle_ratio": float(walked.mean() / oracle.mean()) if oracle.mean() > 0 else math.nan,
+        "spl": float(spl.mean()),
+        "rooms_entered": float(np.mean([o.rooms_entered for o in outcomes])),
+        "first_room_right": float(np.mean([o.first_room_right for o in outcomes])),
+        "success_auc": float(((curve[1:] + curve[:-1]) / 2 * np.diff(grid)).sum() / CURVE_MAX_M),
+        "not_found": float(1.0 - found.mean()),
+        "planning_ms": float(np.mean([o.planning_ms for o in outcomes])),
+    }  # fmt: skip
+
+
+def report(
+    per_building: dict[str, dict[str, list[Outcome]]], sensing_radius: float, seeds: Sequence[int]
+) -> dict[str, Any]:
+    """The ``evaluate-search`` report: per method, per building and over all buildings (``all``: the mean
+    of the per-building means, so every building weighs the same), and the best baseline."""
+    methods: dict[str, Any] = {}
+    for name in METHODS:
+        buildings = {b: summarise(outcomes[name]) for b, outcomes in per_building.items()}
+        means = [s["distance"]["mean"] for s in buildings.values() if s.get("episodes")]
+        pooled = summarise([o for outcomes in per_building.values() for o in outcomes[name]])
+        pooled["distance"]["mean_of_buildings"] = float(np.mean(means)) if means else math.nan
+        methods[name] = {"all": pooled, "buildings": buildings}
+    baselines = [m for m in METHODS if m not in ("planner", "oracle", *ABLATIONS)]
+    best = min(baselines, key=lambda m: methods[m]["all"]["distance"]["mean_of_buildings"])
+    return {
+        "format": "beliefscene.search-report/1",
+        "sensing_radius": sensing_radius,
+        "seeds": list(seeds),
+        "buildings": sorted(per_building),
+        "methods": methods,
+        "best_baseline": {"name": best, "distance": methods[best]["all"]["distance"]["mean_of_buildings"]},
+    }
+
+
+def _cells(row: list[str], widths: list[int]) -> list[str]:
+    return [cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths, strict=True))]
+
+
+def format_report(result: dict[str, Any]) -> str:
+    """The report as a text table: mean metres until found per building and over buildings, and more."""
+    buildings = result["buildings"]
+    head = ["method", *buildings, "mean", "p90", "SPL", "1st room", "not found", "ms"]
+    rows = [head]
+    for name, entry in result["methods"].items():
+        pooled = entry["all"]
+        rows.append([
+            name,
+            *(f"{entry['buildings'][b]['distance']['mean']:.2f}" for b in buildings),
+            f"{pooled['distance']['mean_of_buildings']:.2f}",
+            f"{pooled['distance']['p90']:.2f}",
+            f"{pooled['spl']:.3f}",
+            f"{pooled['first_room_right']:.2f}",
+            f"{pooled['not_found']:.3f}",
+            f"{pooled['planning_ms']:.1f}",
+        ])  # fmt: skip
+    widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
+    lines = ["  ".join(_cells(row, widths)) for row in rows]
+    best = result["best_baseline"]
+    planner = result["methods"]["planner"]["all"]["distance"]["mean_of_buildings"]
+    lines.insert(1, "-" * len(lines[0]))
+    lines.append(f"\nmetres until found (mean of the buildings' means); best baseline {best['name']} "
+                 f"{best['distance']:.2f} m; planner / best = {planner / best['distance']:.3f}")  # fmt: skip
+    return "\n".join(lines)

@@ -1,0 +1,244 @@
+"""Find an object anywhere in a building: the plan (rooms, spots, metres) that minimises the expected distance.
+
+``plan_search(scene, target, start)`` maps the target label as every other label is mapped (synonym
+table, then the open vocabulary), reads the building's connectivity, builds the room beliefs
+(``navigation.beliefs``) and orders rooms and spots (``navigation.planner``). An observed instance of
+the target ends the question: the plan is the walk to the nearest one. ``plan_to_dict`` is the
+``beliefscene.plan/1`` file (``../shared/DESIGN.md`` section 9).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.labels import CLASSES, OTHER, map_label
+from beliefscene.core.scene import SceneGraph, Vec3
+from beliefscene.navigation.beliefs import (
+    OntologyLike,
+    SearchMapPredictor,
+    half_size,
+    presence_probabilities,
+    room_beliefs,
+    search_maps,
+)
+from beliefscene.navigation.connectivity import Connectivity, connectivity_for
+from beliefscene.navigation.planner import Plan, RoomBelief, Waypoint
+from beliefscene.navigation.planner import plan_search as order_rooms
+from beliefscene.navigation.travel import TravelModel
+
+PLAN_FORMAT = "beliefscene.plan/1"
+SENSING_RADIUS_M = 1.0
+"""Default sensing radius: the robot sees an object when a waypoint is within this distance of its footprint."""
+NOT_TARGETS = ("door", "window")
+"""Structure, not objects a robot is sent to find."""
+
+
+@dataclass(frozen=True)
+class SearchPlan:
+    """A building search: the target as asked and as mapped, the start, the plan and P(target in room)."""
+
+    target: str
+    target_class: str
+    start: Vec3
+    start_room: str
+    sensing_radius: float
+    plan: Plan
+    room_probabilities: dict[str, float]
+    connectivity: Connectivity
+    observed: bool
+    planning_ms: float
+
+
+def target_class(label: str) -> str:
+    """The class a target label stands for: the synonym table, then the open vocabulary (``other`` for
+    an everyday thing outside the classes); one clear error for a label that means nothing to either."""
+    text = label.strip()
+    if not any(ch.isalpha() for ch in text):
+        raise BeliefSceneError(f"unknown target {label!r}: not a word")
+    mapped = map_label(text)
+    if mapped is not None:
+        return _check_target(label, mapped)
+    from beliefscene.ontology.vocabulary import OpenVocabulary
+
+    vocabulary = OpenVocabulary()
+    match = vocabulary.match(text) if vocabulary.available else None
+    if match is None:
+        raise BeliefSceneError(
+            f"unknown target {label!r}: not one of the {len(CLASSES)} classes or their synonyms "
+            "(install the embedding extra for open-vocabulary targets)"
+        )
+    return _check_target(label, match.target)
+
+
+def _check_target(label: str, mapped: str) -> str:
+    if mapped in NOT_TARGETS:
+        raise BeliefSceneError(f"target {label!r} is a {mapped}: structure, not an object to search for")
+    return mapped
+
+
+def resolve_start(scene: SceneGraph, travel: TravelModel, start: str | Vec3 | None) -> tuple[Vec3, str]:
+    """The start point and its room: a room id (its box centre, on the floor), a point (in a room's box),
+    or None (the first room)."""
+    if not scene.rooms:
+        raise BeliefSceneError(f"scene {scene.id}: the building has no rooms to search")
+    if start is None or isinstance(start, str):
+        room_id = scene.rooms[0].id if start is None else start
+        try:
+            room = scene.room(room_id)
+        except KeyError:
+            known = ", ".join(r.id for r in scene.rooms[:8])
+            raise BeliefSceneError(f"start room {room_id!r} is not in the scene (rooms: {known}, ...)") from None
+        low, high = room.bounds.min, room.bounds.max
+        return ((low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2]), room.id
+    point = (float(start[0]), float(start[1]), float(start[2]))
+    if not all(math.isfinite(v) for v in point):
+        raise BeliefSceneError(f"start {list(point)} is not a finite point")
+    inside = travel.room_at(point)
+    if inside is None:
+        raise BeliefSceneError(f"start {[round(v, 2) for v in point]} is outside every room of {scene.id}")
+    return point, inside
+
+
+INDEPENDENT_ROUNDS = 3
+"""Rounds of ``plan_independent``'s fixed point (the order settles in two on the validation buildings)."""
+
+
+def plan_independent(
+    start: Vec3,
+    start_room: str,
+    presence: NDArray[np.floating],
+    beliefs: list[RoomBelief],
+    travel: TravelModel,
+    order: str = "optimal",
+    seed: int = 0,
+) -> Plan:
+    """Plan with rooms that hold the target independently (several may: chairs, plants, sinks).
+
+    The planner sums room masses, so each room gets the mass of "found first here" along the previous
+    round's order: ``q_r * prod(1 - q_j)`` over the rooms j visited before r (``presence`` q ``[rooms]``,
+    in ``beliefs`` order); round 0 takes q itself (a single object). The rooms' in-room spots stay as given.
+    """
+    index = {belief.room: i for i, belief in enumerate(beliefs)}
+    q = np.clip(np.asarray(presence, np.float64), 0.0, 1.0)
+    weights = q
+    plan = order_rooms(start, start_room, _weighted(beliefs, weights), travel, order=order, seed=seed)
+    for _round in range(INDEPENDENT_ROUNDS - 1):
+        weights, survival = np.zeros_like(q), 1.0
+        for room in plan.room_order:
+            weights[index[room]] = survival * q[index[room]]
+            survival *= 1.0 - q[index[room]]
+        plan = order_rooms(start, start_room, _weighted(beliefs, weights), travel, order=order, seed=seed)
+    return plan
+
+
+def _weighted(beliefs: list[RoomBelief], weights: NDArray[np.float64]) -> list[RoomBelief]:
+    total = weights.sum()
+    share = weights / total if total > 0 else np.full(len(weights), 1.0 / max(len(weights), 1))
+    return [replace(belief, probability=float(w)) for belief, w in zip(beliefs, share, strict=True)]
+
+
+def _observed_plan(scene: SceneGraph, target: str, start: Vec3, start_room: str, travel: TravelModel) -> Plan | None:
+    """The walk to the nearest observed instance of ``target``, or None when none is observed."""
+    seen = [(o.position, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
+    if not seen or target == OTHER:
+        return None
+    distances = travel.distances([(start, start_room)], seen)[0]
+    best = int(np.argmin(distances))
+    if not np.isfinite(distances[best]):
+        return None
+    position, room_id = seen[best]
+    waypoint = Waypoint(room_id, position, float(distances[best]), 1.0)
+    return Plan((waypoint,), float(distances[best]), (room_id,), True, (), 1.0)
+
+
+def plan_search(
+    scene: SceneGraph,
+    target: str,
+    start: str | Vec3 | None = None,
+    sensing_radius: float = SENSING_RADIUS_M,
+    predictor: SearchMapPredictor | None = None,
+    ontology: OntologyLike | None = None,
+    connectivity: Connectivity | str | Path | None = None,
+    scene_path: str | Path | None = None,
+) -> SearchPlan:
+    """Plan the search for ``target`` (any label) from ``start`` (a room id, a point in metres, or None:
+    the first room). ``predictor`` None: the shipped model; ``ontology`` None: the shipped ontology;
+    ``connectivity``: read already, a file (Gibson ``building.yaml`` or Matterport navigation graph), or
+    None (found beside ``scene_path``, else what the scene carries, else touching boxes with a warning)."""
+    if not math.isfinite(sensing_radius) or sensing_radius <= 0:
+        raise BeliefSceneError(f"sensing radius must be a positive number of metres, not {sensing_radius}")
+    mapped = target_class(target)
+    if not isinstance(connectivity, Connectivity):
+        connectivity = connectivity_for(scene, connectivity, scene_path)
+    travel = TravelModel(scene, connectivity)
+    point, start_room = resolve_start(scene, travel, start)
+    began = time.perf_counter()
+    plan = _observed_plan(scene, mapped, point, start_room, travel)
+    observed = plan is not None
+    if plan is None:
+        if ontology is None:
+            from beliefscene.ontology import default_ontology
+
+            ontology = default_ontology()
+        if predictor is None:
+            from beliefscene.learning.inference import load_run
+
+            predictor = load_run(None)
+        presence = presence_probabilities(scene, mapped, ontology)
+        maps = search_maps(scene, mapped, predictor)
+        beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
+        plan = plan_independent(point, start_room, presence, beliefs, travel)
+        probabilities = {b.room: b.probability for b in beliefs}
+    else:
+        probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
+    if plan.unreachable:
+        warnings.warn(
+            f"scene {scene.id}: no path from {start_room} reaches rooms {', '.join(plan.unreachable)}; "
+            "the reachable part is planned",
+            BeliefSceneWarning,
+            stacklevel=2,
+        )
+    elapsed = (time.perf_counter() - began) * 1000.0
+    return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
+                      elapsed)  # fmt: skip
+
+
+def _rounded(values: Any) -> list[float]:
+    return [round(float(v), 4) for v in values]
+
+
+def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
+    """The ``beliefscene.plan/1`` JSON of a plan: rooms in first-visit order, waypoints in visiting order."""
+    order = list(result.plan.room_order) + [r for r in result.room_probabilities if r not in result.plan.room_order]
+    return {
+        "format": PLAN_FORMAT,
+        "target": result.target,
+        "class": result.target_class,
+        "start": _rounded(result.start),
+        "start_room": result.start_room,
+        "sensing_radius": result.sensing_radius,
+        "expected_distance": round(result.plan.expected_distance, 4),
+        "observed": result.observed,
+        "exact": result.plan.exact,
+        "connectivity": {"source": result.connectivity.source, "fallback": result.connectivity.fallback},
+        "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
+        "unreachable": list(result.plan.unreachable),
+        "waypoints": [
+            {
+                "room": w.room,
+                "position": _rounded(w.position),
+                "distance": round(w.distance, 4),
+                "found_probability": round(w.found_probability, 6),
+            }
+            for w in result.plan.waypoints
+        ],
+    }
