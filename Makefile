@@ -40,6 +40,8 @@ bench: setup
 	$(BIN)/python benchmarks/bench_model.py --model search
 	$(BIN)/python benchmarks/bench_metrics.py
 	$(BIN)/python benchmarks/bench_procedural.py
+	$(BIN)/python benchmarks/bench_planner.py
+	$(BIN)/python benchmarks/bench_search.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

@@ -6,9 +6,9 @@ Without a RUN, checks the shipped model. Real sources, each a dataset built as a
 ``beliefscene generate`` (``--split all``): the three Gibson 3D Scene Graph buildings together, and
 the Matterport3D house. ``--samples`` is the number of BSG samples per building (``generate``'s
 ``--samples-per-building``; 4 is its default, more samples give less noisy means). Prints, per
-source and method: mean search cost, its ratio to uniform's, ``search_over_half``, hit@10 and the
-2-D EMD (``--per-class``: then the per-class tables; ``--planned-uniform``: also the uniform map
-searched by the model's search plan, ``unif+plan``, which separates the plan's share of the gain).
+source and method (the model, ``prior``, ``uniform`` and the same two searched with the model's plan,
+``prior-planned`` and ``uniform-planned``): mean search cost, its ratio to the best baseline's,
+``search_over_half``, hit@10 and the 2-D EMD (``--per-class``: then the per-class tables).
 Skips cleanly (exit 0, a message) when the shared data folder is absent. Writes every report to ``--out``.
 """
 
@@ -24,7 +24,7 @@ from typing import Any
 from beliefscene.core.errors import Issues
 from beliefscene.data.dataset import build_from_scenes
 from beliefscene.io.registry import iter_source
-from beliefscene.learning.evaluate import baseline_methods, evaluate_predictor, format_per_class, planned
+from beliefscene.learning.evaluate import evaluate_predictor, format_per_class
 from beliefscene.learning.inference import load_run
 
 DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -51,16 +51,16 @@ def real_datasets(shared: Path, folder: Path, samples: int, seed: int = 0) -> di
 
 def table(reports: dict[str, dict[str, dict[str, Any]]]) -> str:
     """One text table: rows (run, source, method), columns the search metrics and the 2-D EMD."""
-    head = f"{'run':<28}{'source':<22}{'method':<9}{'search':>8}{'x unif':>8}{'>half':>7}{'hit@10':>8}{'emd2d':>8}"
+    head = f"{'run':<28}{'source':<22}{'method':<17}{'search':>8}{'x best':>8}{'>half':>7}{'hit@10':>8}{'emd2d':>8}"
     lines = [head, "-" * len(head)]
     for run, by_source in reports.items():
         for source, report in by_source.items():
             methods = report["methods"]
-            uniform = methods["uniform"]["search_cost"]["mean"]
+            best = report["best_baseline"]["search_cost"]
             for method, values in methods.items():
                 cost = values["search_cost"]["mean"]
                 lines.append(
-                    f"{run[-28:]:<28}{source:<22}{method:<9}{cost:>8.4f}{cost / uniform:>8.3f}"
+                    f"{run[-28:]:<28}{source:<22}{method:<17}{cost:>8.4f}{cost / best:>8.3f}"
                     f"{values['search_over_half']['mean']:>7.3f}{values['hit_at_10']['mean']:>8.3f}"
                     f"{values['wasserstein_2d']['mean']:>8.4f}"
                 )
@@ -75,9 +75,6 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the samples")
     parser.add_argument("--out", type=Path, default=None, help="JSON file for all reports")
     parser.add_argument("--per-class", action="store_true", help="print the per-class table of each report")
-    parser.add_argument(
-        "--planned-uniform", action="store_true", help="also report the uniform map searched by the plan (ablation)"
-    )
     args = parser.parse_args()
     if not args.shared.is_dir():
         print(f"skipped: no real data at {args.shared}")
@@ -94,11 +91,7 @@ def main() -> int:
         for run in runs:
             predictor = load_run(run)
             name = "shipped" if run is None else str(run)
-            uniform = baseline_methods(predictor)["uniform"]
-            extra = {"unif+plan": planned(uniform, predictor.config["classes"])} if args.planned_uniform else None
-            reports[name] = {
-                src: evaluate_predictor(predictor, load_dataset(d), "all", extra) for src, d in datasets.items()
-            }
+            reports[name] = {src: evaluate_predictor(predictor, load_dataset(d), "all") for src, d in datasets.items()}
     print(table(reports))
     if args.per_class:
         for run, by_source in reports.items():

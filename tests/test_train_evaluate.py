@@ -75,7 +75,7 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     run = tmp_path / "run"
     train(_config(dataset, epochs=4), run, quiet=True)
     report = evaluate_run(run, dataset.path, "all")
-    assert set(report["methods"]) == {"model", "prior", "uniform"}
+    assert set(report["methods"]) == {"model", "prior", "uniform", "prior-planned", "uniform-planned"}
     for method in report["methods"].values():
         assert set(method) == {"wasserstein_2d", "energy_2d", "frobenius", "search_cost", "search_over_half",
                                "hit_at_10", "wasserstein_1d", "energy_1d"}  # fmt: skip
@@ -84,6 +84,10 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     prior, uniform = report["methods"]["prior"], report["methods"]["uniform"]
     assert prior["wasserstein_2d"]["mean"] < 1e-6 < uniform["wasserstein_2d"]["mean"]
     assert load_run(run).prior.shape == (35, 16, 16)
+    # the planned baselines rank cells by the same maps with the model's plan: same occupancy metrics
+    assert report["methods"]["prior-planned"]["wasserstein_2d"] == prior["wasserstein_2d"]
+    costs = {name: m["search_cost"]["mean"] for name, m in report["methods"].items() if name != "model"}
+    assert report["best_baseline"] == {"name": min(costs, key=costs.__getitem__), "search_cost": min(costs.values())}
 
 
 def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:

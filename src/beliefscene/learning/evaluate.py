@@ -1,4 +1,5 @@
-"""Evaluation (``beliefscene evaluate``): the model against the ``prior`` and ``uniform`` baselines.
+"""Evaluation (``beliefscene evaluate``): the model against the ``prior`` and ``uniform`` baselines, each
+also searched with the model's plan (``prior-planned``, ``uniform-planned``: the fair comparison).
 
 Every metric of ``metrics.py`` is computed per room sample (room metrics, on the occupancy maps;
 rooms without any ground-truth mass are skipped) or per hidden object (search cost, search cost
@@ -7,7 +8,8 @@ over half, hit@10, on the search maps: for the model, the search plans of its se
 mean, variance, skewness and kurtosis, as in the paper's Tables I-III, and per class (``per_class``:
 mean search cost and hit@10 of the hidden objects of each class). ``prior`` is the mean heatmap per
 class over the training split of the run's data (stored with the run); ``uniform`` spreads each
-class evenly over the room at the class's mean level.
+class evenly over the room at the class's mean level. ``best_baseline`` names the lowest mean search
+cost among the four baselines.
 """
 
 from __future__ import annotations
@@ -153,8 +155,10 @@ def evaluate_predictor(
     samples = dataset.split_samples(split)
     if len(samples) == 0:
         raise BeliefSceneError(f"the {split} split is empty (use --split all for a held-out dataset)", data)
-    methods: dict[str, Method] = {"model": planned(model_outputs(predictor), predictor.config["classes"])}
-    methods.update(baseline_methods(predictor))
+    classes = predictor.config["classes"]
+    baselines = baseline_methods(predictor)
+    methods: dict[str, Method] = {"model": planned(model_outputs(predictor), classes), **baselines}
+    methods.update({f"{name}-planned": planned(method, classes) for name, method in baselines.items()})
     methods.update(extra or {})
     values = evaluate_methods(dataset, samples, methods)
     report: dict[str, Any] = {
@@ -171,7 +175,17 @@ def evaluate_predictor(
         },
         "per_class": per_class_table(values, dataset.classes),
     }
+    report["best_baseline"] = best_baseline(report["methods"])
     return report
+
+
+def best_baseline(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """``{"name", "search_cost"}`` of the method other than ``model`` with the lowest mean search cost."""
+    costs = {name: m["search_cost"]["mean"] for name, m in methods.items() if name != "model" and "search_cost" in m}
+    if not costs:
+        return {"name": None, "search_cost": None}
+    name = min(costs, key=lambda n: costs[n])
+    return {"name": name, "search_cost": costs[name]}
 
 
 def format_tables(report: dict[str, Any]) -> str:
@@ -193,6 +207,11 @@ def format_tables(report: dict[str, Any]) -> str:
             lines.append(
                 f"  {m:<12}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis"))
             )
+    best = report.get("best_baseline") or {}
+    if best.get("name") and "model" in report["methods"] and best["search_cost"]:
+        model = report["methods"]["model"]["search_cost"]["mean"]
+        lines += ["", f"search cost: model {model:.4f}, best baseline {best['name']} {best['search_cost']:.4f} "
+                      f"(model / best = {model / best['search_cost']:.3f})"]  # fmt: skip
     if report.get("per_class"):
         lines += ["", format_per_class(report["per_class"])]
     return "\n".join(lines)

@@ -133,3 +133,10 @@ def room_beliefs(
         spots, mass = room_spots((low[0], low[1]), (high[0], high[1]), low[2], cells, reach)
         beliefs.append(RoomBelief(room.id, float(weights[i]), spots, mass))
     return beliefs
+
+
+def with_presence(beliefs: Sequence[RoomBelief], presence: NDArray[np.floating]) -> list[RoomBelief]:
+    """The beliefs with ``probability`` = each room's presence q_r ``[rooms]`` (not normalised: rooms are
+    independent), for ``planner.plan_independent``."""
+    q = np.clip(np.asarray(presence, np.float64), 0.0, 1.0)
+    return [replace(belief, probability=float(p)) for belief, p in zip(beliefs, q, strict=True)]

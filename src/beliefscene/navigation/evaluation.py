@@ -2,10 +2,11 @@
 
 An episode is (building, target class present in it, start room, hiding seed): every instance of the
 target is removed from the graph and a third of the other objects (``HIDDEN_SHARE``, each on its own,
-seeded) are dropped as unseen. The robot finds the target when a waypoint comes within the sensing
-radius of an instance's footprint (XY). Every method plans on the same episode and travel model:
+seeded) are dropped as unseen. The robot finds the target when a waypoint of the instance's room comes
+within the sensing radius of its footprint (XY; walls block the view, so a waypoint of another room sees
+nothing). Every method plans on the same episode and travel model:
 
-- ``planner``: room presence from the evidence (rooms independent: ``search.plan_independent``), the
+- ``planner``: room presence from the evidence (rooms independent: ``planner.plan_independent``), the
   model's in-room maps, the exact minimum-latency order (``navigation.search``);
 - ``ontology``: rooms by Omega[room type, class], no distance (VLFM / L3MVN style), even in-room spots;
 - ``nearest``: nearest room first (an explorer's tour), even in-room spots;
@@ -14,8 +15,9 @@ radius of an instance's footprint (XY). Every method plans on the same episode a
   order without the evidence and the model);
 - ``greedy-evidence``: greedy probability / distance on the planner's own beliefs (what the order adds);
 - ``planner-even``: the planner with even in-room spots (what the model's in-room maps add);
-- ``random``: a seeded random room order, even in-room spots;
-- ``oracle``: the travel distance to the nearest instance, less the sensing radius.
+- ``random``: a random room order, seeded per episode, even in-room spots;
+- ``oracle``: the shortest walk until an instance is seen (into its room, then straight towards it until
+  within the sensing radius of its footprint): no method walks less.
 """
 
 from __future__ import annotations
@@ -39,11 +41,12 @@ from beliefscene.navigation.beliefs import (
     presence_probabilities,
     room_beliefs,
     search_maps,
+    with_presence,
 )
 from beliefscene.navigation.connectivity import Connectivity
-from beliefscene.navigation.planner import Plan, RoomBelief
+from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent
 from beliefscene.navigation.planner import plan_search as order_rooms
-from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M, plan_independent
+from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M
 from beliefscene.navigation.travel import TravelModel
 
 HIDDEN_SHARE = 1 / 3
@@ -101,15 +104,38 @@ def episode_scene(scene: SceneGraph, target: str, rng: np.random.Generator) -> S
     return replace(scene, rooms=tuple(rooms))
 
 
+def _oracle(
+    start: Vec3,
+    start_room: str,
+    instances: Sequence[tuple[ObjectNode, str]],
+    travel: TravelModel,
+    connectivity: Connectivity,
+    radius: float,
+) -> float:
+    """Metres of the shortest walk from ``start`` until an instance is seen (inf: none can be): a walk into a
+    room enters it at a portal end (or starts there) and the rest is a straight line, so the least is
+    ``min over entries e of travel(start, e) + max(footprint distance(e) - radius, 0)``."""
+    entries: list[tuple[tuple[Vec3, str], float]] = []  # ((point, room), metres left from there)
+    for obj, room in instances:
+        ends = [end for p in connectivity.portals for end, r in zip(p.ends, p.rooms, strict=True) if r == room]
+        for point in ends + ([start] if room == start_room else []):
+            entries.append(((point, room), max(_footprint_distance(point, obj) - radius, 0.0)))
+    if not entries:
+        return math.inf
+    walk = travel.distances([(start, start_room)], [entry for entry, _ in entries])[0]
+    return float(np.min(walk + np.array([left for _, left in entries])))
+
+
 def _score(plan: Plan, instances: Sequence[tuple[ObjectNode, str]], radius: float) -> tuple[float, int, bool]:
-    """(metres until the first waypoint within ``radius`` of an instance, rooms entered by then, whether
-    the first room searched holds an instance); inf metres when no waypoint sees one."""
+    """(metres until the first waypoint within ``radius`` of an instance in its room, rooms entered by then,
+    whether the first room searched holds an instance); inf metres when no waypoint sees one."""
     rooms_with = {room for _, room in instances}
     entered: list[str] = []
     for waypoint in plan.waypoints:
         if not entered or entered[-1] != waypoint.room:
             entered.append(waypoint.room)
-        if any(_footprint_distance(waypoint.position, obj) <= radius for obj, _ in instances):
+        if any(room == waypoint.room and _footprint_distance(waypoint.position, obj) <= radius
+               for obj, room in instances):  # fmt: skip
             return (
                 waypoint.distance,
                 len(dict.fromkeys(entered)),
@@ -117,6 +143,12 @@ def _score(plan: Plan, instances: Sequence[tuple[ObjectNode, str]], radius: floa
             )
     first = bool(plan.room_order) and plan.room_order[0] in rooms_with
     return math.inf, len(dict.fromkeys(entered)), first
+
+
+def _episode_seed(seed: int, target: str, start_room: int) -> int:
+    """The seed of an episode's random room order: another order for each hiding seed, target and start room
+    (index in the scene)."""
+    return int(np.random.default_rng([seed, CLASSES.index(target), 2, start_room]).integers(2**31))
 
 
 def _start(room: Any) -> Vec3:
@@ -179,8 +211,8 @@ def evaluate_building(
                 rooms = [rooms[i] for i in sorted(picks)]
             for room in rooms:
                 start = _start(room)
-                near = travel.distances([(start, room.id)], [(o.position, r) for o, r in instances])[0]
-                oracle = max(float(near.min()) - sensing_radius, 0.0)
+                oracle = _oracle(start, room.id, instances, travel, building.connectivity, sensing_radius)
+                episode = _episode_seed(seed, target, scene.rooms.index(room))
                 runs: dict[str, tuple[list[RoomBelief], str]] = {
                     "planner": (model_beliefs, "optimal"),
                     "ontology": (prior, "probability"),
@@ -194,9 +226,11 @@ def evaluate_building(
                 for name, (beliefs, order) in runs.items():
                     t0 = time.perf_counter()
                     if name in ("planner", "greedy-evidence", "planner-even"):
-                        plan = plan_independent(start, room.id, evidence, beliefs, travel, order, seed)
+                        plan = plan_independent(
+                            start, room.id, with_presence(beliefs, evidence), travel, order, seed=seed
+                        )
                     else:
-                        plan = order_rooms(start, room.id, beliefs, travel, order=order, seed=seed)
+                        plan = order_rooms(start, room.id, beliefs, travel, order=order, seed=episode)
                     ms = (time.perf_counter() - t0) * 1000.0 + (
                         belief_ms if name in ("planner", "greedy-evidence", "planner-even") else 0.0
                     )
@@ -226,7 +260,8 @@ def summarise(outcomes: Sequence[Outcome], seed: int = 0) -> dict[str, Any]:
     found = np.isfinite(distance)
     cap = float(distance[found].max()) if found.any() else CURVE_MAX_M
     walked = np.where(found, distance, cap)
-    spl = np.where(found, np.where(walked > 0, oracle / np.maximum(walked, oracle), 1.0), 0.0)
+    ratio = np.divide(oracle, np.maximum(walked, oracle), out=np.ones_like(walked), where=walked > 0)
+    spl = np.where(found, ratio, 0.0)
     grid = np.linspace(0.0, CURVE_MAX_M, 241)
     curve = ((walked[None, :] <= grid[:, None]) & found[None, :]).mean(axis=1)  # P(found within d metres)
     return {

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
 from typing import Protocol
 
@@ -721,6 +721,56 @@ def plan_orders(
         picked, exact = _room_order(sub, order, exact_limit, seed)
         plans[order] = _finish(survey, states[picked], exact)
     return plans
+
+
+def _rescaled(survey: _Survey, room_mass: FloatArray) -> _Survey:
+    """The survey with room j's found mass set to ``room_mass[j]`` (normalised), the tours unchanged: the
+    bonus is linear in a room's mass, and the in-room orders do not depend on its scale."""
+    old = survey.seq.mass[0]
+    total = float(room_mass.sum())
+    new = room_mass / total if total > 0 else old
+    factor = np.divide(new, old, out=np.zeros_like(old), where=old > 0)
+    seq = replace(survey.seq, mass=(old * factor)[None], bonus=survey.seq.bonus * np.repeat(factor, 2)[None])
+    return replace(survey, masses=tuple(m * f for m, f in zip(survey.masses, factor, strict=True)), seq=seq)
+
+
+def _ordered(survey: _Survey, order: str, exact_limit: int, seed: int) -> Plan:
+    positive = np.flatnonzero(survey.seq.mass[0] > 0)
+    if len(positive) == 0:
+        return _finish(survey, np.zeros(0, np.intp), exact=True)
+    sub, states = _subset(survey.seq, positive)
+    picked, exact = _room_order(sub, order, exact_limit, seed)
+    return _finish(survey, states[picked], exact)
+
+
+def plan_independent(
+    start: ArrayLike,
+    start_room: str,
+    beliefs: Sequence[RoomBelief],
+    travel: Travel,
+    order: str = "optimal",
+    exact_limit: int = 15,
+    seed: int = 0,
+    rounds: int = 3,
+) -> Plan:
+    """``plan_search`` for rooms that hold the target independently, each with ``probability`` q_r (several
+    rooms may hold one: chairs, plants, sinks). The masses the planner sums are those of "found first here"
+    along the previous round's order, ``q_r * prod(1 - q_j)`` over the rooms j before r; round 1 takes q
+    (a single object). Tours and travel are computed once; each round re-plans on the rescaled masses."""
+    if order not in ORDERS or not 0 <= exact_limit <= MAX_EXACT_LIMIT or rounds < 1:
+        raise ValueError(f"order must be in {ORDERS}, exact_limit in [0, {MAX_EXACT_LIMIT}], rounds >= 1")
+    survey = _survey(_vec3(start), start_room, beliefs, travel)
+    presence = {b.room: min(max(float(b.probability), 0.0), 1.0) for b in beliefs}
+    q = np.array([presence[room] for room in survey.rooms], np.float64)
+    plan = _ordered(survey, order, exact_limit, seed)
+    for _round in range(rounds - 1):
+        index = {room: i for i, room in enumerate(survey.rooms)}
+        weights, survival = np.zeros(len(q)), 1.0
+        for room in plan.room_order:
+            weights[index[room]] = survival * q[index[room]]
+            survival *= 1.0 - q[index[room]]
+        plan = _ordered(_rescaled(survey, weights), order, exact_limit, seed)
+    return plan
 
 
 def plan_search(

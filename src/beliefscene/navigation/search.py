@@ -12,12 +12,11 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.labels import CLASSES, OTHER, map_label
@@ -29,10 +28,10 @@ from beliefscene.navigation.beliefs import (
     presence_probabilities,
     room_beliefs,
     search_maps,
+    with_presence,
 )
 from beliefscene.navigation.connectivity import Connectivity, connectivity_for
-from beliefscene.navigation.planner import Plan, RoomBelief, Waypoint
-from beliefscene.navigation.planner import plan_search as order_rooms
+from beliefscene.navigation.planner import Plan, Waypoint, plan_independent
 from beliefscene.navigation.travel import TravelModel
 
 PLAN_FORMAT = "beliefscene.plan/1"
@@ -108,44 +107,6 @@ def resolve_start(scene: SceneGraph, travel: TravelModel, start: str | Vec3 | No
     return point, inside
 
 
-INDEPENDENT_ROUNDS = 3
-"""Rounds of ``plan_independent``'s fixed point (the order settles in two on the validation buildings)."""
-
-
-def plan_independent(
-    start: Vec3,
-    start_room: str,
-    presence: NDArray[np.floating],
-    beliefs: list[RoomBelief],
-    travel: TravelModel,
-    order: str = "optimal",
-    seed: int = 0,
-) -> Plan:
-    """Plan with rooms that hold the target independently (several may: chairs, plants, sinks).
-
-    The planner sums room masses, so each room gets the mass of "found first here" along the previous
-    round's order: ``q_r * prod(1 - q_j)`` over the rooms j visited before r (``presence`` q ``[rooms]``,
-    in ``beliefs`` order); round 0 takes q itself (a single object). The rooms' in-room spots stay as given.
-    """
-    index = {belief.room: i for i, belief in enumerate(beliefs)}
-    q = np.clip(np.asarray(presence, np.float64), 0.0, 1.0)
-    weights = q
-    plan = order_rooms(start, start_room, _weighted(beliefs, weights), travel, order=order, seed=seed)
-    for _round in range(INDEPENDENT_ROUNDS - 1):
-        weights, survival = np.zeros_like(q), 1.0
-        for room in plan.room_order:
-            weights[index[room]] = survival * q[index[room]]
-            survival *= 1.0 - q[index[room]]
-        plan = order_rooms(start, start_room, _weighted(beliefs, weights), travel, order=order, seed=seed)
-    return plan
-
-
-def _weighted(beliefs: list[RoomBelief], weights: NDArray[np.float64]) -> list[RoomBelief]:
-    total = weights.sum()
-    share = weights / total if total > 0 else np.full(len(weights), 1.0 / max(len(weights), 1))
-    return [replace(belief, probability=float(w)) for belief, w in zip(beliefs, share, strict=True)]
-
-
 def _observed_plan(scene: SceneGraph, target: str, start: Vec3, start_room: str, travel: TravelModel) -> Plan | None:
     """The walk to the nearest observed instance of ``target``, or None when none is observed."""
     seen = [(o.position, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
@@ -196,7 +157,7 @@ def plan_search(
         presence = presence_probabilities(scene, mapped, ontology)
         maps = search_maps(scene, mapped, predictor)
         beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
-        plan = plan_independent(point, start_room, presence, beliefs, travel)
+        plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel)
         probabilities = {b.room: b.probability for b in beliefs}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}

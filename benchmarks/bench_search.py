@@ -1,0 +1,130 @@
+"""Time the building search on a 50-room procedural building: the planner alone, and the whole ``plan_search``.
+
+The generator's largest buildings have about 25 rooms, so the 50-room building is two procedural offices
+side by side (the second 60 m east, its room ids prefixed ``b``), with a door mid-wall between every two
+touching rooms (``connectivity.box_portal``: the generator leaves some rooms without a door, and a timing
+wants every room reachable) and one walkway joining the two buildings' hallways. The target is a class the
+building does not show (or the least common one). Prints the median and max over ``--runs`` and writes
+``benchmarks/results/bench_search.json``.
+
+    python benchmarks/bench_search.py [--runs 20] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from beliefscene.core.files import atomic_write_text
+from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.scene import Bounds, Room, SceneGraph
+from beliefscene.io.common import adjacency_edges
+from beliefscene.learning.inference import load_run
+from beliefscene.navigation.beliefs import (
+    half_size,
+    presence_probabilities,
+    room_beliefs,
+    search_maps,
+    with_presence,
+)
+from beliefscene.navigation.connectivity import Connectivity, Portal, box_portal
+from beliefscene.navigation.planner import plan_independent
+from beliefscene.navigation.search import plan_search
+from beliefscene.navigation.travel import TravelModel
+from beliefscene.ontology import default_ontology
+from beliefscene.procedural import generate_building
+
+RESULTS = Path(__file__).resolve().parent / "results" / "bench_search.json"
+OFFSET_M = 60.0
+
+
+def _shifted(room: Room, prefix: str, dx: float) -> Room:
+    def move(box: Bounds) -> Bounds:
+        return Bounds((box.min[0] + dx, box.min[1], box.min[2]), (box.max[0] + dx, box.max[1], box.max[2]))
+
+    objects = tuple(
+        replace(o, id=prefix + o.id, position=(o.position[0] + dx, o.position[1], o.position[2])) for o in room.objects
+    )
+    polygon = None if room.polygon is None else tuple((x + dx, y) for x, y in room.polygon)
+    return replace(room, id=prefix + room.id, bounds=move(room.bounds), objects=objects, polygon=polygon)
+
+
+def _office(rooms: int, seed: int) -> SceneGraph:
+    """The first procedural office of at least ``rooms`` rooms from ``seed`` on."""
+    while len((building := generate_building(seed, "office")).rooms) < rooms:
+        seed += 1
+    return building
+
+
+def campus(seed: int, rooms: int = 50) -> tuple[SceneGraph, Connectivity]:
+    """Two procedural offices joined by a walkway: ``rooms`` rooms in all, and their connectivity."""
+    first = _office(rooms // 2, seed)
+    second = _office(rooms - len(first.rooms), seed + 1000)
+    second_rooms = tuple(_shifted(r, "b", OFFSET_M) for r in second.rooms[: rooms - len(first.rooms)])
+    scene = SceneGraph(f"campus-{seed}", first.rooms + second_rooms, source="procedural")
+    by_id = {room.id: room for room in scene.rooms}
+    portals = [box_portal(by_id[x], by_id[y], "door") for x, y in adjacency_edges(scene.rooms)]
+    a = next(r for r in first.rooms if r.type == "hallway")
+    b = next(r for r in second_rooms if r.type == "hallway")
+    ends = tuple((r.bounds.max[0] if r is a else r.bounds.min[0], (r.bounds.min[1] + r.bounds.max[1]) / 2,
+                  r.bounds.min[2]) for r in (a, b))  # fmt: skip
+    walkway = Portal((a.id, b.id), (ends[0], ends[1]), "passage", math.dist(ends[0], ends[1]))
+    return scene, Connectivity((*portals, walkway), "procedural", False)
+
+
+def _target(scene: SceneGraph) -> str:
+    seen = [map_label(o.label) for room in scene.rooms for o in room.objects]
+    missing = [c for c in CLASSES if c not in seen and c not in ("door", "window")]
+    return missing[0] if missing else min(set(seen) - {None, "door", "window"}, key=seen.count) or "towel"
+
+
+def _times(work: object, runs: int) -> list[float]:
+    out = []
+    for _ in range(runs):
+        began = time.perf_counter()
+        work()  # type: ignore[operator]
+        out.append((time.perf_counter() - began) * 1000.0)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    scene, connectivity = campus(args.seed)
+    target = _target(scene)
+    predictor, ontology = load_run(None), default_ontology()
+    travel = TravelModel(scene, connectivity)
+    presence = presence_probabilities(scene, target, ontology)
+    maps = search_maps(scene, target, predictor)
+    beliefs = with_presence(room_beliefs(scene, presence, maps, 1.0, predictor.grid, half_size(target)), presence)
+    room = scene.rooms[0]
+    start = ((room.bounds.min[0] + room.bounds.max[0]) / 2, (room.bounds.min[1] + room.bounds.max[1]) / 2, 0.0)
+    cases = {
+        "planner (plan_independent, beliefs given)": lambda: plan_independent(start, room.id, beliefs, travel),
+        "plan_search (beliefs, model, planner)": lambda: plan_search(
+            scene, target, room.id, predictor=predictor, ontology=ontology, connectivity=connectivity
+        ),
+    }
+    results = {}
+    for name, work in cases.items():
+        work()  # warm-up
+        times = _times(work, args.runs)
+        results[name] = {"median_ms": round(statistics.median(times), 2), "max_ms": round(max(times), 2)}
+        print(f"{name}: median {results[name]['median_ms']:.1f} ms, max {results[name]['max_ms']:.1f} ms")
+    report = {"rooms": len(scene.rooms), "portals": len(connectivity.portals), "target": target, "runs": args.runs,
+              "seed": args.seed, "machine": platform.processor() or platform.machine(), "cases": results}  # fmt: skip
+    RESULTS.parent.mkdir(exist_ok=True)
+    atomic_write_text(RESULTS, json.dumps(report, indent=1) + "\n")
+    print(f"{len(scene.rooms)} rooms, {len(connectivity.portals)} portals, target {target}; written {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
