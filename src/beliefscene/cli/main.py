@@ -12,6 +12,7 @@ import re
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
@@ -36,6 +37,8 @@ HANDLERS = {
 
 OUTPUT_FILES = {"convert", "evaluate", "predict", "ontology build", "ontology export", "search", "evaluate-search"}
 """Commands whose ``--out`` is a file; the others (generate, train, demo) write a folder."""
+OUTPUT_SUFFIXES = {"convert": (".json", ".sparkdsg"), "predict": (".json", ".sparkdsg")}
+"""File suffixes an ``--out`` may have (commands not listed write JSON whatever the name)."""
 
 
 class Registry:
@@ -421,6 +424,11 @@ def check_outputs(args: argparse.Namespace) -> None:
     from beliefscene.core.files import check_output_file, check_output_folder
 
     out = getattr(args, "out", None)
+    allowed = OUTPUT_SUFFIXES.get(_handler_key(args))
+    if out is not None and allowed and Path(out).suffix.lower() not in allowed:
+        raise BeliefSceneError(f"--out must end in {' or '.join(allowed)} (the kind of file written)", out)
+    if getattr(args, "figure", None) and Path(args.figure).suffix.lower() != ".png":
+        raise BeliefSceneError("--figure must end in .png", args.figure)
     if out is not None:
         is_file = _handler_key(args) in OUTPUT_FILES
         check: Callable[[str], object] = check_output_file if is_file else check_output_folder

@@ -31,6 +31,8 @@ def load_sentence_model(path: str | Path) -> Any:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     try:
         from sentence_transformers import SentenceTransformer
+        from transformers.utils import logging as transformers_logging
     except ImportError:
         raise BeliefSceneError(f"sentence embeddings need sentence-transformers: {EMBEDDING_EXTRA}") from None
+    transformers_logging.disable_progress_bar()  # a "Loading weights" bar on every run says nothing to a user
     return SentenceTransformer(str(path), device="cpu")
