@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from beliefscene.composition.calibration import calibrate
 from beliefscene.composition.placement import (
     EMPTY,
     PROPOSAL_PROBABILITY,
@@ -237,8 +238,11 @@ def test_bathroom_like_room_gets_toilet_and_sink() -> None:
     assert {"toilet", "sink"} <= labels
     assert "door" not in labels and not labels & {"bathtub", "mirror", "stove", "bed"}
     by_label = {b.label: b for b in out.rooms[0].blind}  # a seen towel comes back only as one more of a set
-    assert "towel" not in by_label or by_label["towel"].probability == another_probability(REPEATS["towel"])
-    assert all(b.probability is not None and PROPOSAL_PROBABILITY <= b.probability <= 1 for b in by_label.values())
+    # the type is inferred here, so the probabilities and the threshold are on the calibrated scale
+    towel = float(calibrate(np.array([another_probability(REPEATS["towel"])]))[0])
+    assert "towel" not in by_label or by_label["towel"].probability == pytest.approx(towel)
+    threshold = float(calibrate(np.array([PROPOSAL_PROBABILITY]))[0])
+    assert all(b.probability is not None and threshold <= b.probability <= 1 for b in by_label.values())
     assert scene.rooms[0].blind == ()  # input unchanged
 
 
@@ -259,7 +263,8 @@ def test_objects_that_come_in_sets_are_proposed_once_more() -> None:
     by_label = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (room,)), ONTOLOGY).rooms[0].blind}
     chair, mirror = another_probability(REPEATS["chair"]), another_probability(REPEATS["mirror"])
     assert chair >= PROPOSAL_PROBABILITY > mirror
-    assert by_label["chair"].count == 1 and by_label["chair"].probability == chair
+    assert by_label["chair"].count == 1  # the type is inferred: the stated probability is the calibrated one
+    assert by_label["chair"].probability == pytest.approx(float(calibrate(np.array([chair]))[0]))
     assert "mirror" not in by_label  # a second mirror is rare
     already = _room((BlindNode("chair"),), objects)  # the chair the robot was told about counts as the second
     blind = propose_blind_nodes(SceneGraph("b", (already,)), ONTOLOGY).rooms[0].blind

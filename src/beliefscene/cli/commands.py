@@ -160,7 +160,9 @@ def cli_predict(args: argparse.Namespace) -> int:
     if issues.unknown_labels and not mapped:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     predictor = load_run(args.run, bfloat16=args.bf16)
-    completion = complete_scene(scene, predictor, args.threshold, args.propose, source=args.scene)
+    completion = complete_scene(
+        scene, predictor, args.threshold, args.propose, source=args.scene, open_vocabulary=not args.strict_labels
+    )
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
     if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
@@ -287,7 +289,14 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
     from beliefscene.io.registry import load_any
     from beliefscene.learning.inference import load_run
     from beliefscene.navigation.connectivity import connectivity_for
-    from beliefscene.navigation.evaluation import Building, episode_count, evaluate_building, format_report, report
+    from beliefscene.navigation.evaluation import (
+        Building,
+        episode_count,
+        evaluate_building,
+        format_report,
+        report,
+        target_classes,
+    )
     from beliefscene.ontology import default_ontology
 
     files = list(args.connectivity or [])
@@ -296,6 +305,8 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
     buildings = []
     for i, path in enumerate(args.data):
         scene = load_any(path, Issues())
+        if not target_classes(scene):
+            raise BeliefSceneError("no object of a class to search for in the building: no episodes", path)
         buildings.append(Building(scene, connectivity_for(scene, files[i] if files else None, path)))
     predictor, ontology = load_run(args.run), default_ontology()
     seeds = list(range(args.seeds))

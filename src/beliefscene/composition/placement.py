@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
+from beliefscene.composition.calibration import calibrate
 from beliefscene.composition.plans import half_size_prior, plan_scores
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, object_footprints
@@ -505,13 +506,16 @@ def unseen_presence(
     omega: NDArray[np.float64] | None = None,
     coco_probability: float | None = None,
     seen_share: float = SEEN_SHARE,
+    calibrated: bool = True,
 ) -> NDArray[np.float64]:
     """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
 
     A class not seen: the room-type posterior (``room_type_posterior``) times the chance that the
     class is there and nameable by the scene's labeller, given that it was not seen (``seen_share``
     of the objects taken as seen). A seen class: ``another_probability`` of its ``REPEATS`` share.
-    ``omega`` and ``coco_probability`` as for ``propose_room``.
+    ``omega`` and ``coco_probability`` as for ``propose_room``. ``calibrated``: when the room type is
+    inferred (not given, or unknown to the ontology), the values go through ``calibration.calibrate``, the
+    monotone map fitted on procedural validation data for that setting (``docs/composition.md``).
     """
     if not 0.0 <= seen_share < 1.0:
         raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
@@ -530,7 +534,15 @@ def unseen_presence(
     for j, name in enumerate(classes):
         if name in seen:
             presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
+    if calibrated and not type_given(room, ontology, use_room_type):
+        return calibrate(presence)
     return np.asarray(presence, np.float64)
+
+
+def type_given(room: Room, ontology: OntologyLike, use_room_type: bool = True) -> bool:
+    """Whether the room-type posterior of ``room`` is its own type (one-hot) rather than inferred."""
+    mapped = map_room_type(room.type) if use_room_type and room.type else None
+    return mapped is not None and mapped in ontology.rooms
 
 
 def propose_room(
@@ -554,6 +566,8 @@ def propose_room(
             blinded[c] += b.count
     presence = unseen_presence(room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
     probability = {name: float(presence[j]) for j, name in enumerate(classes)}
+    if not type_given(room, ontology, use_room_type):  # the threshold, on the same (calibrated) scale
+        min_probability = float(calibrate(np.array([min_probability]))[0])
     missing: dict[str, int] = {}
     for name in classes:
         wanted = name not in NOT_PROPOSED and not blinded.get(name) and probability[name] >= min_probability

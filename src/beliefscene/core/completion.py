@@ -26,8 +26,9 @@ class Maps:
 
 @dataclass(frozen=True)
 class Completion:
-    """The result of ``complete_scene``: the scene given to the model (with any proposals), the
-    completed BSG and the predicted occupancy and search maps ``[rooms, C, S, S]``."""
+    """The result of ``complete_scene``: the scene given to the model (labels mapped, proposals added), the
+    completed BSG, the predicted occupancy and search maps ``[rooms, C, S, S]`` and one line per label
+    mapped by meaning (``labels``)."""
 
     input: SceneGraph
     completed: SceneGraph
@@ -35,6 +36,7 @@ class Completion:
     classes: tuple[str, ...]
     proposed: int
     search: NDArray[np.float32] | None = None
+    labels: tuple[str, ...] = ()
 
     @property
     def maps(self) -> Maps:

@@ -75,12 +75,21 @@ def complete_scene(
     propose: str = "auto",
     ontology: OntologyLike | None = None,
     source: str | Path | None = None,
+    open_vocabulary: bool = True,
 ) -> Completion:
-    """Propose blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the
-    heatmaps from the scene with its blind nodes, and place every blind node (``source``: the scene's
-    file, named in warnings; ``predictor`` None: the shipped model)."""
+    """Map unknown labels by meaning (``open_vocabulary``; ``ontology.vocabulary.resolve_labels``), propose
+    blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the heatmaps from
+    the scene with its blind nodes, and place every blind node (``source``: the scene's file, named in
+    warnings; ``predictor`` None: the shipped model). The command line, the Python API, ``complete_dsg``
+    and ``live`` all come here, so one graph gets one answer."""
     if propose not in PROPOSE_MODES:
         raise ValueError(f"propose must be {', '.join(PROPOSE_MODES)}, not {propose!r}")
+    report: tuple[str, ...] = ()
+    if open_vocabulary:
+        from beliefscene.ontology.vocabulary import report_lines, resolve_labels
+
+        scene, matches = resolve_labels(scene, source=source)
+        report = tuple(report_lines(matches))
     predictor = _load_predictor(None) if predictor is None else predictor
     before = sum(b.count for room in scene.rooms for b in room.blind)
     if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):
@@ -93,7 +102,7 @@ def complete_scene(
     if heatmaps.shape != expected or (search is not None and search.shape != expected):
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
     completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source, search=search)
-    return Completion(scene, completed, heatmaps, maps.classes, proposed, search)
+    return Completion(scene, completed, heatmaps, maps.classes, proposed, search, report)
 
 
 def complete_dsg(

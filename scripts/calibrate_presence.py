@@ -1,0 +1,277 @@
+"""Fit the calibration map of ``composition.placement.unseen_presence`` on procedural validation buildings.
+
+    python scripts/calibrate_presence.py [--hide-seeds 3] [--out src/beliefscene/resources/presence_calibration.json]
+
+No real data is read. The buildings are the validation split of the shipped model's procedural
+dataset (``beliefscene generate procedural --buildings 3000 --seed 1``: the same buildings, split
+by ``data.dataset.assign_splits``). Protocol (``scripts/proposals_real.py``): in each building,
+for every seed, a third of the objects whose label maps to a class is hidden; every room, holding
+only its visible objects, claims ``unseen_presence`` for every class but doors and windows (for a
+class it shows: that another one is there); the outcome is 1 when a hidden object of the class is
+in the room. Settings: the labeller's vocabulary (``coco_probability``) judged from the whole
+building's visible labels or from the room's own, and the room type given or not.
+
+The map is fitted on the claims of the two settings without the room type (a plain scene graph),
+pooled. Isotonic regression and Platt scaling are compared by two-fold cross-validation over the
+validation buildings (Brier score, then calibration error); the better one, refitted on all of
+them, is written as the table of ``composition.calibration``. Before/after numbers are printed.
+``scripts/calibration_report.py`` measures it on the test split and the real buildings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from proposals_real import _objects, hidden_split
+
+from beliefscene.composition.calibration import (
+    MIN_GROUP,
+    Knots,
+    apply_knots,
+    brier_score,
+    expected_calibration_error,
+    fit_isotonic,
+    max_bin_error,
+    table_json,
+)
+from beliefscene.composition.placement import NOT_PROPOSED, OntologyLike, aligned_matrix, unseen_presence
+from beliefscene.core.files import atomic_write_json
+from beliefscene.core.labels import CLASSES, coco_labelled_probability
+from beliefscene.core.scene import Room, SceneGraph
+from beliefscene.data.dataset import SPLITS, assign_splits, procedural_building
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE = ROOT / "src" / "beliefscene" / "resources" / "presence_calibration.json"
+
+DATASET_BUILDINGS = 3000
+DATASET_SEED = 1
+"""The shipped model's procedural dataset (``scripts/export_model.py``): its validation and test
+buildings are the ones the map is fitted and measured on."""
+
+HIDE_SEEDS = 3
+"""Hidings per procedural building."""
+
+SETTINGS: dict[str, tuple[bool, bool]] = {
+    "whole building": (True, False),
+    "single room": (False, False),
+    "whole building, type given": (True, True),
+    "single room, type given": (False, True),
+}
+"""Setting -> (vocabulary judged from the whole building, room type given)."""
+
+FITTED_ON = ("whole building", "single room")
+"""The settings whose validation claims the map is fitted on (a plain scene graph: no room types)."""
+
+CLAIMED = np.array([j for j, name in enumerate(CLASSES) if name not in NOT_PROPOSED])
+"""The classes claimed for (doors and windows are structure, never proposed nor counted)."""
+
+
+# ----------------------------------------------------------------------------------------- claims
+
+
+def raw_presence(
+    room: Room, ontology: OntologyLike, omega: NDArray[np.float64], known_type: bool, coco: float | None
+) -> NDArray[np.float64]:
+    """``unseen_presence`` before calibration ``[C]``."""
+    return unseen_presence(room, ontology, CLASSES, known_type, omega, coco, calibrated=False)
+
+
+def claims(
+    scene: SceneGraph,
+    ontology: OntologyLike,
+    omega: NDArray[np.float64],
+    seeds: Iterable[int],
+    whole_building: bool,
+    known_type: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Outcomes and raw claims ``[n]`` each, of every room, hiding seed and class of ``CLAIMED``."""
+    outcomes, probabilities = [], []
+    for seed in seeds:
+        split = hidden_split(scene, random.Random(seed))
+        coco = None  # the room's own labels
+        if whole_building:
+            seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in _objects(r, visible))
+            coco = coco_labelled_probability(o.raw_label or o.label for o in seen)
+        for room, (visible, hidden) in zip(scene.rooms, split, strict=True):
+            plain = replace(room, objects=tuple(_objects(room, visible)), blind=())
+            probabilities.append(raw_presence(plain, ontology, omega, known_type, coco)[CLAIMED])
+            outcomes.append(np.array([CLASSES[j] in hidden for j in CLAIMED], np.float64))
+    if not probabilities:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(outcomes), np.concatenate(probabilities)
+
+
+Claims = dict[str, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]]
+"""Setting -> (outcomes, raw claims, building of each claim) ``[n]`` each."""
+
+
+def procedural_claims(
+    split: str,
+    ontology: OntologyLike,
+    settings: Sequence[str] = tuple(SETTINGS),
+    hide_seeds: int = HIDE_SEEDS,
+    buildings: int = DATASET_BUILDINGS,
+    seed: int = DATASET_SEED,
+) -> Claims:
+    """The claims of the buildings of one split of the procedural dataset, per setting."""
+    omega = aligned_matrix(ontology, CLASSES)
+    chosen = np.flatnonzero(assign_splits(buildings, seed) == SPLITS.index(split))
+    parts: dict[str, list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]]] = {
+        s: [] for s in settings
+    }
+    for index in chosen:
+        scene = procedural_building(int(index), seed)
+        seeds = range(int(index) * hide_seeds, (int(index) + 1) * hide_seeds)
+        for name in settings:
+            y, p = claims(scene, ontology, omega, seeds, *SETTINGS[name])
+            parts[name].append((y, p, np.full(len(p), index, np.int64)))
+    return {name: joined(rows) for name, rows in parts.items()}
+
+
+def joined(
+    rows: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """Several (outcomes, claims, buildings) as one."""
+    return (
+        np.concatenate([r[0] for r in rows]),
+        np.concatenate([r[1] for r in rows]),
+        np.concatenate([r[2] for r in rows]),
+    )
+
+
+def pooled(data: Claims, settings: Sequence[str]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The claims of several settings as one set."""
+    return joined([data[name] for name in settings])
+
+
+def scores(y: NDArray[np.float64], p: NDArray[np.float64]) -> dict[str, float]:
+    """ECE (claims >= 0.1), largest bin error (bins of >= 100 claims), Brier score and claim count."""
+    return {
+        "ece": round(expected_calibration_error(y, p), 4),
+        "max_bin_error": round(max_bin_error(y, p), 4),
+        "brier": round(brier_score(y, p), 5),
+        "claims": len(p),
+        "claims_from_0.1": int(np.sum(p >= 0.1)),
+    }
+
+
+# ---------------------------------------------------------------------------------------- fitting
+
+
+def fit_platt(y_true: NDArray[np.float64], y_pred: NDArray[np.float64], steps: int = 50) -> Knots:
+    """Platt scaling ``sigmoid(a logit(p) + b)`` by Newton's method, as knots on a fine grid (so it is
+    stored and applied like the isotonic map)."""
+    z = _logit(y_pred)
+    a, b = 1.0, 0.0
+    for _ in range(steps):
+        q = 1.0 / (1.0 + np.exp(-(a * z + b)))
+        w = q * (1.0 - q)
+        gradient = np.array([np.sum((q - y_true) * z), np.sum(q - y_true)])
+        hessian = np.array([[np.sum(w * z * z), np.sum(w * z)], [np.sum(w * z), np.sum(w)]]) + 1e-9 * np.eye(2)
+        step = np.linalg.solve(hessian, gradient)
+        a, b = a - step[0], b - step[1]
+        if np.abs(step).max() < 1e-10:
+            break
+    if a <= 0:
+        raise ValueError(f"Platt scaling came out decreasing (a = {a:.3g})")
+    x = np.concatenate([[0.0], np.geomspace(1e-4, 0.5, 120), 1.0 - np.geomspace(0.5, 1e-4, 120)[1:], [1.0]])
+    y = np.concatenate([[0.0], 1.0 / (1.0 + np.exp(-(a * _logit(x[1:-1]) + b))), [1.0]])
+    return x, y
+
+
+def _logit(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.clip(p, 1e-6, 1.0 - 1e-6)
+    return np.asarray(np.log(q / (1.0 - q)), np.float64)
+
+
+FITTERS: dict[str, Callable[[NDArray[np.float64], NDArray[np.float64]], Knots]] = {
+    "isotonic": lambda y, p: fit_isotonic(y, p, MIN_GROUP),
+    "platt": fit_platt,
+}
+
+
+def cross_validate(
+    y: NDArray[np.float64], p: NDArray[np.float64], building: NDArray[np.int64], folds: int = 2
+) -> dict[str, dict[str, float]]:
+    """Held-out scores of the raw claims and of each fitter, ``folds``-fold over buildings (claims of a
+    building never on both sides); the scores of the held-out claims of all folds together."""
+    fold = np.random.default_rng(0).permutation(np.unique(building))
+    member = {int(b): i % folds for i, b in enumerate(fold)}
+    which = np.array([member[int(b)] for b in building])
+    out: dict[str, dict[str, float]] = {"raw": scores(y, p)}
+    for name, fit in FITTERS.items():
+        mapped = np.empty_like(p)
+        for k in range(folds):
+            train, held = which != k, which == k
+            mapped[held] = apply_knots(p[held], fit(y[train], p[train]))
+        out[name] = scores(y, mapped)
+    return out
+
+
+def choose(results: dict[str, dict[str, float]]) -> str:
+    """The fitter of the lowest held-out Brier score; within 0.1 % of it, the lower ECE."""
+    best = min(results[name]["brier"] for name in FITTERS)
+    close = [name for name in FITTERS if results[name]["brier"] <= best * 1.001]
+    return min(close, key=lambda name: (results[name]["ece"], name))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--hide-seeds", type=int, default=HIDE_SEEDS)
+    parser.add_argument("--out", default=str(TABLE))
+    args = parser.parse_args(argv)
+    from beliefscene.ontology import default_ontology
+
+    ontology = default_ontology()
+    started = time.perf_counter()
+    data = procedural_claims("val", ontology, FITTED_ON, args.hide_seeds)
+    y, p, building = pooled(data, FITTED_ON)
+    print(f"{len(np.unique(building))} validation buildings, {len(p)} claims ({time.perf_counter() - started:.0f} s)")
+    held_out = cross_validate(y, p, building)
+    for name, row in held_out.items():
+        print(f"  2-fold held out, {name:9s} {_line(row)}")
+    method = choose(held_out)
+    knots = FITTERS[method](y, p)
+    provenance = {
+        "method": method,
+        "fitted_on": {
+            "dataset": f"procedural, {DATASET_BUILDINGS} buildings, seed {DATASET_SEED} (the shipped model's)",
+            "split": "val",
+            "buildings": len(np.unique(building)),
+            "hide_seeds": args.hide_seeds,
+            "settings": list(FITTED_ON),
+            "claims": len(p),
+            "min_group": MIN_GROUP,
+        },
+        "held_out_2_fold": held_out,
+        "command": "python scripts/calibrate_presence.py",
+    }
+    table = table_json(knots, provenance)
+    atomic_write_json(args.out, table)
+    print(f"chose {method} ({len(table['x'])} knots); wrote {args.out}")
+    rounded: Knots = (np.array(table["x"]), np.array(table["y"]))
+    for name in FITTED_ON:
+        ys, ps, _ = data[name]
+        print(f"  validation, {name:15s} raw        {_line(scores(ys, ps))}")
+        print(f"  validation, {name:15s} calibrated {_line(scores(ys, apply_knots(ps, rounded)))}")
+    return 0
+
+
+def _line(row: dict[str, float]) -> str:
+    errors = f"ECE {row['ece']:.4f}  max bin {row['max_bin_error']:.4f}"
+    return f"{errors}  Brier {row['brier']:.5f}  ({row['claims']} claims)"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
