@@ -25,6 +25,9 @@ The Python API (everything in ``__all__``; loaded on first use, so ``import beli
     completed_graph, completion = complete_dsg(graph)
     for node in predicted_nodes(completed_graph): ...
 
+    from beliefscene import plan_search     # find an object in a building: rooms, spots, metres
+    result = plan_search(scene, "towel", start="r3")
+
 See ``examples/complete_dsg.py`` and ``docs/dsg.md``.
 """
 
@@ -54,6 +57,7 @@ _API = {  # name -> "module" (same name there) or "module:attribute"
     "Candidate": "beliefscene.core.scene",
     "Bounds": "beliefscene.core.scene",
     "BeliefSceneError": "beliefscene.core.errors",
+    "plan_search": "beliefscene.navigation.search",
 }
 __all__ = [
     "BeliefSceneError",
@@ -71,6 +75,7 @@ __all__ = [
     "from_dsg",
     "load_run",
     "load_scene",
+    "plan_search",
     "predicted_nodes",
     "save_completion",
     "save_scene",
@@ -87,6 +92,7 @@ if TYPE_CHECKING:
     from beliefscene.io.registry import load_any as load_scene
     from beliefscene.io.scene_json import save_scene
     from beliefscene.learning.inference import Predictor, load_run
+    from beliefscene.navigation.search import plan_search
     from beliefscene.pipeline.complete import complete_dsg, complete_scene
 
 

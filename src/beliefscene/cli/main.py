@@ -115,11 +115,15 @@ class HelpFormatter(argparse.HelpFormatter):
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line ``error: ...`` (exit 2), as every other failure."""
+    """An argument parser whose errors are one line ``error: ...`` (exit 2), as every other failure; a value
+    such as ``-3.6,1.5,0.1`` (``search --start X,Y,Z`` with x below 0) is a value, not an unknown option."""
+
+    NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\.?\d[\d.]*(,-?\.?\d[\d.]*)+$")
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_VALUE  # argparse's own rule, with points added
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"error: {self.prog}: {message} (see --help)\n")

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 from matplotlib.colors import Normalize
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
@@ -15,21 +16,35 @@ from matplotlib.patches import Rectangle
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.search import SearchPlan
-from beliefscene.navigation.travel import TravelModel
+from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
 
 NUMBERED = 12
 """The first waypoints carry their visiting number."""
 
 
-def _route(travel: TravelModel, result: SearchPlan) -> list[tuple[list[Vec3], int]]:
-    """The walked polylines between consecutive stops (start, then each waypoint) and the index of the
-    waypoint each leg reaches."""
-    legs = []
+def _level_of(z: float, floors: dict[int, float]) -> int:
+    """The level of a point at height ``z`` (metres): the highest whose floor lies at most
+    ``LEVEL_TOLERANCE_M`` above it (else the lowest), as ``TravelModel.room_at`` decides."""
+    below = [level for level, floor in sorted(floors.items()) if floor <= z + LEVEL_TOLERANCE_M]
+    return below[-1] if below else min(floors)
+
+
+def _route(scene: SceneGraph, travel: TravelModel, result: SearchPlan) -> list[tuple[int, list[Vec3], int]]:
+    """The walked polylines between consecutive stops (start, then each waypoint), cut where they change
+    level (the flight of stairs is not drawn): (level, polyline, index of the waypoint the leg reaches)."""
+    levels = sorted({room.level for room in scene.rooms})
+    floors = {v: float(np.median([r.bounds.min[2] for r in scene.rooms if r.level == v])) for v in levels}
+    pieces: list[tuple[int, list[Vec3], int]] = []
     here, room = result.start, result.start_room
     for i, waypoint in enumerate(result.plan.waypoints):
-        legs.append((travel.path(here, room, waypoint.position, waypoint.room), i))
+        for point in travel.path(here, room, waypoint.position, waypoint.room):
+            level = _level_of(point[2], floors)
+            if pieces and pieces[-1][0] == level and pieces[-1][2] == i:
+                pieces[-1][1].append(point)
+            else:
+                pieces.append((level, [point], i))
         here, room = waypoint.position, waypoint.room
-    return legs
+    return pieces
 
 
 def plot_plan(scene: SceneGraph, result: SearchPlan, path: str | Path) -> Path:
@@ -42,7 +57,7 @@ def plot_plan(scene: SceneGraph, result: SearchPlan, path: str | Path) -> Path:
     norm = Normalize(0.0, top)
     order = plt.get_cmap("plasma")
     count = max(len(result.plan.waypoints), 1)
-    legs = _route(travel, result)
+    legs = _route(scene, travel, result)
     for ax, level in zip(axes[0], levels, strict=True):
         rooms = [room for room in scene.rooms if room.level == level]
         for room in rooms:
@@ -57,8 +72,8 @@ def plot_plan(scene: SceneGraph, result: SearchPlan, path: str | Path) -> Path:
                 if room_id in ids:
                     marker = "^" if portal.kind == "stairs" else "s"
                     ax.plot(end[0], end[1], marker, ms=5, mfc="#8c564b", mec="white", mew=0.5, zorder=3)
-        for points, i in legs:
-            if scene.room(result.plan.waypoints[i].room).level == level:
+        for leg_level, points, i in legs:
+            if leg_level == level:
                 xs, ys = [p[0] for p in points], [p[1] for p in points]
                 ax.plot(xs, ys, "-", color=order(i / count), lw=1.6, alpha=0.9, zorder=4)
         for i, waypoint in enumerate(result.plan.waypoints):
