@@ -73,7 +73,7 @@ def _check_plan(plan: dict[str, Any], scene: SceneGraph, reachable: set[str] | N
     assert set(plan) >= DESIGN_KEYS and plan["format"] == PLAN_FORMAT and plan["observed"] is False
     rooms, waypoints = plan["rooms"], plan["waypoints"]
     assert [r["id"] for r in rooms] and {r["id"] for r in rooms} == {room.id for room in scene.rooms}
-    assert sum(r["probability"] for r in rooms) == pytest.approx(1.0, abs=1e-4)
+    assert all(0.0 <= r["probability"] <= 1.0 for r in rooms)  # P(one in this room): rooms are independent
     assert all(0.0 <= r["probability"] <= 1.0 for r in rooms)
     distance = np.array([w["distance"] for w in waypoints])
     found = np.array([w["found_probability"] for w in waypoints])
@@ -171,7 +171,8 @@ def test_a_single_room_is_searched_alone(tmp_path: Path, predictor: Predictor):
         warnings.simplefilter("ignore", BeliefSceneWarning)  # "0 doors guessed": no connectivity given
         result = plan_search(load_any(path), "towel", predictor=predictor)
     plan = plan_to_dict(result)
-    assert plan["rooms"] == [{"id": "r0", "probability": 1.0}] and {w["room"] for w in plan["waypoints"]} == {"r0"}
+    assert [r["id"] for r in plan["rooms"]] == ["r0"] and {w["room"] for w in plan["waypoints"]} == {"r0"}
+    assert 0.0 < plan["rooms"][0]["probability"] < 1.0  # P(a towel is in it), not a share of the building
     assert math.isfinite(plan["expected_distance"]) and plan["unreachable"] == []
     _check_plan(plan, load_any(path))
 

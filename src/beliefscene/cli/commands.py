@@ -298,13 +298,14 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
         target_classes,
     )
     from beliefscene.ontology import default_ontology
+    from beliefscene.ontology.vocabulary import resolve_labels
 
     files = list(args.connectivity or [])
     if files and len(files) != len(args.data):
         raise BeliefSceneError(f"--connectivity names {len(files)} files for {len(args.data)} buildings")
     buildings = []
     for i, path in enumerate(args.data):
-        scene = load_any(path, Issues())
+        scene, _matches = resolve_labels(load_any(path, Issues()), source=path)  # as `search` reads them
         if not target_classes(scene):
             raise BeliefSceneError("no object of a class to search for in the building: no episodes", path)
         buildings.append(Building(scene, connectivity_for(scene, files[i] if files else None, path)))

@@ -507,15 +507,20 @@ def unseen_presence(
     coco_probability: float | None = None,
     seen_share: float = SEEN_SHARE,
     calibrated: bool = True,
+    nameable_only: bool = True,
 ) -> NDArray[np.float64]:
     """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
 
     A class not seen: the room-type posterior (``room_type_posterior``) times the chance that the
     class is there and nameable by the scene's labeller, given that it was not seen (``seen_share``
     of the objects taken as seen). A seen class: ``another_probability`` of its ``REPEATS`` share.
-    ``omega`` and ``coco_probability`` as for ``propose_room``. ``calibrated``: when the room type is
-    inferred (not given, or unknown to the ontology), the values go through ``calibration.calibrate``, the
-    monotone map fitted on procedural validation data for that setting (``docs/composition.md``).
+    ``omega`` and ``coco_probability`` as for ``propose_room``. ``nameable_only``: count only instances
+    the scene's labeller can name (a blind node it would report: the proposals), else every instance,
+    named or not (where a robot should look: the building search; an object no label names was never
+    going to be seen in the graph, so its absence says nothing). ``calibrated``: for ``nameable_only``
+    claims of a room whose type is inferred (not given, or unknown to the ontology), the values go
+    through ``calibration.calibrate``, the monotone map fitted on procedural validation data for that
+    setting (``docs/composition.md``).
     """
     if not 0.0 <= seen_share < 1.0:
         raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
@@ -530,11 +535,13 @@ def unseen_presence(
         nameable=nameable,
     )  # fmt: skip
     reach = nameable * omega  # [R, C] P(present and nameable | type)
-    presence = post @ (reach * (1.0 - seen_share) / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
+    # P(there and not seen): a nameable one missed, or (every instance) one the labeller cannot name
+    unseen = reach * (1.0 - seen_share) if nameable_only else omega * (1.0 - seen_share * nameable)
+    presence = post @ (unseen / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
     for j, name in enumerate(classes):
         if name in seen:
             presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    if calibrated and not type_given(room, ontology, use_room_type):
+    if calibrated and nameable_only and not type_given(room, ontology, use_room_type):
         return calibrate(presence)
     return np.asarray(presence, np.float64)
 

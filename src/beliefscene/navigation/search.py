@@ -154,11 +154,12 @@ def plan_search(
             from beliefscene.learning.inference import load_run
 
             predictor = load_run(None)
+        began = time.perf_counter()  # planning time: beliefs and order, not loading the model
         presence = presence_probabilities(scene, mapped, ontology)
         maps = search_maps(scene, mapped, predictor)
         beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
         plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel)
-        probabilities = {b.room: b.probability for b in beliefs}
+        probabilities = {b.room: float(q) for b, q in zip(beliefs, presence, strict=True)}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
     if plan.unreachable:
