@@ -92,3 +92,14 @@ def test_cli_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert cli_ontology_export(argparse.Namespace(out=str(out))) == 0
     assert load_ontology(out).rooms == default_ontology().rooms
     assert str(out) in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("text", "problem"),
+    [("[" * 200_000 + "]" * 200_000, "nested too deeply"), ('{"format": ' + "9" * 5000 + "}", "not valid JSON")],
+)
+def test_a_hostile_ontology_file_is_one_error(tmp_path: Path, text: str, problem: str) -> None:
+    path = tmp_path / "hostile.json"
+    path.write_text(text)
+    with pytest.raises(BeliefSceneError, match=problem):
+        load_ontology(path)

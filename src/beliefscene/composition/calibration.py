@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.files import read_json
 
 FORMAT = "beliefscene.presence_calibration/1"
 RESOURCE = "resources/presence_calibration.json"
@@ -94,7 +95,7 @@ def apply_knots(p: ArrayLike, knots: Knots) -> NDArray[np.float64]:
 def read_table(path: str | Path) -> dict[str, Any]:
     """A calibration table file (``write_table``'s JSON), checked."""
     path = Path(path)
-    return _checked(json.loads(path.read_text("utf-8")), str(path))
+    return _checked(read_json(path, "calibration table"), str(path))
 
 
 @lru_cache(maxsize=1)

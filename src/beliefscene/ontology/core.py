@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.files import atomic_write_text
+from beliefscene.core.files import atomic_write_text, read_json
 from beliefscene.core.labels import CLASSES
 
 if TYPE_CHECKING:
@@ -155,15 +155,11 @@ def ontology_from_json(data: Any, path: str | Path = "<ontology>") -> Ontology:
 
 
 def load_ontology(path: str | Path) -> Ontology:
-    """Read and validate an ontology file."""
+    """Read and validate an ontology file (the project's safe JSON reader: depth and number size bounded)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text("utf-8"))
-    except FileNotFoundError:
-        raise BeliefSceneError("no such ontology file", path) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise BeliefSceneError(f"not a readable JSON file ({exc})", path) from None
-    return ontology_from_json(data, path)
+    if not path.exists():
+        raise BeliefSceneError("no such ontology file", path)
+    return ontology_from_json(read_json(path, "ontology"), path)
 
 
 def default_ontology() -> Ontology:
