@@ -9,7 +9,8 @@ from beliefscene.io.scene_json import load_scene
 def test_demo_runs_end_to_end(tmp_path, capsys) -> None:
     summary = run_demo(tmp_path / "demo", buildings=12)
     report = json.loads((tmp_path / "demo" / "report.json").read_text())
-    assert set(report["methods"]) == {"model", "prior", "uniform"} and report["samples"] > 0
+    assert set(report["methods"]) == {"model", "prior", "uniform", "prior-planned", "uniform-planned"}
+    assert report["samples"] > 0 and report["best_baseline"]["name"] in report["methods"]
     completed = load_scene(tmp_path / "demo" / "example_completed.json")
     placed = [b for room in completed.rooms for b in room.blind]
     assert placed and all(b.position is not None for b in placed)

@@ -2,7 +2,7 @@
 
 1. generate procedural buildings (the embedded default data),
 2. load the model shipped in the package (or train one with the fast preset: ``--retrain``),
-3. evaluate it against the prior and uniform baselines on the test split,
+3. evaluate it against the prior and uniform baselines (each also searched with the model's plan) on the test split,
 4. turn one unseen test building into a Belief Scene Graph (hide some objects as blind nodes),
    complete it, and write the completed BSG, its heatmaps and the figures; the same for the
    hand-written field-test example.
@@ -91,7 +91,7 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     _step("2/4 model")
     predictor = _model(out, retrain)
 
-    _step("3/4 evaluating on the test split against the prior and uniform baselines")
+    _step("3/4 evaluating on the test split against the prior and uniform baselines, unplanned and planned")
     report = evaluate_predictor(predictor, dataset, "test")
     atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
     print("\n\n".join(format_tables(report).split("\n\n")[:2]))  # the summary table
@@ -109,10 +109,11 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
         field_completion = complete_scene(load_scene(field), predictor, source=field)
         write_completion(field_completion, out / "field_test_completed.json")
         written += write_figures(field_completion, out / "figures" / "field_test")
-    model, prior, uniform = (report["methods"][m]["search_cost"]["mean"] for m in ("model", "prior", "uniform"))
+    model = report["methods"]["model"]["search_cost"]["mean"]
+    best = report["best_baseline"]
     print(
-        f"\nsearch cost (fraction of cells searched before finding a hidden object): "
-        f"model {model:.3f}, prior {prior:.3f}, uniform {uniform:.3f}"
+        f"\nsearch cost (fraction of cells searched before finding a hidden object): model {model:.3f}, "
+        f"best baseline {best['name']} {best['search_cost']:.3f} (model / best = {model / best['search_cost']:.2f})"
     )
     print(f"hidden objects of the example building: {sum(len(v) for v in hidden.values())}")
     print(f"\ndone in {time.perf_counter() - started:.0f} s. Outputs in {out.resolve()}:")

@@ -188,6 +188,11 @@ def best_baseline(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
     return {"name": name, "search_cost": costs[name]}
 
 
+def _width(method: str) -> int:
+    """Column width of a method's values: its name and two spaces, at least 12."""
+    return max(12, len(method) + 2)
+
+
 def format_tables(report: dict[str, Any]) -> str:
     """The report as text: a summary (mean per metric and method), then the four statistics per metric."""
     methods = list(report["methods"])
@@ -196,16 +201,19 @@ def format_tables(report: dict[str, Any]) -> str:
         f"{report['split']} split: {report['samples']} room samples, {report['hidden_objects']} hidden objects, "
         f"grid {report['grid']}",
         "",
-        f"{'metric (mean)':<16}" + "".join(f"{m:>12}" for m in methods) + "   (lower is better, hit@10 higher)",
+        f"{'metric (mean)':<16}"
+        + "".join(f"{m:>{_width(m)}}" for m in methods)
+        + "   (lower is better, hit@10 higher)",
     ]
     for metric in metrics:
-        lines.append(f"{metric:<16}" + "".join(f"{report['methods'][m][metric]['mean']:>12.4f}" for m in methods))
+        values = (f"{report['methods'][m][metric]['mean']:>{_width(m)}.4f}" for m in methods)
+        lines.append(f"{metric:<16}" + "".join(values))
     for metric in metrics:
-        lines += ["", f"{metric + ':':<14}" + "".join(f"{s:>12}" for s in ("mean", "variance", "skewness", "kurtosis"))]
+        lines += ["", f"{metric + ':':<18}" + "".join(f"{s:>12}" for s in ("mean", "variance", "skewness", "kurtosis"))]
         for m in methods:
             stats = report["methods"][m][metric]
             lines.append(
-                f"  {m:<12}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis"))
+                f"  {m:<16}" + "".join(f"{stats[s]:>12.4f}" for s in ("mean", "variance", "skewness", "kurtosis"))
             )
     best = report.get("best_baseline") or {}
     if best.get("name") and "model" in report["methods"] and best["search_cost"]:
