@@ -12,12 +12,13 @@ import shlex
 import sys
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.files import atomic_write_text
 
 if TYPE_CHECKING:
+    from beliefscene.navigation.search import SearchPlan
     from beliefscene.ontology.core import Ontology
 
 
@@ -141,7 +142,6 @@ def cli_predict(args: argparse.Namespace) -> int:
     from beliefscene.io.kinds import is_dsg_file, writes_dsg
     from beliefscene.io.scene_json import load_scene
     from beliefscene.learning.inference import load_run
-    from beliefscene.ontology.vocabulary import report_lines, resolve_labels
     from beliefscene.pipeline.complete import complete_scene, has_blind_nodes, write_figures
 
     issues = Issues()
@@ -151,18 +151,14 @@ def cli_predict(args: argparse.Namespace) -> int:
         scene = from_dsg(graph, Path(args.scene).stem, args.scene, issues)
     else:
         scene = load_scene(args.scene, issues)
-    mapped = 0
-    if not getattr(args, "strict_labels", False):  # open vocabulary (issue 10): unknown labels mapped by meaning
-        scene, matches = resolve_labels(scene, source=args.scene)
-        mapped = len(matches)
-        for line in report_lines(matches):
-            print(line)
-    if issues.unknown_labels and not mapped:
-        warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     predictor = load_run(args.run, bfloat16=args.bf16)
-    completion = complete_scene(
+    completion = complete_scene(  # unknown labels are mapped by meaning there, unless --strict-labels
         scene, predictor, args.threshold, args.propose, source=args.scene, open_vocabulary=not args.strict_labels
     )
+    for line in completion.labels:
+        print(line)
+    if issues.unknown_labels and not completion.labels:
+        warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     if not has_blind_nodes(completion.input):
         warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
     if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
@@ -263,7 +259,7 @@ def cli_search(args: argparse.Namespace) -> int:
     return 0
 
 
-def search_summary(result: Any) -> list[str]:
+def search_summary(result: SearchPlan) -> list[str]:
     """The lines ``search`` prints: target, connectivity, where to look first, the expected distance."""
     plan = result.plan
     source = result.connectivity.source + (" (guessed: touching boxes)" if result.connectivity.fallback else "")

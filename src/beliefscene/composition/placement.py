@@ -477,8 +477,8 @@ def room_type_posterior(
     when the caller has it already.
     """
     rooms = list(ontology.rooms)
-    mapped = map_room_type(room_type) if room_type else None
-    if mapped is not None and mapped in rooms:
+    mapped = known_type(room_type, ontology)
+    if mapped is not None:
         post = np.zeros(len(rooms), np.float64)
         post[rooms.index(mapped)] = 1.0
         return post
@@ -541,15 +541,16 @@ def unseen_presence(
     for j, name in enumerate(classes):
         if name in seen:
             presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    if calibrated and nameable_only and not type_given(room, ontology, use_room_type):
+    if calibrated and nameable_only and known_type(room.type if use_room_type else None, ontology) is None:
         return calibrate(presence)
     return np.asarray(presence, np.float64)
 
 
-def type_given(room: Room, ontology: OntologyLike, use_room_type: bool = True) -> bool:
-    """Whether the room-type posterior of ``room`` is its own type (one-hot) rather than inferred."""
-    mapped = map_room_type(room.type) if use_room_type and room.type else None
-    return mapped is not None and mapped in ontology.rooms
+def known_type(room_type: str | None, ontology: OntologyLike) -> str | None:
+    """The ontology's room type for a given ``room_type`` (the posterior is then one-hot), or None when it
+    is not given or the ontology does not know it (the posterior is inferred)."""
+    mapped = map_room_type(room_type) if room_type else None
+    return mapped if mapped is not None and mapped in ontology.rooms else None
 
 
 def propose_room(
@@ -573,7 +574,7 @@ def propose_room(
             blinded[c] += b.count
     presence = unseen_presence(room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
     probability = {name: float(presence[j]) for j, name in enumerate(classes)}
-    if not type_given(room, ontology, use_room_type):  # the threshold, on the same (calibrated) scale
+    if known_type(room.type if use_room_type else None, ontology) is None:  # the threshold, calibrated too
         min_probability = float(calibrate(np.array([min_probability]))[0])
     missing: dict[str, int] = {}
     for name in classes:

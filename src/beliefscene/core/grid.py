@@ -28,15 +28,6 @@ def grid_problem(value: object) -> str | None:
     return None
 
 
-def check_grid(value: object, what: str = "grid", path: str | Path | None = None) -> int:
-    """``value`` as a grid, or one ``BeliefSceneError`` (``what``: the name of the value in the message)."""
-    problem = grid_problem(value)
-    if problem is not None:
-        raise BeliefSceneError(f"{what} {problem}", path)
-    assert isinstance(value, int)
-    return value
-
-
 def check_same_grid(
     first: tuple[int, Sequence[str]],
     second: tuple[int, Sequence[str]],

@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OTHER_CLASSES, aligned_matrix, inside_mask, unseen_presence
+from beliefscene.composition.placement import OTHER_CLASSES, OntologyLike, aligned_matrix, inside_mask, unseen_presence
 from beliefscene.core.labels import (
     CLASS_SIZE_M,
     CLASSES,
@@ -29,17 +29,6 @@ from beliefscene.core.labels import (
 )
 from beliefscene.core.scene import BlindNode, Room, SceneGraph
 from beliefscene.navigation.planner import RoomBelief, room_spots
-
-
-class OntologyLike(Protocol):
-    @property
-    def rooms(self) -> tuple[str, ...]: ...
-
-    @property
-    def classes(self) -> tuple[str, ...]: ...
-
-    @property
-    def matrix(self) -> NDArray[np.floating]: ...
 
 
 class SearchMapPredictor(Protocol):
@@ -128,8 +117,7 @@ def room_beliefs(
     all are 0) and spots covering each room, their masses from ``cell_maps`` ``[rooms, S, S]`` (None: even
     over the room's inside cells). Every point of a room is within ``sensing_radius + object_half_size``
     metres of a spot, so an object whose footprint holds a disk of radius ``object_half_size`` is seen."""
-    weights = np.clip(np.asarray(room_probability, np.float64), 0.0, None)
-    weights = weights / weights.sum() if weights.sum() > 0 else np.full(len(weights), 1.0 / max(len(weights), 1))
+    weights = shares(room_probability)
     beliefs = []
     for i, room in enumerate(scene.rooms):
         size = grid if cell_maps is None else int(np.asarray(cell_maps).shape[-1])
@@ -140,6 +128,18 @@ def room_beliefs(
         spots, mass = room_spots((low[0], low[1]), (high[0], high[1]), low[2], cells, reach)
         beliefs.append(RoomBelief(room.id, float(weights[i]), spots, mass))
     return beliefs
+
+
+def shares(probabilities: NDArray[np.floating]) -> NDArray[np.float64]:
+    """Non-negative room weights ``[rooms]`` normalised to sum 1 (all equal when all are 0)."""
+    weights = np.clip(np.asarray(probabilities, np.float64), 0.0, None)
+    total = weights.sum()
+    return weights / total if total > 0 else np.full(len(weights), 1.0 / max(len(weights), 1))
+
+
+def with_shares(beliefs: Sequence[RoomBelief], probabilities: NDArray[np.floating]) -> list[RoomBelief]:
+    """The beliefs with room probabilities ``shares(probabilities)``, their spots unchanged."""
+    return [replace(belief, probability=float(w)) for belief, w in zip(beliefs, shares(probabilities), strict=True)]
 
 
 def with_presence(beliefs: Sequence[RoomBelief], presence: NDArray[np.floating]) -> list[RoomBelief]:

@@ -42,6 +42,7 @@ from beliefscene.navigation.beliefs import (
     room_beliefs,
     search_maps,
     with_presence,
+    with_shares,
 )
 from beliefscene.navigation.connectivity import Connectivity
 from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent
@@ -156,13 +157,6 @@ def _start(room: Any) -> Vec3:
     return ((low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2])
 
 
-def _even(probabilities: NDArray[np.float64], empty: list[RoomBelief]) -> list[RoomBelief]:
-    """The uniform-in-room beliefs ``empty`` with room probabilities ``probabilities`` (normalised)."""
-    total = probabilities.sum()
-    weights = probabilities / total if total > 0 else np.full(len(probabilities), 1.0 / len(probabilities))
-    return [replace(b, probability=float(w)) for b, w in zip(empty, weights, strict=True)]
-
-
 def target_classes(scene: SceneGraph) -> list[str]:
     """The classes an episode may seek in a building: those it holds, doors and windows aside."""
     return sorted(
@@ -202,7 +196,7 @@ def evaluate_building(
             model_beliefs = room_beliefs(seen, evidence, maps, sensing_radius, predictor.grid, half_size(target))
             belief_ms = (time.perf_counter() - began) * 1000.0
             even = room_beliefs(seen, evidence, None, sensing_radius, predictor.grid, half_size(target))
-            prior = _even(ontology_probabilities(seen, target, ontology), even)
+            prior = with_shares(even, ontology_probabilities(seen, target, ontology))
             rooms = list(scene.rooms)
             if starts_per_target is not None and starts_per_target < len(rooms):
                 picks = np.random.default_rng([seed, CLASSES.index(target), 1]).choice(
