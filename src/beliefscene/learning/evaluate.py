@@ -32,8 +32,9 @@ from beliefscene.learning.batch import BatchBuilder, GraphBatch
 from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.learning.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
 
-Maps = tuple[NDArray[np.float32], NDArray[np.float32]]
-Method = Callable[[GraphBatch], Maps]
+BatchMaps = tuple[NDArray[np.float32], NDArray[np.float32]]
+"""A batch's (occupancy, search) arrays, each ``[rooms, C, S, S]`` (``core.completion.Maps`` is a scene's)."""
+Method = Callable[[GraphBatch], BatchMaps]
 """A method maps a batch to its occupancy and search heatmaps, each ``[rooms, C, S, S]``."""
 
 PER_CLASS_METRICS = ("search_cost", "hit_at_10")
@@ -45,7 +46,7 @@ def baseline_methods(predictor: Predictor) -> dict[str, Method]:
     uniform = np.broadcast_to(predictor.uniform[:, None, None], prior.shape).astype(np.float32)
 
     def constant(value: NDArray[np.float32]) -> Method:
-        def method(batch: GraphBatch) -> Maps:
+        def method(batch: GraphBatch) -> BatchMaps:
             maps = np.broadcast_to(value, (batch.num_rooms, *value.shape))
             return maps, maps
 
@@ -57,7 +58,7 @@ def baseline_methods(predictor: Predictor) -> dict[str, Method]:
 def model_outputs(predictor: Predictor) -> Method:
     """The trained model's two outputs as they are (occupancy, search distributions)."""
 
-    def method(batch: GraphBatch) -> Maps:
+    def method(batch: GraphBatch) -> BatchMaps:
         occupancy, search = predictor.predict_outputs(batch)
         return occupancy.numpy(), search.numpy()
 
@@ -69,7 +70,7 @@ def planned(method: Method, classes: Sequence[str], size_prior_weight: float = S
     hidden objects' classes (names: ``classes``): the model's ranking, or a planned baseline.
     ``size_prior_weight``: as in ``search.half_size_prior`` (0 for ablations: no size prior)."""
 
-    def wrapped(batch: GraphBatch) -> Maps:
+    def wrapped(batch: GraphBatch) -> BatchMaps:
         occupancy, search = method(batch)
         extents = batch.room_size.numpy()
         hidden = batch.hidden_room, batch.hidden_class
