@@ -608,7 +608,10 @@ def _survey(start: Vec3, start_room: str, beliefs: Sequence[RoomBelief], travel:
     orders = _tours(np.array(hints).reshape(-1, 3), [k[1] for k in kept], [k[2] for k in kept])
     tours = [spots[order] for (_, spots, _, _), order in zip(kept, orders, strict=True)]
     masses = [mass[order] * scale for (_, _, mass, _), order in zip(kept, orders, strict=True)]
-    steps = [np.asarray(travel.distances(_pairs(t, k[0]), _pairs(t, k[0]))) for t, k in zip(tours, kept, strict=True)]
+    spots = [p for t, k in zip(tours, kept, strict=True) for p in _pairs(t, k[0])]
+    every = np.asarray(travel.distances(spots, spots)) if spots else np.zeros((0, 0))  # one batched query
+    bounds = np.cumsum([0, *(len(t) for t in tours)])
+    steps = [every[lo:hi, lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
     ends = [p for t, k in zip(tours, kept, strict=True) for p in _pairs(t[[0, -1]], k[0])]
     from_start = [d for (_, _, _, distance), order in zip(kept, orders, strict=True) for d in distance[order][[0, -1]]]
     between = np.asarray(travel.distances(ends, ends)) if ends else np.zeros((0, 0))
@@ -630,11 +633,15 @@ def _survey(start: Vec3, start_room: str, beliefs: Sequence[RoomBelief], travel:
 _SEED_RULES: tuple[Rule, ...] = (_greedy_rule, _nearest_rule, _greedy_tour_rule)
 
 
-def _heuristic(seq: _Sequencing) -> IndexArray:
-    """Local search from the best seed order, alternated with the best directions, until neither improves."""
-    seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
-    seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
-    states = min(seeds, key=lambda s: _cost(seq, s))
+def _heuristic(seq: _Sequencing, warm: IndexArray | None = None) -> IndexArray:
+    """Local search from the best seed order (``warm``, the states of an earlier plan, when given; else the
+    best of the seed rules), alternated with the best directions, until neither improves."""
+    if warm is not None:
+        states = warm
+    else:
+        seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
+        seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
+        states = min(seeds, key=lambda s: _cost(seq, s))
     while True:
         states = _improve(seq, states[None])[0]
         cost, oriented = _cost(seq, states), _orient(seq, _items(states, 2))
@@ -643,12 +650,15 @@ def _heuristic(seq: _Sequencing) -> IndexArray:
         states = oriented
 
 
-def _room_order(seq: _Sequencing, order: str, exact_limit: int, seed: int) -> tuple[IndexArray, bool]:
-    """Room states of a single problem by the method ``order`` (see ``ORDERS``), and whether they are exact."""
+def _room_order(
+    seq: _Sequencing, order: str, exact_limit: int, seed: int, warm: IndexArray | None = None
+) -> tuple[IndexArray, bool]:
+    """Room states of a single problem by the method ``order`` (see ``ORDERS``), and whether they are exact
+    (``warm``: the heuristic's start, see ``_heuristic``)."""
     if order == "optimal":
         if seq.mass.shape[1] <= exact_limit:
             return _held_karp(seq), True
-        return _heuristic(seq), False
+        return _heuristic(seq, warm), False
     if order == "probability":
         items = np.argsort(-seq.mass[0], kind="stable")
     elif order in ("nearest", "greedy"):
@@ -734,13 +744,20 @@ def _rescaled(survey: _Survey, room_mass: FloatArray) -> _Survey:
     return replace(survey, masses=tuple(m * f for m, f in zip(survey.masses, factor, strict=True)), seq=seq)
 
 
-def _ordered(survey: _Survey, order: str, exact_limit: int, seed: int) -> Plan:
+def _ordered(
+    survey: _Survey, order: str, exact_limit: int, seed: int, warm: IndexArray | None = None
+) -> tuple[Plan, IndexArray]:
+    """The plan by ``order`` and its room states ``[rooms of positive mass]`` (``warm``: the states of an
+    earlier plan of the same survey, the heuristic's start where it covers every room of positive mass)."""
     positive = np.flatnonzero(survey.seq.mass[0] > 0)
     if len(positive) == 0:
-        return _finish(survey, np.zeros(0, np.intp), exact=True)
+        return _finish(survey, np.zeros(0, np.intp), exact=True), np.zeros(0, np.intp)
     sub, states = _subset(survey.seq, positive)
-    picked, exact = _room_order(sub, order, exact_limit, seed)
-    return _finish(survey, states[picked], exact)
+    position = {int(state): i for i, state in enumerate(states)}
+    kept = [] if warm is None else [position[int(s)] for s in warm if int(s) in position]
+    start = np.array(kept, np.intp) if len(kept) == len(positive) else None
+    picked, exact = _room_order(sub, order, exact_limit, seed, start)
+    return _finish(survey, states[picked], exact), states[picked]
 
 
 def plan_independent(
@@ -756,7 +773,8 @@ def plan_independent(
     """``plan_search`` for rooms that hold the target independently, each with ``probability`` q_r (several
     rooms may hold one: chairs, plants, sinks). The masses the planner sums are those of "found first here"
     along the previous round's order, ``q_r * prod(1 - q_j)`` over the rooms j before r; round 1 takes q
-    (a single object). Tours and travel are computed once; each round re-plans on the rescaled masses.
+    (a single object). Tours and travel are computed once; each round re-plans on the rescaled masses (above
+    ``exact_limit`` rooms, the local search starts from the previous round's order).
     Two rounds by default: on the 50-room benchmark the second cuts E[D] from 254 to 174 m, a third
     changes nothing."""
     if order not in ORDERS or not 0 <= exact_limit <= MAX_EXACT_LIMIT or rounds < 1:
@@ -764,14 +782,14 @@ def plan_independent(
     survey = _survey(_vec3(start), start_room, beliefs, travel)
     presence = {b.room: min(max(float(b.probability), 0.0), 1.0) for b in beliefs}
     q = np.array([presence[room] for room in survey.rooms], np.float64)
-    plan = _ordered(survey, order, exact_limit, seed)
+    plan, states = _ordered(survey, order, exact_limit, seed)
     for _round in range(rounds - 1):
         index = {room: i for i, room in enumerate(survey.rooms)}
         weights, survival = np.zeros(len(q)), 1.0
         for room in plan.room_order:
             weights[index[room]] = survival * q[index[room]]
             survival *= 1.0 - q[index[room]]
-        plan = _ordered(_rescaled(survey, weights), order, exact_limit, seed)
+        plan, states = _ordered(_rescaled(survey, weights), order, exact_limit, seed, warm=states)
     return plan
 
 
