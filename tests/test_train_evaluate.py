@@ -8,7 +8,7 @@ import torch
 from beliefscene.cli.main import main
 from beliefscene.data.dataset import build_from_scenes
 from beliefscene.learning.batch import BatchBuilder
-from beliefscene.learning.evaluate import evaluate_run
+from beliefscene.learning.evaluate import evaluate_run, format_tables
 from beliefscene.learning.inference import load_run
 from beliefscene.learning.models import build_model
 from beliefscene.learning.train import TrainConfig, train
@@ -88,6 +88,8 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
     assert report["methods"]["prior-planned"]["wasserstein_2d"] == prior["wasserstein_2d"]
     costs = {name: m["search_cost"]["mean"] for name, m in report["methods"].items() if name != "model"}
     assert report["best_baseline"] == {"name": min(costs, key=costs.__getitem__), "search_cost": min(costs.values())}
+    assert report["calibration"]["claims"] > 0 and 0.0 <= report["calibration"]["brier"] <= 1.0
+    assert "ECE" in format_tables(report) and "Brier" in format_tables(report)
 
 
 def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:

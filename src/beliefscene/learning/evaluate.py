@@ -9,7 +9,8 @@ mean, variance, skewness and kurtosis, as in the paper's Tables I-III, and per c
 mean search cost and hit@10 of the hidden objects of each class). ``prior`` is the mean heatmap per
 class over the training split of the run's data (stored with the run); ``uniform`` spreads each
 class evenly over the room at the class's mean level. ``best_baseline`` names the lowest mean search
-cost among the four baselines.
+cost among the four baselines. ``calibration``: how well the presence probabilities the tool states are
+calibrated on the split's buildings (``learning.presence``: ECE, largest bin error, Brier score).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from beliefscene.data.dataset import HeatmapDataset, load_dataset
 from beliefscene.learning.batch import BatchBuilder, GraphBatch
 from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.learning.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
+from beliefscene.learning.presence import calibration_report
+from beliefscene.ontology import default_ontology
 
 BatchMaps = tuple[NDArray[np.float32], NDArray[np.float32]]
 """A batch's (occupancy, search) arrays, each ``[rooms, C, S, S]`` (``core.completion.Maps`` is a scene's)."""
@@ -175,6 +178,7 @@ def evaluate_predictor(
             for name, found in values.metrics.items()
         },
         "per_class": per_class_table(values, dataset.classes),
+        "calibration": calibration_report(dataset, split, default_ontology()),
     }
     report["best_baseline"] = best_baseline(report["methods"])
     return report
@@ -221,6 +225,11 @@ def format_tables(report: dict[str, Any]) -> str:
         model = report["methods"]["model"]["search_cost"]["mean"]
         lines += ["", f"search cost: model {model:.4f}, best baseline {best['name']} {best['search_cost']:.4f} "
                       f"(model / best = {model / best['search_cost']:.3f})"]  # fmt: skip
+    calibration = report.get("calibration") or {}
+    if calibration.get("claims"):
+        lines += ["", f"presence probabilities (P(an unseen one is in the room), {calibration['claims']} claims): "
+                      f"ECE {calibration['ece']:.4f} (claims >= 0.1), largest bin error "
+                      f"{calibration['max_bin_error']:.4f}, Brier {calibration['brier']:.4f}"]  # fmt: skip
     if report.get("per_class"):
         lines += ["", format_per_class(report["per_class"])]
     return "\n".join(lines)
