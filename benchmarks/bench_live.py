@@ -3,7 +3,7 @@
 Starts ``beliefscene live --threads 1`` (pinned to one core with ``taskset`` where available) on
 127.0.0.1, sends versions of a 10- and a 50-room building with spark_dsg's DsgSender at 1, 5 and 20
 versions per second, and reads the answers with spark_dsg's DsgReceiver. Reports, per building and
-rate, p50 / p99 of live's own latency (its status lines: newest message received -> published) and
+rate, p50 / p99 of live's own latency (its status lines: newest message arrived -> published) and
 of the end-to-end latency seen by the client (sent -> answer decoded), the versions answered and
 dropped as stale, live's CPU time per processed version (user + system, all its threads: what the
 latency would be on a core of its own; on a shared core the latency is longer by the time others

@@ -149,3 +149,26 @@ def test_rooms_that_vanish_between_versions(live: Live) -> None:
         sender._socket.close(linger=0)
     assert {n["room"] for n in _check_inside(answer, 1)} == {"R0"}
     assert "rooms R1, R2, R3 vanished" in live.log.read_text()
+
+
+def test_after_a_flood_the_last_message_sent_is_completed(live: Live) -> None:
+    """1 000 messages/s for 2 s: the reading thread keeps only the newest, so the graph live completes
+    after the flood is the last one sent (within 1 s of the flood's end)."""
+    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    graph = hydra_graph(2)
+    try:
+        _answer(live, lambda: sender.send(graph), _rooms(2))  # connected both ways
+        start = time.perf_counter()
+        for k in range(2000):
+            graph.metadata.add({"flood": k})
+            time.sleep(max(0.0, start + k / 1000 - time.perf_counter()))
+            sender.send(graph)
+        end = time.monotonic()
+        while time.monotonic() < end + 1.0:
+            if live.receiver.recv(50) and live.receiver.graph.metadata.get().get("flood") == 1999:
+                break
+        else:
+            raise AssertionError("the last message of the flood was not completed within 1 s")
+    finally:
+        sender._socket.close(linger=0)
+    assert "dropped" in live.log.read_text()

@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues, escape
 from beliefscene.core.files import atomic_write_text
 
 if TYPE_CHECKING:
@@ -74,7 +74,7 @@ def cli_convert(args: argparse.Namespace) -> int:
     else:
         save_scene(scene, args.out)
     for line in describe(scene):
-        print(line)
+        print(escape(line))
     if issues.summary():
         print(issues.summary())
     print(f"wrote {args.out}")
@@ -142,7 +142,7 @@ def cli_predict(args: argparse.Namespace) -> int:
     from beliefscene.io.kinds import is_dsg_file, writes_dsg
     from beliefscene.io.scene_json import load_scene
     from beliefscene.learning.inference import load_run
-    from beliefscene.pipeline.complete import complete_scene, has_blind_nodes, write_figures
+    from beliefscene.pipeline.complete import FIGURES_LIMIT, complete_scene, has_blind_nodes, write_figures
 
     issues = Issues()
     graph = None  # the input spark_dsg graph, kept to write a completed graph (issue 11)
@@ -156,7 +156,7 @@ def cli_predict(args: argparse.Namespace) -> int:
         scene, predictor, args.threshold, args.propose, source=args.scene, open_vocabulary=not args.strict_labels
     )
     for line in completion.labels:
-        print(line)
+        print(escape(line))
     if issues.unknown_labels and not completion.labels:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     if not has_blind_nodes(completion.input):
@@ -171,7 +171,8 @@ def cli_predict(args: argparse.Namespace) -> int:
     print(f"completed {rooms} rooms: placed {placed} blind nodes{proposed}, {unplaced} left unplaced")
     print(f"{'graph' if writes_dsg(args.out, args.scene) else 'scene'} -> {out}\nheatmaps -> {npz}")
     if args.figures:
-        figures = write_figures(completion, args.figures, args.threshold)
+        limit = FIGURES_LIMIT if args.figures_limit is None else args.figures_limit
+        figures = write_figures(completion, args.figures, args.threshold, limit)
         print(f"figures -> {args.figures} ({len(figures)} files)")
     return 0
 
@@ -249,7 +250,7 @@ def cli_search(args: argparse.Namespace) -> int:
     )
     atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
     for line in search_summary(result):
-        print(line)
+        print(escape(line))
     if args.figure:
         from beliefscene.figures.plan import plot_plan
 

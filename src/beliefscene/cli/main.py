@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, escape
 from beliefscene.core.grid import DEFAULT_GRID, MAX_GRID, MIN_GRID
 
 # command -> "module:function"; the function takes the parsed arguments and returns an exit code
@@ -328,6 +328,8 @@ def _add_predict_live(sub: Subcommands) -> None:
     pred.add_argument("--out", required=True,
                       help="completed scene JSON (.sparkdsg: a spark_dsg graph; docs/dsg.md)")  # fmt: skip
     pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
+    pred.add_argument("--figures-limit", type=positive_int, default=None, metavar="K",
+                      help="per-room figures for up to K rooms (default 50; above it the floor plan only)")  # fmt: skip
     pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     propose = Registry("beliefscene.pipeline.complete:PROPOSE_MODES", describe=str)
     registry_argument(pred, "--propose", registry=propose, default="auto", metavar="WHEN",
@@ -346,7 +348,12 @@ def _add_predict_live(sub: Subcommands) -> None:
     registry_argument(live, "--propose", registry=propose, default="auto", metavar="WHEN",
                       help="propose blind nodes from the ontology")  # fmt: skip
     live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")
-    live.add_argument("--max-versions", type=positive_int, default=None, help="stop after N messages")
+    live.add_argument("--max-versions", type=positive_int, default=None,
+                      help="stop after N versions (decoded messages; skipped ones do not count)")  # fmt: skip
+    live.add_argument("--max-message-bytes", type=positive_int, default=64 << 20, metavar="N",
+                      help="refuse larger messages (ZMQ_MAXMSGSIZE; default 64 MiB)")  # fmt: skip
+    live.add_argument("--curve-keys", default=None, metavar="DIR",
+                      help="CURVE on --pub: DIR/server.key_secret, DIR/clients/*.key (docs/dsg.md)")  # fmt: skip
 
 
 def start_point(text: str) -> str | tuple[float, float, float]:
@@ -465,7 +472,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return stop.code if isinstance(stop.code, int) else 2
     module_name, function_name = HANDLERS[_handler_key(args)].split(":")
     warnings.simplefilter("default", BeliefSceneWarning)
-    warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {message}\n"
+    warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {escape(str(message))}\n"
     try:
         check_outputs(args)
         handler = getattr(importlib.import_module(module_name), function_name)

@@ -1,15 +1,34 @@
-"""User-facing errors and warnings: one clear line naming the file and the problem."""
+"""User-facing errors and warnings: one clear line naming the file and the problem; user-provided text in
+them is escaped (``escape``), so a label such as ``"a\nerror: fake"`` cannot forge a line of the log."""
 
 from __future__ import annotations
 
+import unicodedata
 import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+_BIDI = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
+"""Bidirectional controls, which reorder the text shown around them."""
+
+
+def _escaped(ch: str) -> str:
+    """One character, or its escape (``\\n``, ``\\x1b``, ``\\u2028``) when it is a control character."""
+    if ch in _BIDI or unicodedata.category(ch) in ("Cc", "Zl", "Zp"):
+        return repr(ch)[1:-1]
+    return ch
+
+
+def escape(text: str) -> str:
+    """``text`` with its control characters (C0, DEL, C1, line and paragraph separators, bidi controls)
+    escaped as Python's ``repr`` writes them; everything else (backslashes, accents) is unchanged, so
+    escaping twice changes nothing. Use it on every user-provided string that is printed."""
+    return "".join(_escaped(ch) for ch in text) if not text.isprintable() else text
+
 
 class BeliefSceneError(Exception):
-    """An error caused by bad input or configuration; the CLI prints it as one line."""
+    """An error caused by bad input or configuration; the CLI prints it as one line (user text escaped)."""
 
     def __init__(self, message: str, path: str | Path | None = None, where: str | None = None):
         self.path = str(path) if path is not None else None
@@ -20,11 +39,14 @@ class BeliefSceneError(Exception):
             if where:
                 prefix += f" ({where})"
             prefix += ": "
-        super().__init__(prefix + message)
+        super().__init__(escape(prefix + message))
 
 
 class BeliefSceneWarning(UserWarning):
-    """A problem that was skipped (e.g. one bad object during a long dataset build)."""
+    """A problem that was skipped (e.g. one bad object during a long dataset build); its text is escaped."""
+
+    def __str__(self) -> str:
+        return escape(super().__str__())
 
 
 @dataclass
@@ -54,6 +76,6 @@ class Issues:
 
     def unknown_labels_line(self) -> str:
         """The unknown labels kept, most frequent first (with counts)."""
-        top = ", ".join(f"{label} ({n})" for label, n in self.unknown_labels.most_common(8))
+        top = ", ".join(f"{escape(label)} ({n})" for label, n in self.unknown_labels.most_common(8))
         total = sum(self.unknown_labels.values())
         return f"kept {total} objects with unknown labels (ignored by the model): {top}"

@@ -10,6 +10,7 @@ import io
 import json
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -29,23 +30,53 @@ def _umask() -> int:
     return mask
 
 
-def _check_writable_below(folder: Path, path: Path) -> None:
-    """Raise unless the nearest existing folder at or above ``folder`` is a writable folder."""
+def _nearest_folder(folder: Path, path: Path) -> Path:
+    """The nearest existing folder at or above ``folder``; raise unless it is a writable folder."""
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
     if not folder.is_dir():
         raise BeliefSceneError(f"cannot write here: {folder} is a file, not a folder", path)
     if not os.access(folder, os.W_OK | os.X_OK):
         raise BeliefSceneError(f"cannot write here: folder {folder} is not writable", path)
+    return folder
+
+
+def _probe(folder: Path, path: Path) -> None:
+    """Create and remove a file in ``folder``: the only test that holds for root, read-only mounts and
+    pseudo file systems (``/proc``), where ``os.access`` says yes."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".beliefscene-probe-")
+    except OSError as error:
+        raise BeliefSceneError(f"cannot write here: folder {folder}: {error.strerror or error}", path) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def _refuse_special(path: Path) -> None:
+    """Raise when ``path`` exists (through symlinks) and is neither a regular file nor a folder: a
+    device (``/dev/full``), a FIFO or a socket is never replaced by an output."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise BeliefSceneError("is a device, FIFO or socket, not a regular file; refusing to write it", path)
+
+
+def _check_file_target(path: Path) -> Path:
+    """The checks of ``check_output_file`` short of the probe; returns the nearest existing folder."""
+    _refuse_special(path)
+    if path.is_dir():
+        raise BeliefSceneError("is a folder; expected a file name to write", path)
+    return _nearest_folder(path.parent, path)
 
 
 def check_output_file(path: str | Path) -> Path:
     """Raise one clear error, before any work, when ``path`` cannot become a file: it is a folder, a
-    folder above it is a file, or its nearest existing folder is not writable."""
+    device, FIFO or socket, a folder above it is a file, or its nearest existing folder is not writable
+    (tried by creating a file there)."""
     path = Path(path)
-    if path.is_dir():
-        raise BeliefSceneError("is a folder; expected a file name to write", path)
-    _check_writable_below(path.parent, path)
+    _probe(_check_file_target(path), path)
     return path
 
 
@@ -54,7 +85,7 @@ def check_output_folder(path: str | Path) -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BeliefSceneError("is a file; expected a folder to write", path)
-    _check_writable_below(path, path)
+    _probe(_nearest_folder(path, path), path)
     return path
 
 
@@ -104,9 +135,10 @@ def write_folder_atomically(path: str | Path, write: Callable[[Path], T]) -> T:
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically, with the usual permissions (mkstemp alone gives 0600).
 
-    A path that cannot be written (a folder, below a file, read-only, disk full) is one BeliefSceneError."""
+    A path that cannot be written (a folder, a device or FIFO, below a file, read-only, disk full) is one
+    BeliefSceneError."""
     path = Path(path)
-    check_output_file(path)
+    _check_file_target(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -209,12 +241,20 @@ def _decode(raw: bytes, path: Path, what: str) -> str:
         raise BeliefSceneError(problem, path) from None
 
 
-def read_json(path: str | Path, what: str = "JSON") -> Any:
-    """Parse a UTF-8 JSON file; every failure (missing, a folder, binary, UTF-16, too deep) is one
-    BeliefSceneError naming the file. ``what`` names the expected file in messages."""
+def _read_bytes(path: Path, max_bytes: int | None) -> bytes:
+    """The file's bytes; a file above ``max_bytes`` is refused before it is read."""
+    if max_bytes is not None and path.is_file() and path.stat().st_size > max_bytes:
+        raise BeliefSceneError(f"larger than {max_bytes / 1e6:g} MB; not read", path)
+    return path.read_bytes()
+
+
+def read_json(path: str | Path, what: str = "JSON", max_bytes: int | None = None) -> Any:
+    """Parse a UTF-8 JSON file; every failure (missing, a folder, binary, UTF-16, too deep, above
+    ``max_bytes``) is one BeliefSceneError naming the file. ``what`` names the expected file in
+    messages."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = _read_bytes(path, max_bytes)
     except FileNotFoundError:
         raise BeliefSceneError("file not found", path) from None
     except IsADirectoryError:

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon, Rectangle
 
+from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
 from beliefscene.core.scene import ObjectNode, SceneGraph
 
@@ -130,7 +131,7 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
 def plot_floorplan(
     scene: SceneGraph, path: str | Path, title: str | None = None, edges: bool = True, labels: bool = True
 ) -> None:
-    """Write a top-down PNG of the scene (one panel per level) to ``path``."""
+    """Write a top-down PNG of the scene (one panel per level) to ``path``, atomically."""
     levels = sorted({room.level for room in scene.rooms}) or [0]
     spans = []
     for level in levels:
@@ -163,6 +164,7 @@ def plot_floorplan(
     fig.legend(handles=handles, loc="lower center", ncol=min(9, len(handles)), fontsize=6, frameon=False)
     fig.suptitle(title or scene.id, fontsize=9)
     fig.tight_layout(rect=(0, 0.03 + 0.012 * math.ceil(len(handles) / 9), 1, 0.97))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        atomic_save_figure(fig, path, dpi=110)
+    finally:
+        plt.close(fig)

@@ -9,6 +9,11 @@ labelspace (``semantic_label`` -> category name) and fall back to the node's ``n
 are the ROOMS layer's own edges, or computed from the boxes when it has none. Objects with
 ``is_predicted`` set (the nodes ``beliefscene predict`` adds, ``io.dsg_writer``) are not observations and
 are left out.
+
+Untrusted input: a graph without nodes is an empty building (an error); a missing ROOMS or OBJECTS
+layer is read as an empty one (a warning); the room and object counts are checked against the scene
+limits (``io.scene_json``) before any other work. Files are checked by ``io.dsg_guard`` before spark_dsg
+decodes them, and every failure of the decoder is one ``BeliefSceneError`` naming the file.
 """
 
 from __future__ import annotations
@@ -18,10 +23,12 @@ from pathlib import Path
 from typing import Any
 
 from beliefscene.core.errors import BeliefSceneError, Issues
+from beliefscene.core.files import one_line
 from beliefscene.core.labels import map_label, map_room_type
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges, canonical_yaw
-from beliefscene.io.scene_json import validate_scene
+from beliefscene.io.dsg_guard import bounded_memory, check_json_depth
+from beliefscene.io.scene_json import MAX_OBJECTS_PER_ROOM, MAX_ROOMS, validate_scene
 
 ROOM_MARGIN_M = 0.25
 """Margin around a room's descendants when the room has no valid bounding box."""
@@ -98,10 +105,32 @@ def _descendant_box(graph: Any, node: Any, depth: int = 3) -> Bounds | None:
     return Bounds((lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2]))
 
 
-def _rooms(graph: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room]:
+def _layer(graph: Any, name: str, path: Path, issues: Issues) -> Any:
+    """The layer ``name`` of ``graph``, or None (a warning: read as an empty layer) when the graph lacks it."""
+    if graph.has_layer(name):
+        return graph.get_layer(name)
+    issues.report("missing layer", f"the graph has no {name} layer; read as an empty one", path)
+    return None
+
+
+def _check_size(rooms: Any, objects: Any, path: Path) -> None:
+    """Refuse a graph past the scene limits (``MAX_ROOMS``; ``MAX_OBJECTS_PER_ROOM`` per room) before any
+    work; ``rooms`` and ``objects`` are layers or None."""
+    num_rooms = rooms.num_nodes() if rooms is not None else 0
+    num_objects = objects.num_nodes() if objects is not None else 0
+    if num_rooms > MAX_ROOMS:
+        raise BeliefSceneError(f"{num_rooms} rooms: more than the limit of {MAX_ROOMS} per building", path)
+    if num_objects > MAX_OBJECTS_PER_ROOM * max(1, num_rooms):
+        limit = f"{MAX_OBJECTS_PER_ROOM} per room"
+        raise BeliefSceneError(f"{num_objects} objects in {num_rooms} rooms: more than the limit of {limit}", path)
+
+
+def _rooms(graph: Any, layer: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room]:
     rooms: dict[int, Room] = {}
+    if layer is None:
+        return rooms
     names = _names(graph, spark.DsgLayers.ROOMS)
-    for node in graph.get_layer(spark.DsgLayers.ROOMS).nodes:
+    for node in layer.nodes:
         attrs = node.attributes
         box = attrs.bounding_box
         bounds = Bounds(_vec3(box.min), _vec3(box.max)) if box.is_valid() else _descendant_box(graph, node)
@@ -127,11 +156,16 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
     spark_dsg = spark()
     path = Path(path)
     issues = issues if issues is not None else Issues()
-    rooms = _rooms(graph, spark_dsg, path, issues)
-    rooms_key = graph.get_layer(spark_dsg.DsgLayers.ROOMS).key
+    if graph.num_nodes() == 0:
+        raise BeliefSceneError("empty building: the scene graph has no nodes", path)
+    room_layer = _layer(graph, spark_dsg.DsgLayers.ROOMS, path, issues)
+    object_layer = _layer(graph, spark_dsg.DsgLayers.OBJECTS, path, issues)
+    _check_size(room_layer, object_layer, path)
+    rooms = _rooms(graph, room_layer, spark_dsg, path, issues)
+    rooms_key = room_layer.key if room_layer is not None else None
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
-    names = _names(graph, spark_dsg.DsgLayers.OBJECTS)
-    for node in graph.get_layer(spark_dsg.DsgLayers.OBJECTS).nodes:
+    names = _names(graph, spark_dsg.DsgLayers.OBJECTS) if object_layer is not None else {}
+    for node in object_layer.nodes if object_layer is not None else ():
         if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
             continue
         obj = _object(names, node)
@@ -145,23 +179,37 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
         objects[room].append(obj)
     room_list = [Room(r.id, r.bounds, r.type, r.level, tuple(objects[k])) for k, r in rooms.items()]
     ids = {key: room.id for key, room in rooms.items()}
-    layer_edges = graph.get_layer(spark_dsg.DsgLayers.ROOMS).edges
+    layer_edges = room_layer.edges if room_layer is not None else ()
     edges = tuple((ids[e.source], ids[e.target]) for e in layer_edges if e.source in ids and e.target in ids)
     scene = SceneGraph(name, tuple(room_list), source="dsg", edges=edges or adjacency_edges(room_list),
                        meta={"path": str(path)})  # fmt: skip
     return validate_scene(scene, path, issues)
 
 
+def decode_error(error: Exception) -> str:
+    """One line on why spark_dsg could not decode a graph (``error``: anything its decoder raised)."""
+    if isinstance(error, MemoryError):
+        return "it declares more data than it holds (out of memory while decoding)"
+    return one_line(f"{type(error).__name__}: {str(error).strip() or 'no details'}")
+
+
 def load_graph(path: str | Path) -> Any:
-    """Read a Spark-DSG file (``.json`` or ``.sparkdsg``) with spark_dsg; one clear error naming the file."""
+    """Read a Spark-DSG file (``.json`` or ``.sparkdsg``) with spark_dsg, after ``io.dsg_guard``'s checks;
+    every failure is one clear error naming the file."""
     spark_dsg = spark()
     path = Path(path)
     if not path.is_file():
         raise BeliefSceneError("file not found" if not path.exists() else "not a file", path)
     try:
-        return spark_dsg.DynamicSceneGraph.load(str(path))
-    except (RuntimeError, ValueError) as error:
-        raise BeliefSceneError(f"not a readable Spark-DSG scene graph ({error})", path) from None
+        data = path.read_bytes()
+    except OSError as error:
+        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    check_json_depth(data, path)
+    try:
+        with bounded_memory(len(data)):
+            return spark_dsg.DynamicSceneGraph.load(str(path))
+    except Exception as error:  # the C++ decoder raises ValueError, IndexError, RuntimeError, MemoryError, ...
+        raise BeliefSceneError(f"not a readable Spark-DSG scene graph ({decode_error(error)})", path) from None
 
 
 def load_dsg(path: str | Path, issues: Issues | None = None) -> SceneGraph:

@@ -608,10 +608,9 @@ def _survey(start: Vec3, start_room: str, beliefs: Sequence[RoomBelief], travel:
     orders = _tours(np.array(hints).reshape(-1, 3), [k[1] for k in kept], [k[2] for k in kept])
     tours = [spots[order] for (_, spots, _, _), order in zip(kept, orders, strict=True)]
     masses = [mass[order] * scale for (_, _, mass, _), order in zip(kept, orders, strict=True)]
-    spots = [p for t, k in zip(tours, kept, strict=True) for p in _pairs(t, k[0])]
-    every = np.asarray(travel.distances(spots, spots)) if spots else np.zeros((0, 0))  # one batched query
-    bounds = np.cumsum([0, *(len(t) for t in tours)])
-    steps = [every[lo:hi, lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+    toured = [p for t, k in zip(tours, kept, strict=True) for p in _pairs(t, k[0])]
+    every = np.asarray(travel.distances(toured, toured)) if toured else np.zeros((0, 0))  # one batched query
+    steps = [every[lo:hi, lo:hi] for lo, hi in itertools.pairwise(np.cumsum([0, *(len(t) for t in tours)]))]
     ends = [p for t, k in zip(tours, kept, strict=True) for p in _pairs(t[[0, -1]], k[0])]
     from_start = [d for (_, _, _, distance), order in zip(kept, orders, strict=True) for d in distance[order][[0, -1]]]
     between = np.asarray(travel.distances(ends, ends)) if ends else np.zeros((0, 0))
@@ -634,14 +633,11 @@ _SEED_RULES: tuple[Rule, ...] = (_greedy_rule, _nearest_rule, _greedy_tour_rule)
 
 
 def _heuristic(seq: _Sequencing, warm: IndexArray | None = None) -> IndexArray:
-    """Local search from the best seed order (``warm``, the states of an earlier plan, when given; else the
-    best of the seed rules), alternated with the best directions, until neither improves."""
-    if warm is not None:
-        states = warm
-    else:
-        seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
-        seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
-        states = min(seeds, key=lambda s: _cost(seq, s))
+    """Local search from the best seed order (the seed rules' and ``warm``, the states of an earlier plan),
+    alternated with the best directions, until neither improves."""
+    seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
+    seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
+    states = min(seeds if warm is None else [warm, *seeds], key=lambda s: _cost(seq, s))
     while True:
         states = _improve(seq, states[None])[0]
         cost, oriented = _cost(seq, states), _orient(seq, _items(states, 2))
@@ -774,7 +770,7 @@ def plan_independent(
     rooms may hold one: chairs, plants, sinks). The masses the planner sums are those of "found first here"
     along the previous round's order, ``q_r * prod(1 - q_j)`` over the rooms j before r; round 1 takes q
     (a single object). Tours and travel are computed once; each round re-plans on the rescaled masses (above
-    ``exact_limit`` rooms, the local search starts from the previous round's order).
+    ``exact_limit`` rooms, the previous round's order is one of the local search's seeds).
     Two rounds by default: on the 50-room benchmark the second cuts E[D] from 254 to 174 m, a third
     changes nothing."""
     if order not in ORDERS or not 0 <= exact_limit <= MAX_EXACT_LIMIT or rounds < 1:

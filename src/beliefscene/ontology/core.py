@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import json
-import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.files import atomic_write_text, read_json
-from beliefscene.core.labels import CLASSES
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.files import atomic_write_text, one_line, read_json
+from beliefscene.core.labels import CLASSES, ROOM_TYPES
 
 if TYPE_CHECKING:
     from beliefscene.core.scene import SceneGraph
@@ -28,6 +28,10 @@ FORMAT = "beliefscene.ontology/1"
 
 NEUTRAL = 0.5
 """Value of a class the ontology does not know: neither expected nor unexpected."""
+
+MIN_SHARED = 0.5
+"""Least share of the model's classes in an ontology file, and of its rooms among the known room
+types, below which ``load_ontology`` warns (the classes missing count as ``NEUTRAL``)."""
 
 ROOMS: tuple[str, ...] = (
     "bathroom", "toilet", "bedroom", "closet", "kitchen", "dining_room", "living_room", "family_room",
@@ -133,8 +137,9 @@ def _matrix(data: dict[str, Any], shape: tuple[int, int], path: Path) -> np.ndar
         if not isinstance(row, list) or len(row) != shape[1]:
             raise BeliefSceneError(f"'matrix' row {i} must have {shape[1]} values (one per class)", path)
         for j, v in enumerate(row):
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not 0 <= v <= 1:
-                raise BeliefSceneError(f"'matrix'[{i}][{j}] = {v!r} is not a number in [0, 1]", path)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:  # NaN fails too
+                value = one_line(repr(v), 40)
+                raise BeliefSceneError(f"'matrix'[{i}][{j}] = {value} is not a number in [0, 1]", path)
     return np.array(rows, dtype=np.float64)
 
 
@@ -154,12 +159,38 @@ def ontology_from_json(data: Any, path: str | Path = "<ontology>") -> Ontology:
     return Ontology(rooms, classes, matrix, provenance)
 
 
+def _listed(names: Sequence[str]) -> str:
+    return ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+
+
+def mismatch_problems(ontology: Ontology) -> list[str]:
+    """What an ontology shares too little of (``MIN_SHARED``) with the model: the model's classes
+    (``labels.CLASSES``; the missing ones count as ``NEUTRAL``) and the known room types
+    (``labels.ROOM_TYPES``; a scene's rooms never match the others)."""
+    problems = []
+    shared = [name for name in CLASSES if name in ontology.classes]
+    if len(shared) < MIN_SHARED * len(CLASSES):
+        foreign = [name for name in ontology.classes if name not in CLASSES]
+        named = f" (not model classes: {_listed(foreign)})" if foreign else ""
+        problems.append(f"only {len(shared)} of the model's {len(CLASSES)} classes are in the ontology{named}; "
+                        f"the other {len(CLASSES) - len(shared)} count as {NEUTRAL} (neutral)")  # fmt: skip
+    unknown = [room for room in ontology.rooms if room not in ROOM_TYPES]
+    if len(ontology.rooms) - len(unknown) < MIN_SHARED * len(ontology.rooms):
+        problems.append(f"{len(unknown)} of its {len(ontology.rooms)} room types are not room types beliefscene "
+                        f"knows ({_listed(unknown)}); rooms of a scene never match them")  # fmt: skip
+    return problems
+
+
 def load_ontology(path: str | Path) -> Ontology:
-    """Read and validate an ontology file (the project's safe JSON reader: depth and number size bounded)."""
+    """Read and validate an ontology file (the project's safe JSON reader: depth and number size bounded);
+    one warning when it shares too little with the model (``mismatch_problems``)."""
     path = Path(path)
     if not path.exists():
         raise BeliefSceneError("no such ontology file", path)
-    return ontology_from_json(read_json(path, "ontology"), path)
+    ontology = ontology_from_json(read_json(path, "ontology"), path)
+    for problem in mismatch_problems(ontology):
+        warnings.warn(f"{path}: {problem}", BeliefSceneWarning, stacklevel=2)
+    return ontology
 
 
 def default_ontology() -> Ontology:

@@ -19,22 +19,27 @@ labels it deliberately ignores (``-``), never reach the model.
 
 The model loads lazily, on the first label no cache knows; similarities are cached in memory and in
 ``$XDG_CACHE_HOME/beliefscene/label-cache.json`` (per model, phrase template and class list), so a
-repeated run does not load the model at all. Without the ``embedding`` extra the mapping is off with
-one warning, and unknown labels are ignored as before.
+repeated run does not load the model at all. The cache is untrusted input: it is read with the safe
+reader up to ``CACHE_MAX_BYTES``, every entry is validated (invalid ones dropped with one warning),
+and it is written merged with the file's current content under a lock, atomically, with at most
+``CACHE_MAX_LABELS`` labels; a cache that cannot be written is a warning. Without the ``embedding``
+extra the mapping is off with one warning, and unknown labels are ignored as before.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
+import math
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from beliefscene.core.errors import BeliefSceneWarning
-from beliefscene.core.files import atomic_write_text, user_cache_path
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.files import atomic_write_text, read_json, user_cache_path
 from beliefscene.core.labels import CLASSES, OTHER, lookup_label
 from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology.core import with_article
@@ -61,6 +66,24 @@ OTHER_PROTOTYPES: tuple[str, ...] = (
 class is ``other``. Written by hand; disjoint from the held-out phrase list."""
 
 CACHE_FORMAT = "beliefscene.label-cache/1"
+
+CACHE_MAX_BYTES = 8_000_000
+"""Largest label cache file read (bytes); a larger one is ignored with a warning and rewritten small."""
+
+CACHE_MAX_LABELS = 5_000
+"""Most labels a written cache holds, over all its keys (about 3.8 MB at 36 similarities a label, read in
+0.3-0.5 s)."""
+
+_SLACK = 1e-6
+"""Rounding allowed beyond [-1, 1] in a cached cosine similarity."""
+
+IDENTICAL = 0.9999
+"""A cached similarity this high says the label's phrase is the class's own (checked on read)."""
+
+Entries = dict[str, dict[str, list[float]]]
+"""A label cache's content: cache key -> label -> similarities (one per class, then the nearest
+non-class prototype)."""
+
 _EXTRA = "pip install 'beliefscene[embedding]'"
 
 
@@ -128,40 +151,46 @@ class OpenVocabulary:
         return self.model_path is not None
 
     @property
-    def _key(self) -> str:
+    def cache_key(self) -> str:
+        """This vocabulary's key in the cache file: a hash of its model, template, classes and prototypes."""
         spec = [self.model, TEMPLATE, list(self.classes), list(OTHER_PROTOTYPES)]
         return hashlib.sha256(json.dumps(spec).encode("utf-8")).hexdigest()[:16]
 
     def _read_cache(self) -> None:
         self._cache_read = True
-        if self.cache_path is None or not self.cache_path.is_file():
+        if self.cache_path is None:
             return
-        try:
-            data = json.loads(self.cache_path.read_text("utf-8"))
-            entries = data["entries"][self._key] if data.get("format") == CACHE_FORMAT else {}
-            size = len(self.classes) + 1
-            for label, values in dict(entries).items():
-                if isinstance(values, list) and len(values) == size:
-                    self._memory.setdefault(str(label), [float(v) for v in values])
-        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError):
-            warnings.warn(f"{self.cache_path}: unreadable label cache; ignored", BeliefSceneWarning, stacklevel=3)
+        entries, problem = read_cache_file(self.cache_path, self.cache_key, len(self.classes) + 1)
+        if problem:
+            warnings.warn(problem, BeliefSceneWarning, stacklevel=3)
+        cached = entries.get(self.cache_key, {})
+        forged = {label for label, values in cached.items() if not self._possible(label, values)}
+        if forged:
+            message = (f"{self.cache_path}: dropped {len(forged)} label cache entries with a similarity of 1 to a "
+                       f"class whose phrase differs (first: {min(forged)!r}); they are embedded anew")  # fmt: skip
+            warnings.warn(message, BeliefSceneWarning, stacklevel=3)
+        for label, values in cached.items():
+            if label not in forged:
+                self._memory.setdefault(label, values)
+
+    def _possible(self, label: str, values: list[float]) -> bool:
+        """False when a cached similarity is 1 (``IDENTICAL``) though the label's phrase is not that class's
+        (or prototype's): only identical phrases embed identically (a forged ``widget -> bed (1.00)``)."""
+        best = max(range(len(values)), key=values.__getitem__)
+        if values[best] < IDENTICAL:
+            return True
+        words = [_class_words(self.classes[best])] if best < len(self.classes) else list(OTHER_PROTOTYPES)
+        return self.phrase(label) in {self.phrase(w) for w in words}
 
     def _write_cache(self) -> None:
         if self.cache_path is None:
             return
-        data: dict[str, Any] = {"format": CACHE_FORMAT, "entries": {}}
         try:
-            old = json.loads(self.cache_path.read_text("utf-8")) if self.cache_path.is_file() else {}
-            if isinstance(old, dict) and old.get("format") == CACHE_FORMAT and isinstance(old.get("entries"), dict):
-                data["entries"] = old["entries"]
-        except (OSError, UnicodeDecodeError, ValueError):
-            pass
-        data["entries"][self._key] = dict(sorted(self._memory.items()))
-        try:
-            self.cache_path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(self.cache_path, json.dumps(data) + "\n")
-        except OSError as exc:
-            warnings.warn(f"{self.cache_path}: cannot write the label cache ({exc})", BeliefSceneWarning, stacklevel=3)
+            save_cache_file(self.cache_path, self.cache_key, len(self.classes) + 1, self._memory)
+        except (OSError, BeliefSceneError) as error:
+            reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+            message = f"{self.cache_path}: cannot write the label cache ({reason}); labels are embedded again next run"
+            warnings.warn(message, BeliefSceneWarning, stacklevel=3)
 
     def _encode(self, phrases: list[str]) -> Any:
         import numpy as np
@@ -211,6 +240,70 @@ class OpenVocabulary:
     def match(self, label: str) -> LabelMatch | None:
         """The match of one label, or None when the embedding model is not available."""
         return self.match_many([label]).get(label)
+
+
+def _valid_similarities(values: Any, size: int | None) -> bool:
+    """A list of ``size`` (None: two or more) finite numbers in [-1, 1] (not strings, not booleans)."""
+    if not isinstance(values, list) or (len(values) != size if size is not None else len(values) < 2):
+        return False
+    return all(type(v) in (int, float) and math.isfinite(v) and abs(v) <= 1 + _SLACK for v in values)
+
+
+def _valid_entries(entries: Any, size: int | None) -> tuple[dict[str, list[float]], int]:
+    """The valid ``label -> similarities`` pairs of one cache key, and how many were dropped."""
+    if not isinstance(entries, dict):
+        return {}, 1
+    kept = {label: [float(v) for v in values] for label, values in entries.items()
+            if label and _valid_similarities(values, size)}  # fmt: skip
+    return kept, len(entries) - len(kept)
+
+
+def read_cache_file(path: Path, key: str, size: int) -> tuple[Entries, str | None]:
+    """The valid entries of a label cache file (``size`` similarities a label under ``key``, any
+    two or more under other keys) and the problem to warn about (None: none). A missing file is
+    empty; an unreadable, foreign or too large one (``CACHE_MAX_BYTES``) is empty with a problem."""
+    if not path.exists():
+        return {}, None
+    try:
+        data = read_json(path, "label cache", CACHE_MAX_BYTES)
+    except BeliefSceneError as error:
+        return {}, f"{error} (unreadable label cache; ignored)"
+    if not isinstance(data, dict) or data.get("format") != CACHE_FORMAT or not isinstance(data.get("entries"), dict):
+        return {}, f"{path}: not a {CACHE_FORMAT} file (unreadable label cache; ignored)"
+    entries: Entries = {}
+    dropped = 0
+    for name, values in data["entries"].items():
+        entries[name], bad = _valid_entries(values, size if name == key else None)
+        dropped += bad
+    if not dropped:
+        return entries, None
+    rule = f"{size} finite numbers in [-1, 1] a label"
+    return entries, f"{path}: dropped {dropped} invalid label cache entries (similarities must be {rule})"
+
+
+def _capped(entries: Entries, key: str) -> Entries:
+    """At most ``CACHE_MAX_LABELS`` labels in all: the newest of ``key`` first, then the other keys'."""
+    room = CACHE_MAX_LABELS
+    kept: Entries = {}
+    for name in [key, *(other for other in entries if other != key)]:
+        labels = list(entries.get(name, {}).items())
+        chosen = labels[max(0, len(labels) - room) :] if name == key else labels[:room]
+        if chosen:
+            kept[name] = dict(chosen)
+        room -= len(chosen)
+    return kept
+
+
+def save_cache_file(path: Path, key: str, size: int, labels: dict[str, list[float]]) -> None:
+    """Merge ``labels`` (under ``key``) into the cache file and write it atomically, holding an
+    exclusive ``fcntl.flock`` on ``NAME.lock`` beside it, so concurrent runs keep every label.
+    Raises OSError or BeliefSceneError when the folder cannot be written."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        entries, _problem = read_cache_file(path, key, size)  # the reader of the run warned already
+        entries[key] = {**entries.get(key, {}), **labels}
+        atomic_write_text(path, json.dumps({"format": CACHE_FORMAT, "entries": _capped(entries, key)}) + "\n")
 
 
 def _warn_missing(source: str | Path | None) -> None:

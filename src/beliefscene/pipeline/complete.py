@@ -7,6 +7,9 @@ See ``docs/composition.md``.
 
 from __future__ import annotations
 
+import hashlib
+import warnings
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Protocol
@@ -16,7 +19,7 @@ from numpy.typing import NDArray
 
 from beliefscene.composition.placement import OntologyLike, compose_scene, propose_blind_nodes
 from beliefscene.core.completion import Completion, Maps
-from beliefscene.core.errors import BeliefSceneError, Issues
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.scene import SceneGraph
 
 PROPOSE_MODES: dict[str, str] = {
@@ -127,26 +130,60 @@ def complete_dsg(
     return completed, completion
 
 
-def write_figures(completion: Completion, folder: str | Path, threshold: float | None = None) -> list[Path]:
-    """Per-room composition PNGs, the completed floor plan PNG and the 3D scene graph HTML (a progress
-    bar over the rooms: about a second per room)."""
+FIGURES_LIMIT = 50
+"""Most rooms ``write_figures`` draws a composition figure for (2-4 s a room); a larger building gets
+its floor plan and 3D view only (``predict --figures-limit`` raises it)."""
+
+_NAME_CHARS = 80
+"""Characters of a room id kept in its figure's file name."""
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+
+
+def figure_names(room_ids: Sequence[str]) -> list[str]:
+    """One distinct file name per room: ``room_ID.png`` with ID kept to ASCII letters, digits and
+    ``-_.`` (at most ``_NAME_CHARS``); an id that this changed, or whose name is taken (also ignoring
+    case, for case-insensitive file systems), gets ``-HASH`` (8 hex digits of SHA-256) appended."""
+    names: list[str] = []
+    used: set[str] = set()
+    for room_id in room_ids:
+        safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_." else "_" for ch in room_id)[:_NAME_CHARS]
+        name = f"room_{safe}.png"
+        if safe != room_id or name.lower() in used:
+            name = f"room_{safe}-{_digest(room_id)}.png"
+        while name.lower() in used:  # the same id twice, or an id made to look like another's name
+            name = f"room_{safe}-{_digest(name)}.png"
+        used.add(name.lower())
+        names.append(name)
+    return names
+
+
+def write_figures(
+    completion: Completion, folder: str | Path, threshold: float | None = None, limit: int = FIGURES_LIMIT
+) -> list[Path]:
+    """Per-room composition PNGs (``figure_names``), the completed floor plan PNG and the 3D scene graph
+    HTML, each written atomically (a progress bar over the rooms: about a second per room). Above
+    ``limit`` rooms, the per-room figures are left out with one warning."""
     from tqdm import tqdm
 
     from beliefscene.figures.layout import plot_completed_floorplan, plot_room_composition
     from beliefscene.figures.scene3d import plot_scene3d
 
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     paths = []
     rooms = completion.completed.rooms
+    if len(rooms) > limit:
+        message = (f"{folder}: {len(rooms)} rooms, more than the figure limit {limit}: only the floor plan and "
+                   f"the 3D view are drawn (--figures-limit {len(rooms)} draws every room, 2-4 s a room)")  # fmt: skip
+        warnings.warn(message, BeliefSceneWarning, stacklevel=2)
+        rooms = ()
+    names = figure_names([room.id for room in rooms])
     for i, room in enumerate(tqdm(rooms, desc="figures", unit="room", disable=len(rooms) < 4)):
-        path = folder / f"room_{_safe(room.id)}.png"
+        path = folder / names[i]
         plot_room_composition(room, completion.heatmaps[i], path, threshold=threshold, classes=completion.classes)
         paths.append(path)
     paths.append(plot_completed_floorplan(completion.completed, folder / "floorplan.png"))
     paths.append(plot_scene3d(completion.completed, completion.heatmaps, folder / "scene3d.html", completion.classes))
     return paths
-
-
-def _safe(name: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)

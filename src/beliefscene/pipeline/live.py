@@ -2,22 +2,27 @@
 
 Receives spark_dsg graphs on a ZMQ SUB socket that connects to ``--sub`` (Hydra's stream: the binary
 messages of ``spark_dsg.zmq.DsgSender``), completes each new version with the model loaded once
-(``dsg_write.complete_dsg``), and publishes the completed graph with a ``spark_dsg.zmq.DsgSender``
-bound to ``--pub``, so any ``spark_dsg.zmq.DsgReceiver`` can read it.
+(``dsg_write.complete_dsg``), and publishes the completed graph on a PUB socket bound to ``--pub`` in
+``DsgSender``'s wire format (one frame, ``graph.to_binary()``), so any ``spark_dsg.zmq.DsgReceiver``
+can read it. The PUB socket is pyzmq's own, not a ``DsgSender``, so that CURVE can be set before it binds.
 
-- **Newest first**: after each version, every message that arrived meanwhile is read and only the
-  newest is completed (the others are counted as dropped); the SUB queue holds at most
-  ``RECEIVE_QUEUE`` messages.
-- **Each message is a whole graph**, decoded on its own (``DynamicSceneGraph.from_binary``), so a
-  malformed or cut-off message is skipped with a warning and never damages the next one; rooms and
-  objects that appear, merge or vanish between versions need no bookkeeping.
+- **Newest first**: a thread reads every message as it arrives and keeps only the newest (the ones it
+  replaces are counted as dropped), so a flood never fills ZMQ's queues and the last message sent is
+  the one completed. Messages over ``--max-message-bytes`` are refused by ZMQ (``ZMQ_MAXMSGSIZE``).
+- **Each message is a whole graph**, checked by ``io.dsg_guard`` (JSON nesting, memory) and decoded on
+  its own (``DynamicSceneGraph.from_binary``), so a malformed, cut-off or hostile message is skipped with
+  a warning and never damages the next one; rooms and objects that appear, merge or vanish between
+  versions need no bookkeeping. Only decoded messages count as versions; skipped ones are counted apart.
 - A message equal to the previous one is not completed again: the previous answer is re-published.
 - Problems are warnings, each distinct one printed once; a version that cannot be completed is
   published unchanged. ZMQ reconnects to a sender that goes away and comes back.
+- ``--curve-keys DIR``: the PUB socket is a CURVE server (``DIR/server.key_secret``) that serves only the
+  clients whose public keys lie in ``DIR/clients/*.key`` (``zmq.auth``); binding all interfaces
+  without it prints a warning.
 - SIGINT and SIGTERM stop the loop between versions; the sockets are closed and the exit code is 0.
 
 One status line per processed version: ``version N: R rooms, O objects, placed B blind nodes,
-latency L ms`` (latency: newest message received -> completed graph published).
+latency L ms`` (latency: the newest message had arrived whole -> completed graph published).
 """
 
 from __future__ import annotations
@@ -25,23 +30,31 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import FrameType
 from typing import Any
 
 from beliefscene.composition.placement import count_placed
-from beliefscene.core.errors import BeliefSceneError
-from beliefscene.io.dsg import spark
+from beliefscene.core.errors import BeliefSceneError, escape
+from beliefscene.io.dsg import decode_error, spark
+from beliefscene.io.dsg_guard import bounded_memory, check_json_depth
 from beliefscene.pipeline.complete import complete_dsg
 
 RECEIVE_QUEUE = 4
-"""ZMQ receive high-water mark of the SUB socket (messages); older ones are dropped by ZMQ."""
+"""ZMQ receive high-water mark of the SUB socket (messages); the reading thread empties it at once."""
 POLL_MS = 100
-"""How often the loop looks at the stop flag while no message arrives."""
+"""How often the loop and the reading thread look at the stop flag while no message arrives."""
 MAX_REMEMBERED_WARNINGS = 10_000
 """Distinct warnings remembered (each printed once); past it the memory is cleared."""
+MAX_MESSAGE_BYTES = 64 << 20
+"""Default ``--max-message-bytes``: larger messages are refused by ZMQ (``ZMQ_MAXMSGSIZE``)."""
+ALL_INTERFACES = ("tcp://*:", "tcp://0.0.0.0:", "tcp://[::]:", "tcp://[*]:")
+"""``--pub`` addresses that bind every network interface (a warning without ``--curve-keys``)."""
 
 
 @dataclass
@@ -50,6 +63,7 @@ class LiveState:
     the last version and the warnings already printed."""
 
     versions: int = 0
+    skipped: int = 0
     dropped: int = 0
     last_message: bytes | None = None
     last_answer: Any = None
@@ -57,14 +71,19 @@ class LiveState:
     seen: set[str] = field(default_factory=set)
 
     def warn(self, message: str) -> None:
-        """Print a warning the first time it occurs (messages carry no version number, so a problem that
-        repeats in every version is printed once)."""
+        """Print a warning (control characters escaped) the first time it occurs (messages carry no version
+        number, so a problem that repeats in every version is printed once)."""
         if message in self.seen:
             return
         if len(self.seen) >= MAX_REMEMBERED_WARNINGS:
             self.seen.clear()
         self.seen.add(message)
-        print(f"warning: {message}", file=sys.stderr, flush=True)
+        print(f"warning: {escape(message)}", file=sys.stderr, flush=True)
+
+    def skip(self, message: str) -> None:
+        """Count a message that is not a usable graph and warn about it."""
+        self.skipped += 1
+        self.warn(message)
 
 
 @dataclass(frozen=True)
@@ -75,17 +94,31 @@ class Outcome:
     line: str
 
 
+def decode_message(message: bytes, source: str) -> Any:
+    """The spark_dsg graph of one message; a ``BeliefSceneError`` saying why when it is not one (nothing a
+    message holds can crash the process or exhaust its memory: ``io.dsg_guard``)."""
+    spark_dsg = spark()
+    try:
+        check_json_depth(message)
+        with bounded_memory(len(message)):
+            return spark_dsg.DynamicSceneGraph.from_binary(message)
+    except Exception as error:  # the C++ decoder raises ValueError, IndexError, RuntimeError, MemoryError, ...
+        reason = str(error) if isinstance(error, BeliefSceneError) else decode_error(error)
+        raise BeliefSceneError(f"not a Spark-DSG graph message, skipped ({reason})", source) from None
+
+
 def complete_message(message: bytes, predictor: Any, state: LiveState, source: str,
                      threshold: float | None = None, propose: str = "auto") -> Outcome | None:  # fmt: skip
-    """Decode and complete one message; None when it is not a graph (warned). Updates ``state``."""
-    spark_dsg = spark()
-    version = state.versions
+    """Decode and complete one message (the part of the loop after receiving it); None when it is skipped
+    (warned, counted in ``state.skipped``). Updates ``state``; never raises for any message."""
+    version = state.versions + 1
     if message == state.last_message and state.last_answer is not None:
+        state.versions = version
         return Outcome(state.last_answer, f"version {version}: unchanged, previous answer re-published")
     try:
-        graph = spark_dsg.DynamicSceneGraph.from_binary(message)
-    except (ValueError, RuntimeError) as error:
-        state.warn(f"{source}: not a Spark-DSG graph message, skipped ({error})")
+        graph = decode_message(message, source)
+    except BeliefSceneError as error:
+        state.skip(str(error))
         return None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -94,8 +127,12 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
         except BeliefSceneError as error:
             completed, completion = graph, None
             state.warn(f"a version published unchanged: {error}")
+        except Exception as error:  # a damaged graph that decoded: skipped like one that did not
+            state.skip(f"{source}: a graph message that cannot be read, skipped ({decode_error(error)})")
+            return None
     for warning in caught:
         state.warn(str(warning.message))
+    state.versions = version
     state.last_message, state.last_answer = message, completed
     if completion is None:
         state.rooms = set()
@@ -110,29 +147,119 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
     return Outcome(completed, f"version {version}: {len(rooms)} rooms, {objects} objects, placed {placed} blind nodes")
 
 
-def _sockets(sub_url: str, pub_url: str) -> tuple[Any, Any, Any]:
+class Inbox:
+    """The newest message of a SUB socket, read by a thread as soon as it arrives; the socket belongs
+    to the thread from ``start`` on."""
+
+    def __init__(self, socket: Any) -> None:
+        self._socket = socket
+        self._ready = threading.Condition()
+        self._newest: tuple[bytes, float] | None = None
+        self._replaced = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="live-inbox", daemon=True)
+
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            if not self._socket.poll(POLL_MS):
+                continue
+            arrived = time.perf_counter()
+            message = self._socket.recv()
+            with self._ready:
+                self._replaced += self._newest is not None
+                self._newest = (message, arrived)
+                self._ready.notify()
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def take(self, timeout_s: float) -> tuple[bytes, float, int] | None:
+        """``(message, arrival time (perf_counter s), messages it replaced)``, or None after ``timeout_s``."""
+        with self._ready:
+            if self._newest is None:
+                self._ready.wait(timeout_s)
+            if self._newest is None:
+                return None
+            (message, arrived), replaced = self._newest, self._replaced
+            self._newest, self._replaced = None, 0
+        return message, arrived, replaced
+
+    def stop(self) -> None:
+        """Stop the thread (within ``POLL_MS``); the socket can then be closed."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+
+def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
+    """Make ``socket`` a CURVE server with ``folder/server.key_secret`` that accepts the clients whose
+    public keys lie in ``folder/clients``; returns the running authenticator (stop it before closing)."""
+    import zmq.auth
+    from zmq.auth.thread import ThreadAuthenticator
+
+    secret, clients = folder / "server.key_secret", folder / "clients"
+    if not secret.is_file() or not clients.is_dir():
+        raise BeliefSceneError("expected server.key_secret and a clients/ folder of *.key files", folder)
+    try:
+        public_key, secret_key = zmq.auth.load_certificate(secret)
+    except (OSError, ValueError) as error:
+        raise BeliefSceneError(f"not a CURVE key file ({error})", secret) from None
+    if secret_key is None:
+        raise BeliefSceneError("holds no secret key", secret)
+    authenticator = ThreadAuthenticator(context)
+    authenticator.start()
+    authenticator.configure_curve(domain="*", location=str(clients))
+    socket.curve_secretkey, socket.curve_publickey, socket.curve_server = secret_key, public_key, True
+    return authenticator
+
+
+@dataclass
+class Sockets:
+    """The ZMQ context, the SUB socket (``--sub``), the PUB socket (``--pub``) and the CURVE authenticator."""
+
+    context: Any
+    receiver: Any
+    publisher: Any
+    authenticator: Any = None
+
+    def close(self) -> None:
+        if self.authenticator is not None:
+            self.authenticator.stop()
+        self.context.destroy(linger=0)
+
+
+def open_sockets(sub_url: str, pub_url: str, max_message_bytes: int = MAX_MESSAGE_BYTES,
+                 curve_keys: str | Path | None = None) -> Sockets:  # fmt: skip
+    """Connect the SUB socket (at most ``max_message_bytes`` per message) and bind the PUB socket (a CURVE
+    server when ``curve_keys`` is a key folder); one clear error when either fails."""
     import zmq
 
-    spark()
-    from spark_dsg.zmq import DsgSender
-
     context = zmq.Context()
-    receiver = context.socket(zmq.SUB)
-    receiver.setsockopt(zmq.LINGER, 0)
-    receiver.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
-    receiver.setsockopt_string(zmq.SUBSCRIBE, "")
+    sockets = Sockets(context, context.socket(zmq.SUB), context.socket(zmq.PUB))
     try:
-        receiver.connect(sub_url)
-    except zmq.ZMQError as error:
-        context.destroy(linger=0)
-        raise BeliefSceneError(f"cannot connect to --sub {sub_url}: {error}") from None
+        sockets.receiver.setsockopt(zmq.LINGER, 0)
+        sockets.receiver.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
+        sockets.receiver.setsockopt(zmq.MAXMSGSIZE, max_message_bytes)
+        sockets.receiver.setsockopt_string(zmq.SUBSCRIBE, "")
+        sockets.publisher.setsockopt(zmq.LINGER, 0)
+        if curve_keys is not None:
+            sockets.authenticator = _curve_server(sockets.publisher, context, Path(curve_keys))
+        _open(sockets.receiver.connect, sub_url, "connect to --sub")
+        _open(sockets.publisher.bind, pub_url, "bind --pub")
+    except BaseException:
+        sockets.close()
+        raise
+    return sockets
+
+
+def _open(action: Callable[[str], Any], url: str, what: str) -> None:
+    """``action(url)`` (a socket's ``connect`` or ``bind``); a ``BeliefSceneError`` naming ``what`` on failure."""
+    import zmq
+
     try:
-        sender = DsgSender(pub_url, context=context)
+        action(url)
     except zmq.ZMQError as error:
-        context.destroy(linger=0)
-        raise BeliefSceneError(f"cannot bind --pub {pub_url}: {error}") from None
-    sender._socket.setsockopt(zmq.LINGER, 0)  # spark_dsg's sender keeps its socket private; no lingering on exit
-    return context, receiver, sender
+        raise BeliefSceneError(f"cannot {what} {url}: {error}") from None
 
 
 def run_live(args: argparse.Namespace, predictor: Any) -> int:
@@ -143,31 +270,35 @@ def run_live(args: argparse.Namespace, predictor: Any) -> int:
         stop["now"] = True
 
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    context, receiver, sender = _sockets(args.sub, args.pub)
+    sockets = open_sockets(args.sub, args.pub, args.max_message_bytes, args.curve_keys)
+    inbox = Inbox(sockets.receiver)
     state = LiveState()
+    if args.pub.startswith(ALL_INTERFACES) and args.curve_keys is None:
+        state.warn(f"--pub {args.pub} binds every network interface without --curve-keys: anyone on the network "
+                   "can read the completed graphs; bind 127.0.0.1 or use --curve-keys")  # fmt: skip
     print(f"live: ready ({predictor.source}); receiving from {args.sub}, publishing on {args.pub}", flush=True)
+    inbox.start()
     try:
         while not stop["now"] and (args.max_versions is None or state.versions < args.max_versions):
-            if not receiver.poll(POLL_MS):
+            taken = inbox.take(POLL_MS / 1000)
+            if taken is None:
                 continue
-            message, dropped = receiver.recv(), 0
-            while receiver.poll(0):
-                message, dropped = receiver.recv(), dropped + 1
-            received = time.perf_counter()
-            state.versions += 1
+            message, arrived, dropped = taken
             state.dropped += dropped
             outcome = complete_message(message, predictor, state, args.sub, args.threshold, args.propose)
             if outcome is None:
                 continue
-            sender.send(outcome.graph, include_mesh=args.mesh)
-            latency = (time.perf_counter() - received) * 1000
+            sockets.publisher.send(outcome.graph.to_binary(include_mesh=args.mesh))
+            latency = (time.perf_counter() - arrived) * 1000
             skipped = f", dropped {dropped} stale" if dropped else ""
             print(f"{outcome.line}, latency {latency:.1f} ms{skipped}", flush=True)
     finally:
-        context.destroy(linger=0)
+        inbox.stop()
+        sockets.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    print(f"stopped after {state.versions} versions ({state.dropped} stale versions dropped)", flush=True)
+    print(f"stopped after {state.versions} versions ({state.skipped} messages skipped, "
+          f"{state.dropped} stale messages dropped)", flush=True)  # fmt: skip
     return 0
 
 
