@@ -5,7 +5,8 @@ side by side (the second 60 m east, its room ids prefixed ``b``), with a door mi
 touching rooms (``connectivity.box_portal``: the generator leaves some rooms without a door, and a timing
 wants every room reachable) and one walkway joining the two buildings' hallways. The target is a class the
 building does not show (or the least common one). Prints the median and max over ``--runs`` and writes
-``benchmarks/results/bench_search.json``.
+``benchmarks/results/bench_search.json`` (with the planner's expected distance, so that a faster planner
+can be checked for plans as good).
 
     python benchmarks/bench_search.py [--runs 20] [--seed 0]
 """
@@ -119,8 +120,10 @@ def main() -> None:
         times = _times(work, args.runs)
         results[name] = {"median_ms": round(statistics.median(times), 2), "max_ms": round(max(times), 2)}
         print(f"{name}: median {results[name]['median_ms']:.1f} ms, max {results[name]['max_ms']:.1f} ms")
+    expected = plan_independent(start, room.id, beliefs, travel).expected_distance
     report = {"rooms": len(scene.rooms), "portals": len(connectivity.portals), "target": target, "runs": args.runs,
-              "seed": args.seed, "machine": platform.processor() or platform.machine(), "cases": results}  # fmt: skip
+              "seed": args.seed, "machine": platform.processor() or platform.machine(), "cases": results,
+              "planner_expected_distance_m": round(expected, 2)}  # fmt: skip
     RESULTS.parent.mkdir(exist_ok=True)
     atomic_write_text(RESULTS, json.dumps(report, indent=1) + "\n")
     print(f"{len(scene.rooms)} rooms, {len(connectivity.portals)} portals, target {target}; written {RESULTS}")

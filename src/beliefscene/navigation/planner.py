@@ -633,11 +633,14 @@ _SEED_RULES: tuple[Rule, ...] = (_greedy_rule, _nearest_rule, _greedy_tour_rule)
 
 
 def _heuristic(seq: _Sequencing, warm: IndexArray | None = None) -> IndexArray:
-    """Local search from the best seed order (the seed rules' and ``warm``, the states of an earlier plan),
-    alternated with the best directions, until neither improves."""
-    seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
-    seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
-    states = min(seeds if warm is None else [warm, *seeds], key=lambda s: _cost(seq, s))
+    """Local search from the best seed order (``warm``, the states of an earlier plan, when given; else the
+    best of the seed rules), alternated with the best directions, until neither improves."""
+    if warm is not None:
+        states = warm
+    else:
+        seeds = [_orient(seq, _items(_grow(seq, rule)[0], 2)) for rule in _SEED_RULES]
+        seeds.append(_orient(seq, np.argsort(-seq.mass[0], kind="stable")))
+        states = min(seeds, key=lambda s: _cost(seq, s))
     while True:
         states = _improve(seq, states[None])[0]
         cost, oriented = _cost(seq, states), _orient(seq, _items(states, 2))
@@ -770,7 +773,9 @@ def plan_independent(
     rooms may hold one: chairs, plants, sinks). The masses the planner sums are those of "found first here"
     along the previous round's order, ``q_r * prod(1 - q_j)`` over the rooms j before r; round 1 takes q
     (a single object). Tours and travel are computed once; each round re-plans on the rescaled masses (above
-    ``exact_limit`` rooms, the previous round's order is one of the local search's seeds).
+    ``exact_limit`` rooms, the local search starts from the previous round's order: on Benevolence, the
+    validation building above the limit, fresh seeds as well changed no distance, and they cost 11 ms of the
+    50-room benchmark's 60).
     Two rounds by default: on the 50-room benchmark the second cuts E[D] from 254 to 174 m, a third
     changes nothing."""
     if order not in ORDERS or not 0 <= exact_limit <= MAX_EXACT_LIMIT or rounds < 1:
