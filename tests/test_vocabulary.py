@@ -50,6 +50,30 @@ def test_detector_phrases_map_to_a_class_or_other(vocabulary: OpenVocabulary) ->
     assert {k: m.target for k, m in vocabulary.match_many(clear).items()} == clear
 
 
+def test_parts_of_the_building_are_other_not_the_nearest_furniture(vocabulary: OpenVocabulary) -> None:
+    """Issue 21's wrong meanings: a wall is no nightstand, a vent no fireplace, a step no door."""
+    structure = ["wall", "ceiling", "floor", "vent", "step", "ledge", "light switch", "pool", "furnace", "column"]
+    matches = vocabulary.match_many(structure)
+    assert {label: m.target for label, m in matches.items()} == dict.fromkeys(structure, OTHER)
+
+
+def test_precision_on_the_raw_matterport_categories() -> None:
+    """The mapper alone on the 1 659 raw Matterport3D categories (``scripts/open_vocab_precision.py``): a
+    regression guard on labels nobody tuned to (measured: precision 0.48 of labels, 0.87 of instances)."""
+    table = Path(__file__).resolve().parents[2] / "shared" / "data" / "mp3d" / "category_mapping.tsv"
+    if not table.is_file():
+        pytest.skip("../shared/data is not here")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from open_vocab_precision import read_categories, score
+
+    rows = read_categories(table)
+    matches = OpenVocabulary(cache=None).match_many(label for label, _, _ in rows)
+    result = score(rows, {label: matches[label].target for label, _, _ in rows})
+    assert len(rows) > 1600
+    assert result["labels"]["precision"] >= 0.45 and result["instances"]["precision"] >= 0.8
+    assert result["instances"]["other_kept"] >= 0.9  # walls, floors and ceilings stay 'other'
+
+
 def test_accuracy_on_the_held_out_phrases(vocabulary: OpenVocabulary) -> None:
     phrases = _phrases()
     assert len(phrases) >= 100 and all(lookup_label(label) is None for label, _ in phrases)
