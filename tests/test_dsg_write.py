@@ -171,6 +171,27 @@ def test_complete_dsg_in_memory_leaves_the_input_alone(predictor: Any) -> None:
     _inside_parent(completed, nodes)
 
 
+def test_the_completed_graph_carries_every_rooms_presence_probabilities(predictor: Any, tmp_path: Path) -> None:
+    """A robot-side planner reads P(an unseen one of each class is in the room) from the graph's metadata
+    and from the heatmap file (issue 19): the same numbers as the completion, for every room."""
+    from beliefscene.composition.placement import REPEATS, another_probability
+    from beliefscene.io.completion_file import write_dsg_completion
+
+    graph = hydra_graph(2)
+    completed, completion = complete_dsg(graph, predictor)
+    assert completion.presence is not None and completion.presence.shape == (2, len(CLASSES))
+    presence = completed.metadata.get()["beliefscene"]["presence"]
+    assert set(presence) == {"R0", "R1"}
+    kitchen = presence["R0"]
+    # the kitchen shows a refrigerator: "another one" is the repeat rule; a stove is likelier than a bed
+    repeat = another_probability(REPEATS.get("refrigerator", 0.0))
+    assert kitchen.get("refrigerator", 0.0) == pytest.approx(repeat, abs=1e-3)
+    assert kitchen["stove"] > kitchen.get("bed", 0.0) and all(0 < p <= 1 for p in kitchen.values())
+    _out, npz = write_dsg_completion(completion, tmp_path / "out.sparkdsg", graph)
+    with np.load(npz) as data:
+        assert np.allclose(data["presence"], completion.presence)
+
+
 def test_matterport_house_through_spark_dsg(shared_data: Path, predictor: Any) -> None:
     from beliefscene.io.mp3d import load_house
 

@@ -546,6 +546,19 @@ def unseen_presence(
     return np.asarray(presence, np.float64)
 
 
+def presence_table(
+    scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES
+) -> NDArray[np.float64]:
+    """P(at least one unseen instance of each class is in the room | what the room shows) ``[rooms, C]``,
+    counting every instance, named by the scene's labeller or not (``unseen_presence`` with
+    ``nameable_only=False``: where a robot should look; the building search's room evidence). The labeller's
+    vocabulary is judged from the whole building's labels."""
+    omega = aligned_matrix(ontology, classes)
+    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
+    rows = [unseen_presence(room, ontology, classes, True, omega, coco, nameable_only=False) for room in scene.rooms]
+    return np.array(rows, np.float64).reshape(len(scene.rooms), len(classes))
+
+
 def known_type(room_type: str | None, ontology: OntologyLike) -> str | None:
     """The ontology's room type for a given ``room_type`` (the posterior is then one-hot), or None when it
     is not given or the ontology does not know it (the posterior is inferred)."""

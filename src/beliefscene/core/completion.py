@@ -2,7 +2,8 @@
 
 ``Maps`` is the one (occupancy, search) pair of the package: ``[rooms, C, S, S]`` arrays in the
 scene's room order, ``occupancy`` the expected occupancy per cell and ``search`` (when the model has
-a search head) each class map's search distribution, summing to 1.
+a search head) each class map's search distribution, summing to 1; ``presence`` ``[rooms, C]`` is
+P(at least one unseen instance of the class is in the room) (``composition.placement.presence_table``).
 """
 
 from __future__ import annotations
@@ -22,13 +23,14 @@ class Maps:
     classes: tuple[str, ...]
     occupancy: NDArray[np.floating]
     search: NDArray[np.floating] | None = None
+    presence: NDArray[np.floating] | None = None
 
 
 @dataclass(frozen=True)
 class Completion:
     """The result of ``complete_scene``: the scene given to the model (labels mapped, proposals added), the
-    completed BSG, the predicted occupancy and search maps ``[rooms, C, S, S]`` and one line per label
-    mapped by meaning (``labels``)."""
+    completed BSG, the predicted occupancy and search maps ``[rooms, C, S, S]``, one line per label
+    mapped by meaning (``labels``) and the rooms' presence probabilities ``[rooms, C]`` (see ``Maps``)."""
 
     input: SceneGraph
     completed: SceneGraph
@@ -37,8 +39,9 @@ class Completion:
     proposed: int
     search: NDArray[np.float32] | None = None
     labels: tuple[str, ...] = ()
+    presence: NDArray[np.float32] | None = None
 
     @property
     def maps(self) -> Maps:
         """The predicted maps as one ``Maps``."""
-        return Maps(self.classes, self.heatmaps, self.search)
+        return Maps(self.classes, self.heatmaps, self.search, self.presence)

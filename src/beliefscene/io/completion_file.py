@@ -3,7 +3,8 @@
 ``OUT.json`` is scene JSON with every blind node placed, plus a top-level ``"heatmaps"`` naming the
 heatmap file; ``OUT.heatmaps.npz`` holds ``heatmaps`` (float16 ``[rooms, C, S, S]`` occupancy, rooms
 in the JSON's order), ``search`` (the same shape: the search distributions, each class map summing
-to 1), ``room_ids``, ``classes`` and ``grid``. See ``docs/composition.md``.
+to 1), ``presence`` (float32 ``[rooms, C]``: P(at least one unseen instance of the class is in the room),
+what a robot-side planner reads), ``room_ids``, ``classes`` and ``grid``. See ``docs/composition.md``.
 """
 
 from __future__ import annotations
@@ -37,10 +38,13 @@ def save_heatmaps(
     room_ids: Sequence[str],
     classes: Sequence[str],
     search: NDArray[np.floating] | None = None,
+    presence: NDArray[np.floating] | None = None,
 ) -> None:
     """Write the compact heatmap file atomically (float16 ``[rooms, C, S, S]``, compressed; the search
-    maps under ``search`` when given)."""
+    maps under ``search`` and the presence probabilities ``[rooms, C]`` under ``presence`` when given)."""
     extra = {} if search is None else {"search": np.asarray(search, np.float16)}
+    if presence is not None:
+        extra["presence"] = np.asarray(presence, np.float32)
     atomic_savez(
         path,
         **extra,
@@ -71,7 +75,7 @@ def completed_to_dict(completed: SceneGraph, heatmap_file: str) -> dict[str, Any
 def _save_completion_heatmaps(completion: Completion, out: str | Path) -> Path:
     npz = heatmaps_path(out)
     room_ids = [room.id for room in completion.completed.rooms]
-    save_heatmaps(npz, completion.heatmaps, room_ids, completion.classes, completion.search)
+    save_heatmaps(npz, completion.heatmaps, room_ids, completion.classes, completion.search, completion.presence)
     return npz
 
 

@@ -151,6 +151,22 @@ def _node_metadata(blind: BlindNode, room: Room, index: int, maps: Maps | None, 
     return data
 
 
+PRESENCE_DECIMALS = 3
+"""Presence probabilities in the graph's metadata are rounded to this many decimals."""
+
+
+def presence_entry(completed: SceneGraph, maps: Maps, rooms: Mapping[str, Any]) -> dict[str, dict[str, float]]:
+    """``{room symbol: {class: P(an unseen one is in the room)}}`` of the graph's rooms, the classes whose
+    rounded probability is above 0 (``metadata["beliefscene"]["presence"]``, ``docs/dsg.md``)."""
+    assert maps.presence is not None
+    out: dict[str, dict[str, float]] = {}
+    for room, row in zip(completed.rooms, np.asarray(maps.presence, np.float64), strict=True):
+        if room.id in rooms:
+            values = {c: round(float(p), PRESENCE_DECIMALS) for c, p in zip(maps.classes, row, strict=True)}
+            out[symbol_name(rooms[room.id])] = {c: p for c, p in values.items() if p > 0}
+    return out
+
+
 def add_predictions(
     graph: Any, completed: SceneGraph, maps: Maps | None = None, rooms: Mapping[str, Any] | None = None
 ) -> list[Any]:
@@ -199,6 +215,8 @@ def add_predictions(
     if maps is not None:
         summary["grid"] = int(maps.occupancy.shape[-1])
         summary["classes"] = list(maps.classes)
+        if maps.presence is not None:
+            summary["presence"] = presence_entry(completed, maps, rooms)
     graph.metadata.add({METADATA_KEY: summary})
     return symbols
 

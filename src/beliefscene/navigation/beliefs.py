@@ -18,16 +18,15 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OTHER_CLASSES, OntologyLike, aligned_matrix, inside_mask, unseen_presence
+from beliefscene.composition.placement import OTHER_CLASSES, OntologyLike, aligned_matrix, inside_mask, presence_table
 from beliefscene.core.labels import (
     CLASS_SIZE_M,
     CLASSES,
     DEFAULT_SIZE_M,
     OTHER,
-    coco_labelled_probability,
     map_room_type,
 )
-from beliefscene.core.scene import BlindNode, Room, SceneGraph
+from beliefscene.core.scene import BlindNode, SceneGraph
 from beliefscene.navigation.planner import RoomBelief, room_spots
 
 
@@ -51,19 +50,8 @@ def _columns(target: str, classes: Sequence[str]) -> list[int]:
 
 def presence_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:
     """q_r = P(at least one unseen ``target`` in room r | what the room shows) ``[rooms]``, counting every
-    instance, whether the scene's labeller could name it or not."""
-    omega = aligned_matrix(ontology, CLASSES)
-    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
-    columns = _columns(target, CLASSES)
-    return np.array([float(np.mean(_physical_presence(room, ontology, omega, coco)[columns])) for room in scene.rooms])
-
-
-def _physical_presence(
-    room: Room, ontology: OntologyLike, omega: NDArray[np.float64], coco: float
-) -> NDArray[np.float64]:
-    """Every instance counts, named by the scene's labeller or not (a towel is there even where a COCO
-    detector has no word for it)."""
-    return unseen_presence(room, ontology, CLASSES, True, omega, coco, nameable_only=False)
+    instance, whether the scene's labeller could name it or not (``placement.presence_table``)."""
+    return presence_table(scene, ontology, CLASSES)[:, _columns(target, CLASSES)].mean(axis=1)
 
 
 def ontology_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OntologyLike, compose_scene, propose_blind_nodes
+from beliefscene.composition.placement import OntologyLike, compose_scene, presence_table, propose_blind_nodes
 from beliefscene.core.completion import Completion, Maps
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.scene import SceneGraph
@@ -82,8 +82,8 @@ def complete_scene(
 ) -> Completion:
     """Map unknown labels by meaning (``open_vocabulary``; ``ontology.vocabulary.resolve_labels``), propose
     blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the heatmaps from
-    the scene with its blind nodes, and place every blind node (``source``: the scene's file, named in
-    warnings; ``predictor`` None: the shipped model). The command line, the Python API, ``complete_dsg``
+    the scene with its blind nodes, place every blind node, and state every room's presence probabilities
+    (``source``: the scene's file, named in warnings; ``predictor`` / ``ontology`` None: the shipped ones). The command line, the Python API, ``complete_dsg``
     and ``live`` all come here, so one graph gets one answer."""
     if propose not in PROPOSE_MODES:
         raise ValueError(f"propose must be {', '.join(PROPOSE_MODES)}, not {propose!r}")
@@ -95,8 +95,9 @@ def complete_scene(
         report = tuple(report_lines(matches))
     predictor = _load_predictor(None) if predictor is None else predictor
     before = sum(b.count for room in scene.rooms for b in room.blind)
+    ontology = ontology or _default_ontology()
     if propose == "always" or (propose == "auto" and not has_blind_nodes(scene)):
-        scene = propose_blind_nodes(scene, ontology or _default_ontology(), predictor.classes)
+        scene = propose_blind_nodes(scene, ontology, predictor.classes)
     proposed = sum(b.count for room in scene.rooms for b in room.blind) - before
     maps = predict_maps(predictor, scene)
     heatmaps = np.asarray(maps.occupancy, np.float32)
@@ -105,7 +106,8 @@ def complete_scene(
     if heatmaps.shape != expected or (search is not None and search.shape != expected):
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
     completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source, search=search)
-    return Completion(scene, completed, heatmaps, maps.classes, proposed, search, report)
+    presence = presence_table(scene, ontology, predictor.classes).astype(np.float32)
+    return Completion(scene, completed, heatmaps, maps.classes, proposed, search, report, presence)
 
 
 def complete_dsg(
