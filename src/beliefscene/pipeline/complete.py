@@ -83,8 +83,9 @@ def complete_scene(
     """Map unknown labels by meaning (``open_vocabulary``; ``ontology.vocabulary.resolve_labels``), propose
     blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the heatmaps from
     the scene with its blind nodes, place every blind node, and state every room's presence probabilities
-    (``source``: the scene's file, named in warnings; ``predictor`` / ``ontology`` None: the shipped ones). The command line, the Python API, ``complete_dsg``
-    and ``live`` all come here, so one graph gets one answer."""
+    (``source``: the scene's file, named in warnings; ``predictor`` / ``ontology`` None: the shipped ones).
+    The command line, the Python API, ``complete_dsg`` and ``live`` all come here, so one graph gets one
+    answer."""
     if propose not in PROPOSE_MODES:
         raise ValueError(f"propose must be {', '.join(PROPOSE_MODES)}, not {propose!r}")
     report: tuple[str, ...] = ()
