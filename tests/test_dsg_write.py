@@ -229,3 +229,20 @@ def test_rounded_maps_are_pythons_round_exactly() -> None:
     for decimals in (4, 5):
         expected = [round(v, decimals) for v in values.tolist()]
         assert json.dumps(rounded(values, decimals).tolist()) == json.dumps(expected)
+
+
+def test_a_labelspace_set_by_layer_id_as_hydra_does_is_read_and_extended(predictor: Any) -> None:
+    """Hydra sets the objects' labelspace with ``set_labelspace(labels, 2)`` (the layer id): the labels are
+    read from there, and predicted classes are added there, not to a second labelspace."""
+    graph = hydra_graph(2)
+    names = dict(graph.get_labelspace(L.OBJECTS).labels_to_names)
+    graph.set_labelspace(spark_dsg.Labelspace({}), L.OBJECTS)
+    graph.set_labelspace(spark_dsg.Labelspace(names), 2)
+    scene = from_dsg(graph, "hydra")
+    assert {map_label(o.label) for room in scene.rooms for o in room.objects} == {"refrigerator", "sofa"}
+    completed, _ = complete_dsg(graph, predictor)
+    assert not completed.get_labelspace(L.OBJECTS).labels_to_names  # nothing written under the name
+    by_id = completed.get_labelspace(2).labels_to_names
+    assert {n.attributes.name for n in completed.get_layer(L.OBJECTS).nodes if n.attributes.is_predicted} <= set(
+        by_id.values()
+    )

@@ -53,13 +53,28 @@ def _vec3(values: Any) -> Vec3:
     return (float(values[0]), float(values[1]), float(values[2]))
 
 
-def _names(graph: Any, layer: str) -> dict[int, str]:
-    """A layer's labelspace, label -> name (read once per graph, not once per node)."""
-    return {int(label): str(name) for label, name in graph.get_labelspace(layer).labels_to_names.items()}
+def labelspace_key(graph: Any, layer: str) -> str | int:
+    """Where a layer's labelspace is stored: under the layer's name, or under its numeric id when only that
+    one holds labels (Hydra calls ``set_labelspace(labels, 2)``); the name when neither does."""
+    if graph.get_labelspace(layer).labels_to_names:
+        return layer
+    try:
+        number = int(graph.get_layer(layer).id)
+    except (IndexError, KeyError, RuntimeError, ValueError):
+        return layer
+    return number if graph.get_labelspace(number).labels_to_names else layer
+
+
+def labelspace_names(graph: Any, layer: str) -> dict[int, str]:
+    """A layer's labelspace, label -> name, by its name or its numeric id (``labelspace_key``; read once per
+    graph, not once per node)."""
+    space = graph.get_labelspace(labelspace_key(graph, layer))
+    return {int(label): str(name) for label, name in space.labels_to_names.items()}
 
 
 def _category(names: dict[int, str], attrs: Any) -> str | None:
-    """The labelspace name (``names``: ``_names``) of a node's ``semantic_label`` (None when unset or unknown)."""
+    """The labelspace name (``names``: ``labelspace_names``) of a node's ``semantic_label`` (None when unset or
+    unknown)."""
     if attrs.semantic_label == attrs.NO_SEMANTIC_LABEL:
         return None
     return names.get(int(attrs.semantic_label)) or None
@@ -129,7 +144,7 @@ def _rooms(graph: Any, layer: Any, spark: Any, path: Path, issues: Issues) -> di
     rooms: dict[int, Room] = {}
     if layer is None:
         return rooms
-    names = _names(graph, spark.DsgLayers.ROOMS)
+    names = labelspace_names(graph, spark.DsgLayers.ROOMS)
     for node in layer.nodes:
         attrs = node.attributes
         box = attrs.bounding_box
@@ -164,7 +179,7 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
     rooms = _rooms(graph, room_layer, spark_dsg, path, issues)
     rooms_key = room_layer.key if room_layer is not None else None
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
-    names = _names(graph, spark_dsg.DsgLayers.OBJECTS) if object_layer is not None else {}
+    names = labelspace_names(graph, spark_dsg.DsgLayers.OBJECTS) if object_layer is not None else {}
     for node in object_layer.nodes if object_layer is not None else ():
         if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
             continue

@@ -26,7 +26,7 @@ from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.files import atomic_write_bytes
 from beliefscene.core.labels import CLASS_SIZE_M, DEFAULT_SIZE_M, map_label
 from beliefscene.core.scene import BlindNode, Bounds, Room, SceneGraph, Vec3
-from beliefscene.io.dsg import spark
+from beliefscene.io.dsg import labelspace_key, labelspace_names, spark
 from beliefscene.io.kinds import DSG_SUFFIX
 
 PREDICTED_SYMBOL = "Z"
@@ -77,9 +77,11 @@ def _bounds_dict(bounds: Bounds) -> dict[str, list[float]]:
 def label_ids(graph: Any, classes: Sequence[str]) -> dict[str, int]:
     """The OBJECTS-layer semantic label of each class: the lowest label whose category is the class
     or maps to it through the synonym table (``fridge`` -> refrigerator); a class with none gets a new
-    label (one past the largest) and the graph's labelspace is updated with it."""
+    label (one past the largest) and the graph's labelspace is updated with it, where the graph keeps it
+    (``dsg.labelspace_key``)."""
     spark_dsg = spark()
-    names = {int(k): str(v) for k, v in graph.get_labelspace(spark_dsg.DsgLayers.OBJECTS).labels_to_names.items()}
+    key = labelspace_key(graph, spark_dsg.DsgLayers.OBJECTS)  # the layer's name, or its id as Hydra sets it
+    names = labelspace_names(graph, spark_dsg.DsgLayers.OBJECTS)
     found: dict[str, int] = {}
     for label in sorted(names):
         for name in (names[label], map_label(names[label])):
@@ -91,7 +93,7 @@ def label_ids(graph: Any, classes: Sequence[str]) -> dict[str, int]:
         for offset, name in enumerate(missing):
             found[name] = start + offset
             names[start + offset] = name
-        graph.set_labelspace(spark_dsg.Labelspace(names), spark_dsg.DsgLayers.OBJECTS)
+        graph.set_labelspace(spark_dsg.Labelspace(names), key)
     return found
 
 
