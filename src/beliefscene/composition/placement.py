@@ -546,9 +546,7 @@ def unseen_presence(
     return np.asarray(presence, np.float64)
 
 
-def presence_table(
-    scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES
-) -> NDArray[np.float64]:
+def presence_table(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:
     """P(at least one unseen instance of each class is in the room | what the room shows) ``[rooms, C]``,
     counting every instance, named by the scene's labeller or not (``unseen_presence`` with
     ``nameable_only=False``: where a robot should look; the building search's room evidence). The labeller's
