@@ -344,3 +344,25 @@ def test_curve_serves_only_clients_with_a_key(tmp_path: Path) -> None:
     finally:
         context.destroy(linger=0)
         sockets.close()
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [(b"hello, this is a text file\n", "the file holds text"), (b"", "empty file"),
+     ("caf\u00e9 menu ".encode() * 60, "the file holds text")],
+)  # fmt: skip
+def test_a_file_that_is_no_binary_graph_says_what_it_holds(tmp_path: Path, content: bytes, message: str) -> None:
+    """Issue 21: a text file given as a graph was 'an unsupported legacy version of Spark DSG (1.0.0)'."""
+    path = tmp_path / "graph.sparkdsg"
+    path.write_bytes(content)
+    with pytest.raises(BeliefSceneError, match=message):
+        load_graph(path)
+
+
+def test_a_real_binary_graph_passes_the_content_check(tmp_path: Path) -> None:
+    from beliefscene.io.dsg import BINARY_HEADER, content_problem
+
+    path = tmp_path / "graph.sparkdsg"
+    spark_dsg.DynamicSceneGraph().save(str(path))
+    assert path.read_bytes().startswith(BINARY_HEADER) and content_problem(path.read_bytes(), False) is None
+    assert load_graph(path) is not None

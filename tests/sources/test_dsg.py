@@ -93,5 +93,8 @@ def test_from_dsg_in_memory():
 def test_broken_dsg_file(tmp_path: Path):
     path = tmp_path / "broken.sparkdsg"
     path.write_bytes(b"not a graph")
+    with pytest.raises(BeliefSceneError, match=r"broken\.sparkdsg: not a Spark-DSG binary graph: the file holds text"):
+        load_dsg(path)
+    path.write_bytes(bytes(range(256)) * 4)  # binary, no header: left to the decoder, which refuses it
     with pytest.raises(BeliefSceneError, match=r"broken\.sparkdsg: not a readable Spark-DSG scene graph"):
         load_dsg(path)

@@ -208,6 +208,32 @@ def decode_error(error: Exception) -> str:
     return one_line(f"{type(error).__name__}: {str(error).strip() or 'no details'}")
 
 
+BINARY_HEADER = b"\xdd\x09\x00\x00\x00SPARK_DSG"
+"""How a Spark-DSG binary file (spark_dsg >= 1.0.4) starts: the string ``SPARK_DSG``, msgpack-encoded."""
+
+
+def content_problem(data: bytes, json_file: bool) -> str | None:
+    """What is wrong with a file's bytes as a Spark-DSG graph, judged before the decoder sees them (None:
+    nothing seen): a JSON file that is not a JSON object, a binary file that holds text."""
+    if json_file:
+        start = data.lstrip()[:1]
+        return None if start == b"{" else "not a Spark-DSG JSON graph: the file does not hold a JSON object"
+    if data.startswith(BINARY_HEADER):
+        return None
+    head = data[:512]
+    if not head:
+        return "empty file: not a Spark-DSG graph"
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError as error:
+        if error.start < len(head) - 3:  # not a character cut at the end: binary without the header, perhaps
+            return None  # an older spark_dsg file, left to the decoder
+        text = head[: error.start].decode("utf-8")
+    if all(c.isprintable() or c.isspace() for c in text):
+        return "not a Spark-DSG binary graph: the file holds text (a .sparkdsg file starts with the SPARK_DSG header)"
+    return None
+
+
 def load_graph(path: str | Path) -> Any:
     """Read a Spark-DSG file (``.json`` or ``.sparkdsg``) with spark_dsg, after ``io.dsg_guard``'s checks;
     every failure is one clear error naming the file."""
@@ -220,6 +246,8 @@ def load_graph(path: str | Path) -> Any:
     except OSError as error:
         raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
     check_json_depth(data, path)
+    if problem := content_problem(data, path.suffix.lower() == ".json"):
+        raise BeliefSceneError(problem, path)
     try:
         with bounded_memory(len(data)):
             return spark_dsg.DynamicSceneGraph.load(str(path))
