@@ -224,10 +224,10 @@ def test_a_missing_objects_layer_is_read_as_an_empty_one(predictor: Any, capsys:
     with pytest.warns(BeliefSceneWarning, match="no OBJECTS layer; read as an empty one"):
         scene = from_dsg(without_objects_layer())
     assert len(scene.rooms) == 2 and scene.num_objects == 0
-    state = LiveState()  # the writer needs the layer for the predicted nodes: live skips the message
-    assert complete_message(without_objects_layer().to_binary(), predictor, state, SOURCE) is None
-    assert (state.versions, state.skipped) == (0, 1)
-    assert "cannot be read, skipped (IndexError: missing layer 'OBJECTS')" in capsys.readouterr().err
+    state = LiveState()  # the writer adds the layer for the predicted nodes
+    outcome = complete_message(without_objects_layer().to_binary(), predictor, state, SOURCE)
+    assert outcome is not None and (state.versions, state.skipped) == (1, 0)
+    assert outcome.graph.has_layer(L.OBJECTS) and outcome.graph.get_layer(L.OBJECTS).num_nodes() > 0
 
 
 def test_a_missing_rooms_layer_is_an_empty_building() -> None:

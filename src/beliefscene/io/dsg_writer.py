@@ -2,7 +2,8 @@
 
 ``add_predictions`` adds one OBJECTS-layer node per placed blind node of a completed scene to a
 graph, leaving every node, edge, attribute, layer, mesh and metadata entry of the graph as it was,
-with three documented exceptions: the OBJECTS labelspace gains the classes it lacks, the graph's
+with three documented exceptions (and an OBJECTS layer added to a graph without one): the OBJECTS
+labelspace gains the classes it lacks, the graph's
 metadata gains the key ``"beliefscene"``, and predicted nodes of an earlier run of beliefscene (ours:
 symbol ``PREDICTED_SYMBOL``, ``is_predicted``, metadata ``"beliefscene"``) are replaced. ``scene_to_dsg``
 builds a graph from a scene (``beliefscene convert scene.json --out graph.sparkdsg``). Node ids,
@@ -106,6 +107,8 @@ def room_symbols(graph: Any) -> dict[str, Any]:
 def remove_predictions(graph: Any) -> int:
     """Remove the predicted nodes an earlier run of beliefscene added (and their edges); their number."""
     spark_dsg = spark()
+    if not graph.has_layer(spark_dsg.DsgLayers.OBJECTS):
+        return 0
     ours = [node.id for node in graph.get_layer(spark_dsg.DsgLayers.OBJECTS).nodes if is_ours(node)]
     for symbol in ours:
         graph.remove_node(symbol)
@@ -184,6 +187,9 @@ def add_predictions(
     rooms = room_symbols(graph) if rooms is None else rooms
     placed = [(i, room, blind) for i, room in enumerate(completed.rooms) for blind in room.blind
               if blind.position is not None and room.id in rooms]  # fmt: skip
+    if placed and not graph.has_layer(spark_dsg.DsgLayers.OBJECTS):  # a graph read without one: add it
+        layer = spark_dsg.DynamicSceneGraph().get_layer_key(spark_dsg.DsgLayers.OBJECTS).layer
+        graph.add_layer(layer, 0, spark_dsg.DsgLayers.OBJECTS)
     labels = label_ids(graph, sorted({blind.label for _, _, blind in placed}))
     symbols: list[Any] = []
     next_id = 0
