@@ -33,3 +33,15 @@ def test_adjacency_edges_equal_rooms_adjacent_of_every_pair() -> None:
         wide = tuple((a.id, b.id) for i, a in enumerate(rooms) for b in rooms[i + 1 :] if rooms_adjacent(a, b, 1.0))
         assert adjacency_edges(rooms, 1.0) == wide
     assert adjacency_edges(rooms[:1]) == () == adjacency_edges([])
+
+
+def test_the_sweep_finds_every_adjacent_pair_of_a_large_random_building() -> None:
+    """Random boxes of every size, many overlapping in x (the sweep's worst case), equal to the pairwise test."""
+    rng = np.random.default_rng(7)
+    lo = rng.uniform(0, 40, (300, 2)).round(1)
+    size = rng.choice([0.2, 1.0, 3.0, 4.0, 25.0], (300, 2))
+    rooms = [Room(f"r{i}", Bounds((x, y, 0.0), (x + w, y + h, 2.5)), level=int(i % 2))
+             for i, ((x, y), (w, h)) in enumerate(zip(lo, size, strict=True))]  # fmt: skip
+    expected = tuple((a.id, b.id) for i, a in enumerate(rooms) for b in rooms[i + 1 :] if rooms_adjacent(a, b))
+    assert len(expected) > 100
+    assert adjacency_edges(rooms) == expected

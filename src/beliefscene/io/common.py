@@ -6,8 +6,12 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from beliefscene.core.scene import Room
+
+FloatArray = NDArray[np.float64]
+IndexArray = NDArray[np.intp]
 
 ADJACENCY_GAP_M = 0.3
 """Rooms whose XY boxes are at most this far apart (metres) may be adjacent."""
@@ -33,19 +37,48 @@ def rooms_adjacent(a: Room, b: Room, gap: float = ADJACENCY_GAP_M, shared: float
 
 def adjacency_edges(rooms: Sequence[Room], gap: float = ADJACENCY_GAP_M) -> tuple[tuple[str, str], ...]:
     """Room-room adjacency edges ``(id_a, id_b)`` (file order, each pair once) from the rooms' XY boxes:
-    ``rooms_adjacent`` of every pair, all pairs at once (a building of 50 rooms: 0.3 ms, not 7)."""
+    ``rooms_adjacent`` of every pair. Only pairs whose x-intervals come within ``gap`` are tested (a sweep
+    over the rooms sorted by their x-minimum: O(n log n + candidate pairs), so 2 000 rooms take
+    milliseconds); rooms with a non-finite box are tested against every room, as ``rooms_adjacent`` is."""
     if len(rooms) < 2:
         return ()
     lo = np.array([room.bounds.min[:2] for room in rooms], np.float64)  # [n, 2]
     hi = np.array([room.bounds.max[:2] for room in rooms], np.float64)
     levels: dict[object, int] = {}
     level = np.array([levels.setdefault(room.level, len(levels)) for room in rooms])
-    first, second = lo[:, None] - hi[None, :], lo[None, :] - hi[:, None]  # [n, n, 2]: pair (a, b)
-    gaps = np.where(second > first, second, first)  # _gap: max(lo_a - hi_b, lo_b - hi_a), as Python's max
-    overlap = np.where(-gaps[..., 1] > -gaps[..., 0], -gaps[..., 1], -gaps[..., 0])
-    adjacent = (level[:, None] == level[None, :]) & ~(gaps > gap).any(-1) & (overlap >= ADJACENCY_SHARED_M)
-    a, b = np.nonzero(np.triu(adjacent, 1))
-    return tuple((rooms[i].id, rooms[j].id) for i, j in zip(a.tolist(), b.tolist(), strict=True))
+    first, second = _candidate_pairs(lo, hi, gap)
+    keep = _adjacent_pairs(lo, hi, level, first, second, gap)
+    pairs = sorted(zip(first[keep].tolist(), second[keep].tolist(), strict=True))
+    return tuple((rooms[i].id, rooms[j].id) for i, j in pairs)
+
+
+def _candidate_pairs(lo: FloatArray, hi: FloatArray, gap: float) -> tuple[IndexArray, IndexArray]:
+    """Pairs ``(i, j)``, i < j in file order, that may be adjacent: x-intervals within ``gap`` of each other
+    (a sweep over the rooms sorted by x-minimum), and every pair with a room whose box is not finite."""
+    n = len(lo)
+    finite = np.flatnonzero(np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1))
+    order = finite[np.argsort(lo[finite, 0], kind="stable")]
+    ends = np.searchsorted(lo[order, 0], hi[order, 0] + gap, side="right")  # exclusive, in sorted order
+    counts = np.maximum(ends - np.arange(len(order)) - 1, 0)
+    rank = np.repeat(np.arange(len(order)), counts)
+    later = rank + 1 + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    a, b = order[rank], order[later]
+    odd = np.setdiff1d(np.arange(n), finite)  # against every other room
+    rows, cols = np.repeat(odd, n), np.tile(np.arange(n), len(odd))
+    rest = (rows != cols) & ~(np.isin(cols, odd) & (cols < rows))  # a pair of two odd rooms once
+    a, b = np.concatenate([a, rows[rest]]), np.concatenate([b, cols[rest]])
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def _adjacent_pairs(
+    lo: FloatArray, hi: FloatArray, level: IndexArray, first: IndexArray, second: IndexArray, gap: float
+) -> NDArray[np.bool_]:
+    """``rooms_adjacent(rooms[first], rooms[second])`` of each pair, with its comparisons as Python's ``max``
+    makes them (a NaN bound gives what the pairwise test gives)."""
+    before, after = lo[first] - hi[second], lo[second] - hi[first]  # [pairs, 2]
+    gaps = np.where(after > before, after, before)  # _gap: max(lo_a - hi_b, lo_b - hi_a)
+    overlap = np.where(-gaps[:, 1] > -gaps[:, 0], -gaps[:, 1], -gaps[:, 0])
+    return (level[first] == level[second]) & ~(gaps > gap).any(axis=1) & (overlap >= ADJACENCY_SHARED_M)
 
 
 def canonical_yaw(yaw: float, dx: float, dy: float) -> tuple[float, float, float]:
