@@ -301,3 +301,13 @@ def test_room_composition_png_with_truth(tmp_path: Path) -> None:
     scene, maps = _small_completed()
     path = plot_room_composition(scene.rooms[0], maps[0], tmp_path / "r0.png", truth=maps[0] * 0.9)
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_figure_labels_that_would_pile_up_are_left_out() -> None:
+    """Issue 21: object and blind-node labels piled up on the figures; a label within the gap of one already
+    drawn is left out, in order."""
+    from beliefscene.figures.text import spaced
+
+    points = [(0.0, 0.0), (0.1, 0.0), (1.0, 0.0), (1.05, 0.3), (0.0, 0.5)]
+    assert spaced(points, 0.4) == [0, 2, 4]
+    assert spaced(points, 0.0) == [0, 1, 2, 3, 4] and spaced([], 1.0) == []

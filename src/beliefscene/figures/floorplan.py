@@ -15,10 +15,13 @@ from matplotlib.patches import Patch, Polygon, Rectangle
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
 from beliefscene.core.scene import ObjectNode, SceneGraph
+from beliefscene.figures.text import OUTLINE, spaced
 
 BLIND_COLOUR = "#d62728"
 THIN = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock"})
 """Wall-mounted classes, drawn on top of the floor furniture."""
+STAR_LABEL_GAP_M = 0.6
+"""A blind node's label is left out when a label of its room was drawn within this many metres."""
 
 
 FIXED_COLOURS = {"door": (0.55, 0.3, 0.1, 1.0), "window": (0.2, 0.75, 0.95, 1.0), "curtain": (0.95, 0.6, 0.8, 1.0)}
@@ -64,8 +67,8 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
             va="top",
             ha="left",
             weight="bold",
-            zorder=6,
-            bbox={"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.5},
+            zorder=8,  # above the blind nodes and their labels
+            bbox={"fc": "white", "ec": "none", "alpha": 0.9, "pad": 0.5},
         )
         # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
         shown = [o for o in room.objects if lookup_label(o.label) != "-"]
@@ -97,9 +100,10 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
                     va="center",
                     zorder=4,
                 )
-        for blind in room.blind:
-            if blind.position is None:
-                continue
+        placed = [b for b in room.blind if b.position is not None]
+        points = [(b.position[0], b.position[1]) for b in placed if b.position is not None]
+        for blind in placed:
+            assert blind.position is not None
             ax.plot(
                 blind.position[0],
                 blind.position[1],
@@ -111,14 +115,16 @@ def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges
                 zorder=7,
                 ls="none",
             )
+        for i in spaced(points, STAR_LABEL_GAP_M):
             ax.text(
-                blind.position[0] + 0.12,
-                blind.position[1] + 0.12,
-                blind.label,
+                points[i][0] + 0.12,
+                points[i][1] + 0.12,
+                placed[i].label,
                 fontsize=5,
                 color=BLIND_COLOUR,
                 weight="bold",
                 zorder=7,
+                path_effects=OUTLINE,
             )
     if edges:
         for a, b in scene.edges:

@@ -15,11 +15,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Polygon, Rectangle
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import EMPTY, argmax_layout, layout, resolve_threshold
+from beliefscene.composition.placement import EMPTY, MIN_THRESHOLD, argmax_layout, layout, resolve_threshold
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.heatmaps import occupancy, room_footprints
 from beliefscene.core.labels import CLASSES, map_label
 from beliefscene.core.scene import Room, SceneGraph
+from beliefscene.figures.text import OUTLINE, spaced
 
 BLIND_COLOUR = "#00b000"
 OBJECT_COLOUR = "#ff8000"
@@ -29,6 +30,8 @@ _PALETTE: list[tuple[float, float, float]] = [
     for r, g, b, _ in matplotlib.colormaps[name](np.arange(n))
 ]
 """Distinct colours first: layouts give them to the classes of one figure in order."""
+OBJECT_LABEL_GAP_M = 0.4
+"""An observed object's label is left out when another label was drawn within this many metres."""
 
 
 def class_colours(order: Sequence[int]) -> dict[int, tuple[float, float, float]]:
@@ -92,8 +95,10 @@ def _draw_objects(ax: Axes, room: Room, with_labels: bool) -> None:
             linewidth=1.2,
         )
         ax.add_patch(rect)
-        if with_labels:
-            ax.text(obj.position[0], obj.position[1], obj.label, fontsize=6, ha="center", va="center")
+    if with_labels:
+        points = [(o.position[0], o.position[1]) for o in room.objects]
+        for i in spaced(points, OBJECT_LABEL_GAP_M):
+            ax.text(*points[i], room.objects[i].label, fontsize=6, ha="center", va="center", path_effects=OUTLINE)
 
 
 def _draw_blind(ax: Axes, room: Room) -> None:
@@ -107,11 +112,12 @@ def _draw_blind(ax: Axes, room: Room) -> None:
 
 
 def _layout_steps(maps: NDArray[np.floating], threshold: float | None) -> list[tuple[str, NDArray[np.int64]]]:
-    """The layout construction of one heatmap stack ``[C, S, S]``: raw argmax, then thresholded."""
+    """The layout construction of one heatmap stack ``[C, S, S]``: the argmax of the cells whose largest value
+    is at least ``MIN_THRESHOLD`` (below it the argmax of near-zero values is noise), then thresholded."""
     raw = argmax_layout(maps)
-    raw[np.max(maps, axis=0) <= 0] = EMPTY  # all-zero cells have no class
+    raw[np.max(maps, axis=0) < MIN_THRESHOLD] = EMPTY
     level = resolve_threshold(maps, threshold)
-    return [("argmax", raw), (f"layout (threshold {level:.2f})", layout(maps, threshold))]
+    return [(f"argmax (max >= {MIN_THRESHOLD:g})", raw), (f"layout (threshold {level:.2f})", layout(maps, threshold))]
 
 
 def plot_room_composition(
@@ -126,8 +132,8 @@ def plot_room_composition(
     title: str | None = None,
 ) -> Path:
     """One room as in the paper's Fig. 3: rows input / predicted / ground truth (when given); columns
-    the heatmaps ``[C, S, S]`` of the classes present (each panel scaled to its own max, given in its
-    title), then the argmax layout, the thresholded layout, and (predicted row) the placed blind nodes
+    the heatmaps ``[C, S, S]`` of the classes present (each panel scaled to its own max, its colour bar
+    from 0 to it), then the argmax layout, the thresholded layout, and (predicted row) the placed blind nodes
     (stars) over the layout and the observed objects (boxes)."""
     grid = predicted.shape[-1]
     observed = observed_occupancy(room, grid, classes) if observed is None else observed
@@ -146,16 +152,12 @@ def plot_room_composition(
     for r, (name, maps) in enumerate(rows):
         for k, c in enumerate(shown):
             ax = axes[r, k]
-            ax.imshow(
-                maps[c],
-                origin="lower",
-                extent=extent,
-                cmap="magma",
-                vmin=0,
-                vmax=max(1e-6, float(maps[c].max())),
-                interpolation="nearest",
-            )
-            ax.set_title(f"{classes[c]} (max {float(maps[c].max()):.2f})", fontsize=8)
+            peak = max(1e-6, float(maps[c].max()))
+            image = ax.imshow(maps[c], origin="lower", extent=extent, cmap="magma", vmin=0, vmax=peak,
+                              interpolation="nearest")  # fmt: skip
+            bar = fig.colorbar(image, ax=ax, fraction=0.046, pad=0.03, ticks=[0, peak])
+            bar.ax.set_yticklabels(["0", f"{peak:.2f}"], fontsize=6)
+            ax.set_title(classes[c].replace("_", " "), fontsize=8)
         for k, (label, values) in enumerate(steps[r]):
             ax = axes[r, len(shown) + k]
             ax.imshow(_layout_image(values, colours), origin="lower", extent=extent, interpolation="nearest")
