@@ -251,7 +251,7 @@ def candidates_at(
     z: float,
 ) -> tuple[Candidate, ...]:
     """``plan_cells``' cells as candidates at the cell centres (``xs``/``ys``: centre coordinates,
-    ``z``: height), best first."""
+    ``z``: height), in plan order (the order to visit them, not sorted by probability)."""
     order, probabilities = cells
     grid = len(xs)
     return tuple(
