@@ -246,3 +246,29 @@ def test_a_labelspace_set_by_layer_id_as_hydra_does_is_read_and_extended(predict
     assert {n.attributes.name for n in completed.get_layer(L.OBJECTS).nodes if n.attributes.is_predicted} <= set(
         by_id.values()
     )
+
+
+def test_a_scene_through_spark_dsg_keeps_its_polygons_and_levels_and_gains_a_building_node() -> None:
+    """Issue 21: the graph written has Hydra's building node, and room polygons and levels come back."""
+    l_room = Room("r0", Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.5)), "living_room", level=1,
+                  polygon=((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 4.0), (0.0, 4.0)))  # fmt: skip
+    plain = Room("r1", Bounds((4.0, 0.0, 0.0), (7.0, 4.0, 2.5)), "kitchen")
+    scene = SceneGraph("flat", (l_room, plain), edges=(("r0", "r1"),))
+    graph, rooms = scene_to_dsg(scene)
+    building = graph.get_layer(L.BUILDINGS)
+    assert building.num_nodes() == 1 and building.get_node(S("B", 0)).attributes.name == "flat"
+    assert {graph.get_node(s).get_parent() for s in rooms.values()} == {S("B", 0).value}
+    again = from_dsg(spark_dsg.DynamicSceneGraph.from_binary(graph.to_binary()), "flat")
+    assert again.rooms[0].polygon == l_room.polygon and again.rooms[0].level == 1
+    assert again.rooms[1].polygon is None and again.rooms[1].level == 0
+
+
+def test_a_hostile_polygon_in_room_metadata_is_ignored() -> None:
+    graph, rooms = scene_to_dsg(SceneGraph("s", (Room("r0", Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.5))),)))
+    for bad in ([[0, 0], [1, "x"], [1, 1]], [[0, 0]] * 2, "polygon", [[0, 0, 0], [1, 1, 1], [1, 0, 1]]):
+        graph.get_node(rooms["r0"]).attributes.metadata.set({"beliefscene": {"polygon": bad, "level": True}})
+        room = from_dsg(graph, "s").rooms[0]
+        assert room.polygon is None and room.level == 0
+    graph.get_node(rooms["r0"]).attributes.metadata.set({"beliefscene": {"polygon": [[0, 0], [1e9, 0], [1, 1]]}})
+    with pytest.warns(UserWarning, match="polygon dropped"):
+        assert from_dsg(graph, "s").rooms[0].polygon is None

@@ -19,6 +19,7 @@ decodes them, and every failure of the decoder is one ``BeliefSceneError`` namin
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,8 @@ from beliefscene.io.common import adjacency_edges, canonical_yaw
 from beliefscene.io.dsg_guard import bounded_memory, check_json_depth
 from beliefscene.io.scene_json import MAX_OBJECTS_PER_ROOM, MAX_ROOMS, validate_scene
 
+MAX_POLYGON_POINTS = 10_000
+"""Vertices a room polygon read from a graph's metadata may have (more: the polygon is ignored)."""
 ROOM_MARGIN_M = 0.25
 """Margin around a room's descendants when the room has no valid bounding box."""
 
@@ -155,8 +158,29 @@ def _rooms(graph: Any, layer: Any, spark: Any, path: Path, issues: Issues) -> di
             continue
         raw_type = attrs.name or _category(names, attrs)
         room_type = map_room_type(raw_type) or map_room_type(_category(names, attrs))
-        rooms[int(node.id.value)] = Room(_node_id(node.id), bounds, room_type)
+        level, polygon = _written_by_us(attrs)
+        rooms[int(node.id.value)] = Room(_node_id(node.id), bounds, room_type, level, polygon=polygon)
     return rooms
+
+
+def _written_by_us(attrs: Any) -> tuple[int, tuple[tuple[float, float], ...] | None]:
+    """(level, floor polygon) of a room node from its ``metadata["beliefscene"]`` (``scene_to_dsg`` writes
+    them); (0, None) where absent or not well formed (the metadata is the sender's, not trusted)."""
+    try:
+        entry = attrs.metadata.get().get("beliefscene", {})
+    except (RuntimeError, ValueError, AttributeError):
+        return 0, None
+    entry = entry if isinstance(entry, dict) else {}
+    level = entry.get("level", 0)
+    level = level if isinstance(level, int) and not isinstance(level, bool) and abs(level) < 1000 else 0
+    points = entry.get("polygon")
+    if not isinstance(points, list) or not 3 <= len(points) <= MAX_POLYGON_POINTS:
+        return level, None
+    try:
+        polygon = tuple((float(x), float(y)) for x, y in points)
+    except (TypeError, ValueError):
+        return level, None
+    return level, polygon if all(math.isfinite(v) for xy in polygon for v in xy) else None
 
 
 def _object(names: dict[int, str], node: Any) -> ObjectNode:
@@ -192,7 +216,7 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
                           f"object {obj.id}")  # fmt: skip
             continue
         objects[room].append(obj)
-    room_list = [Room(r.id, r.bounds, r.type, r.level, tuple(objects[k])) for k, r in rooms.items()]
+    room_list = [replace(r, objects=tuple(objects[k])) for k, r in rooms.items()]
     ids = {key: room.id for key, room in rooms.items()}
     layer_edges = room_layer.edges if room_layer is not None else ()
     edges = tuple((ids[e.source], ids[e.target]) for e in layer_edges if e.source in ids and e.target in ids)

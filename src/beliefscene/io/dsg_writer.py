@@ -230,8 +230,9 @@ def add_predictions(
 
 
 def scene_to_dsg(scene: SceneGraph) -> tuple[Any, dict[str, Any]]:
-    """A new graph of a scene and the symbol of each room id: rooms ``R<i>`` (``name`` = room type,
-    box = bounds, ``metadata["beliefscene"]["id"]`` = the scene's id), objects ``O<j>`` with a parent edge
+    """A new graph of a scene and the symbol of each room id: a building node ``B0``, rooms ``R<i>`` (``name``
+    = room type, box = bounds, ``metadata["beliefscene"]``: the scene's ``id``, ``level`` and ``polygon``
+    when the room has one), objects ``O<j>`` with a parent edge
     from their room (``name`` = label, ``semantic_label`` in an OBJECTS labelspace of their labels, box
     from size and yaw when known), room-room edges. Blind nodes are not included (``add_predictions``)."""
     spark_dsg = spark()
@@ -250,7 +251,10 @@ def scene_to_dsg(scene: SceneGraph) -> tuple[Any, dict[str, Any]]:
         centre = _centre(room.bounds)
         attrs.position = _vec(centre)
         attrs.bounding_box = _box(spark_dsg, room.bounds.size, centre)
-        attrs.metadata.set({METADATA_KEY: {"id": room.id, "level": room.level}})
+        entry: dict[str, Any] = {"id": room.id, "level": room.level}
+        if room.polygon is not None:
+            entry["polygon"] = [[round(x, 4), round(y, 4)] for x, y in room.polygon]
+        attrs.metadata.set({METADATA_KEY: entry})
         rooms[room.id] = symbol("R", i)
         graph.add_node(layers.ROOMS, rooms[room.id], attrs)
         for obj in room.objects:
@@ -267,7 +271,24 @@ def scene_to_dsg(scene: SceneGraph) -> tuple[Any, dict[str, Any]]:
     for a, b in scene.edges:
         if a in rooms and b in rooms:
             graph.insert_edge(rooms[a], rooms[b])
+    _add_building(graph, scene, rooms)
     return graph, rooms
+
+
+def _add_building(graph: Any, scene: SceneGraph, rooms: Mapping[str, Any]) -> None:
+    """The BUILDINGS-layer node ``B0`` Hydra's graphs have: ``name`` = the scene's id, at the centre of the
+    rooms' boxes, the parent of every room."""
+    spark_dsg = spark()
+    attrs = spark_dsg.SemanticNodeAttributes()
+    attrs.name = scene.id
+    if scene.rooms:
+        low = np.min([r.bounds.min for r in scene.rooms], axis=0)
+        high = np.max([r.bounds.max for r in scene.rooms], axis=0)
+        attrs.position = (low + high) / 2
+    building = spark_dsg.NodeSymbol("B", 0)
+    graph.add_node(spark_dsg.DsgLayers.BUILDINGS, building, attrs)
+    for room in rooms.values():
+        graph.insert_edge(building, room)
 
 
 def dsg_bytes(graph: Any, suffix: str = DSG_SUFFIX) -> bytes:
