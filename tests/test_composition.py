@@ -99,9 +99,31 @@ def test_several_instances_spread_on_distinct_cells() -> None:
 
 def test_occupied_cell_avoided_when_free_one_is_similar() -> None:
     table = ObjectNode("o1", "table", (1.25, 1.25, 0.38), (0.4, 0.4, 0.76))  # cell (2, 2) of an 8-grid
-    room = _room((BlindNode("plant"),), (table,))
-    maps = _maps(plant=[(2, 2, 0.80), (6, 6, 0.75)])
-    assert place_blind_nodes(room, maps, S).blind[0].cell == (6, 6)
+    room = _room((BlindNode("chair"),), (table,))
+    maps = _maps(chair=[(2, 2, 0.80), (6, 6, 0.75)])
+    assert place_blind_nodes(room, maps, S).blind[0].cell == (6, 6)  # no chair inside the table
+
+
+def test_a_table_top_class_goes_on_the_table_not_into_the_sofa() -> None:
+    """Issue 21: a predicted lamp inside the sofa's footprint. For a table-top class a support's footprint
+    is free (it stands there) and any other object's is occupied."""
+    sofa = ObjectNode("o1", "sofa", (1.25, 1.25, 0.4), (0.4, 0.4, 0.8))  # cell (2, 2)
+    table = ObjectNode("o2", "table", (3.25, 3.25, 0.38), (0.4, 0.4, 0.76))  # cell (6, 6)
+    room = _room((BlindNode("lamp"),), (sofa, table))
+    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)]), S).blind[0]
+    assert lamp.cell == (6, 6) and lamp.position is not None
+    assert lamp.position[2] == pytest.approx(0.76 + 0.25)  # on the table top
+
+
+def test_a_tall_shelf_lifts_nothing() -> None:
+    """Issue 21: a lamp at z = 2.67 m on top of a 2.28 m shelf. A support higher than MAX_SUPPORT_TOP_M is
+    occupied for table-top classes and lifts nothing placed on its cell."""
+    shelf = ObjectNode("o1", "shelf", (1.25, 1.25, 1.14), (0.4, 0.4, 2.28))
+    room = _room((BlindNode("lamp"), BlindNode("vase")), (shelf,))
+    out = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)], vase=[(2, 2, 0.9)]), S)
+    lamp, vase = out.blind
+    assert lamp.cell == (6, 6)  # the free cell, within 10 % of the shelf's
+    assert vase.cell == (2, 2) and vase.position is not None and vase.position[2] < 1.5  # not on top of it
 
 
 def test_occupied_cell_used_when_far_better() -> None:

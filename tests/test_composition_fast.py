@@ -15,10 +15,13 @@ import pytest
 
 from beliefscene.composition.placement import (
     EMPTY,
+    MAX_SUPPORT_TOP_M,
     MIN_DISTANCE_M,
     OTHER,
     OTHER_CLASSES,
     SIMILAR_FRACTION,
+    SUPPORT_CLASSES,
+    TABLETOP_HALF_HEIGHT_M,
     _pick_cell,
     aligned_matrix,
     candidates_at,
@@ -104,6 +107,11 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
     index = {name: i for i, name in enumerate(CLASSES)}
     masks = object_masks(room, size)
     occupied = np.asarray(masks.any(axis=0) if len(masks) else np.zeros((size, size)), bool)
+    floor = room.bounds.min[2]
+    blocking = [k for k, o in enumerate(room.objects)  # what a table-top object cannot stand on
+                if not (map_label(o.label) in SUPPORT_CLASSES and o.size is not None
+                        and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M)]  # fmt: skip
+    occupied_tabletop = masks[blocking].any(axis=0) if blocking else np.zeros((size, size), bool)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps)
     xs, ys = cell_centres(room.bounds, size)
@@ -137,7 +145,8 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
                 eligible = inside & ~taken
             if not eligible.any():
                 eligible = inside.copy()
-            cell = _pick_cell(scores, eligible, occupied, open_space, SIMILAR_FRACTION)
+            blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
+            cell = _pick_cell(scores, eligible, blocked, open_space, SIMILAR_FRACTION)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)

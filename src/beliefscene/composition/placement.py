@@ -73,6 +73,9 @@ top plus this half height."""
 SUPPORT_CLASSES = frozenset(
     {"table", "dining_table", "desk", "counter", "nightstand", "chest_of_drawers", "cabinet", "shelf"}
 )
+MAX_SUPPORT_TOP_M = 1.5
+"""A support object whose top is higher above the floor (a tall shelf or wardrobe) is nothing a table-top
+object is put on: its footprint counts as occupied for them, and no blind node is lifted onto it."""
 
 Layout = NDArray[np.int64]
 """``[S, S]`` class index per cell, ``EMPTY`` (-1) where empty."""
@@ -130,16 +133,28 @@ def object_masks(room: Room, grid: int) -> NDArray[np.bool_]:
     return object_footprints(room.bounds, room.objects, grid)
 
 
+def _supports(room: Room) -> NDArray[np.bool_]:
+    """``[n]`` whether each observed object is a surface table-top objects stand on: a support class of
+    known size whose top is at most ``MAX_SUPPORT_TOP_M`` above the floor."""
+    floor = room.bounds.min[2]
+    return np.array(
+        [map_label(o.label) in SUPPORT_CLASSES and o.size is not None
+         and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M for o in room.objects],
+        bool,
+    )  # fmt: skip
+
+
 def placement_height(room: Room, label: str, cell: tuple[int, int], masks: NDArray[np.bool_]) -> float:
-    """z (metres) of a placed blind node: on top of a support object under it for table-top classes,
-    else the class's typical centre height above the floor; clamped to the room's z range."""
+    """z (metres) of a placed blind node: on top of a support object under it for table-top classes (not
+    higher than ``MAX_SUPPORT_TOP_M``), else the class's typical centre height above the floor; clamped to
+    the room's z range."""
     floor, ceiling = room.bounds.min[2], room.bounds.max[2]
     z = floor + CLASS_HEIGHT_M.get(label, DEFAULT_HEIGHT_M)
     if label in TABLETOP_HALF_HEIGHT_M:
         tops = [
             obj.position[2] + obj.size[2] / 2
-            for obj, mask in zip(room.objects, masks, strict=True)
-            if mask[cell] and map_label(obj.label) in SUPPORT_CLASSES and obj.size is not None
+            for obj, mask, support in zip(room.objects, masks, _supports(room), strict=True)
+            if mask[cell] and support and obj.size is not None
         ]
         if tops:
             z = max(tops) + TABLETOP_HALF_HEIGHT_M[label]
@@ -284,8 +299,9 @@ def place_blind_nodes(
     placed blind node (one instance per cell) and at least ``min_distance`` metres from the instances
     of the same class placed before (relaxed when no cell is left). Among them the cells within
     ``similar_fraction`` of the best probability of the class are "similar"; a free similar cell (no
-    observed object's footprint) is taken before an occupied one, and an occupied cell only when it is
-    better than every free one by more than that margin. Within the similar free cells, cells that the
+    observed object's footprint; for a table-top class a support's footprint is free: it stands on it) is
+    taken before an occupied one, and an occupied cell only when it is better than every free one by more
+    than that margin. Within the similar free cells, cells that the
     layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
     the highest probability. Unknown labels warn (naming ``source``, the scene's file, when given)
     and stay unplaced; placed input nodes are kept. ``plans``: the search plans (``plan_cells``) of
@@ -299,6 +315,9 @@ def place_blind_nodes(
     index = {name: i for i, name in enumerate(classes)}
     masks = object_masks(room, size)
     occupied: NDArray[np.bool_] = np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
+    # a table-top class stands on a support: only the other objects' footprints are occupied for it
+    others = masks[~_supports(room)] if len(masks) else masks
+    occupied_tabletop = np.asarray(others.any(axis=0), bool) if len(others) else np.zeros((size, size), bool)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)
@@ -340,7 +359,8 @@ def place_blind_nodes(
                 eligible = inside & ~taken
             if not eligible.any():
                 eligible = inside.copy()  # more instances than cells: share cells
-            cell = _pick_cell(scores, eligible, occupied, open_space, similar_fraction)
+            blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
+            cell = _pick_cell(scores, eligible, blocked, open_space, similar_fraction)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)

@@ -1,0 +1,108 @@
+"""Where blind nodes are placed against where the hidden objects really are, on the real buildings.
+
+    python scripts/placement_real.py [--seeds 3] [--out benchmarks/results/placement_real.json]
+
+In each validation building (``../shared/data``: Gibson Allensville, Benevolence, Collierville; Matterport
+17DRP5sb8fy), for every seed a third of the objects of a known class (doors and windows aside) is hidden
+and given to its room as blind nodes (label and count); ``complete_scene`` places them (no proposals).
+Each placed node is scored by its XY distance (metres) to the nearest hidden object of its class in its
+room, and against a random point of the room (seeded). Prints the median and mean, for all classes and
+for the table-top classes, and how many placed nodes lie inside the footprint of an observed piece of
+furniture of another class that is not a support (a lamp in the sofa); writes the JSON. Without the data
+it says so and exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections import Counter
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ontology_auc import BUILDINGS, DATA, load_building
+
+from beliefscene.composition.placement import NOT_PROPOSED, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
+from beliefscene.core.files import atomic_write_text
+from beliefscene.core.labels import map_label
+from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
+from beliefscene.learning.inference import load_run
+from beliefscene.navigation.evaluation import _footprint_distance
+from beliefscene.pipeline.complete import complete_scene
+
+OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "placement_real.json"
+
+
+def hidden_scene(scene: SceneGraph, rng: np.random.Generator) -> tuple[SceneGraph, dict[str, list[ObjectNode]]]:
+    """The scene with a third of its mapped objects hidden as blind nodes, and the hidden objects per room."""
+    mapped = [(k, o) for k, room in enumerate(scene.rooms) for o in room.objects
+              if (c := map_label(o.label)) is not None and c not in NOT_PROPOSED]  # fmt: skip
+    chosen = {id(mapped[i][1]) for i in rng.choice(len(mapped), -(-len(mapped) // 3), replace=False)}
+    rooms, hidden = [], {}
+    for room in scene.rooms:
+        gone = [o for o in room.objects if id(o) in chosen]
+        counts = Counter(map_label(o.label) for o in gone)
+        blind = tuple(BlindNode(str(c), n) for c, n in counts.items())
+        rooms.append(replace(room, objects=tuple(o for o in room.objects if id(o) not in chosen), blind=blind))
+        hidden[room.id] = gone
+    return replace(scene, rooms=tuple(rooms)), hidden
+
+
+def _inside_other(point: tuple[float, float, float], label: str, room: Any) -> bool:
+    """Whether a point lies inside the footprint of an observed piece of furniture of another class (walls
+    and floors aside) that is not a support."""
+    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := map_label(o.label)) != label
+               and c is not None and c not in SUPPORT_CLASSES and c not in NOT_PROPOSED
+               for o in room.objects)  # fmt: skip
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=OUT)
+    args = parser.parse_args()
+    if not DATA.is_dir() or not all(p.is_file() for p in BUILDINGS.values()):
+        print(f"real data not found under {DATA}: nothing measured")
+        return 0
+    predictor = load_run(None)
+    rows: list[tuple[str, float, float, bool]] = []  # class, metres, random metres, inside another object
+    for name, path in BUILDINGS.items():
+        scene = load_building(path)
+        for seed in range(args.seeds):
+            rng = np.random.default_rng([seed, len(name)])
+            seen, hidden = hidden_scene(scene, rng)
+            completion = complete_scene(seen, predictor, propose="never", open_vocabulary=False)
+            for room in completion.completed.rooms:
+                low, high = room.bounds.min, room.bounds.max
+                for node in room.blind:
+                    truth = [o for o in hidden[room.id] if map_label(o.label) == node.label]
+                    if node.position is None or not truth:
+                        continue
+                    guess = (float(rng.uniform(low[0], high[0])), float(rng.uniform(low[1], high[1])), 0.0)
+                    metres = min(_footprint_distance(node.position, o) for o in truth)
+                    chance = min(_footprint_distance(guess, o) for o in truth)
+                    rows.append((node.label, metres, chance, _inside_other(node.position, node.label, room)))
+
+    def stats(selected: list[tuple[str, float, float, bool]]) -> dict[str, Any]:
+        d = np.array([r[1] for r in selected]); g = np.array([r[2] for r in selected])  # noqa: E702
+        return {"placed": len(selected), "median_m": round(float(np.median(d)), 3), "mean_m": round(float(d.mean()), 3),
+                "random_median_m": round(float(np.median(g)), 3),
+                "inside_another_object": int(sum(r[3] for r in selected))}  # fmt: skip
+
+    report = {"seeds": args.seeds, "all": stats(rows),
+              "table_top": stats([r for r in rows if r[0] in TABLETOP_HALF_HEIGHT_M])}  # fmt: skip
+    atomic_write_text(args.out, json.dumps(report, indent=1) + "\n")
+    for key in ("all", "table_top"):
+        print(key, report[key])
+    return 0 if math.isfinite(report["all"]["median_m"]) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
