@@ -239,6 +239,9 @@ def open_sockets(sub_url: str, pub_url: str, max_message_bytes: int = MAX_MESSAG
     try:
         sockets.receiver.setsockopt(zmq.LINGER, 0)
         sockets.receiver.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
+        # ZMQ's I/O thread keeps only the newest message (graphs are one frame): a flood drains at wire
+        # speed instead of queueing behind the reader, so the last message sent is the one completed
+        sockets.receiver.setsockopt(zmq.CONFLATE, 1)
         sockets.receiver.setsockopt(zmq.MAXMSGSIZE, max_message_bytes)
         sockets.receiver.setsockopt_string(zmq.SUBSCRIBE, "")
         sockets.publisher.setsockopt(zmq.LINGER, 0)
