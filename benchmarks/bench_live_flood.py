@@ -28,7 +28,7 @@ from beliefscene.core.files import atomic_write_text
 from beliefscene.io.dsg_writer import scene_to_dsg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_live_size import tiled  # noqa: E402
+from bench_live_size import tiled
 
 RESULTS = Path(__file__).resolve().parent / "results" / "live_flood.json"
 
@@ -56,7 +56,8 @@ def main() -> None:
     command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--sub", f"tcp://127.0.0.1:{sub}",
                "--pub", f"tcp://127.0.0.1:{pub}", "--threads", "1"]  # fmt: skip
     with log.open("w") as out:
-        live = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        live = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env)
     sender, receiver = DsgSender(f"tcp://127.0.0.1:{sub}"), DsgReceiver(f"tcp://127.0.0.1:{pub}")
     graph = scene_to_dsg(tiled(10))[0]
     samples: list[float] = []

@@ -111,7 +111,7 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
     blocking = [k for k, o in enumerate(room.objects)  # what a table-top object cannot stand on
                 if not (map_label(o.label) in SUPPORT_CLASSES and o.size is not None
                         and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M)]  # fmt: skip
-    occupied_tabletop = masks[blocking].any(axis=0) if blocking else np.zeros((size, size), bool)
+    occupied_tabletop = np.asarray(masks[blocking].any(axis=0) if blocking else np.zeros((size, size)), bool)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps)
     xs, ys = cell_centres(room.bounds, size)
