@@ -7,7 +7,9 @@ Apache-2.0; never committed itself) and writes ``src/beliefscene/resources/proct
 one line per beliefscene class that some annotated object type stands for, with its weight in
 ProcTHOR's four room types (the annotation's 0-2 scale divided by 2; the maximum over the object
 types mapped to the class) and the object types used. The licence and a notice of origin lie beside
-it (``LICENSE``, ``NOTICE``).
+it (``LICENSE``, ``NOTICE``). It also writes ``objects.tsv``: every annotated object type with a room
+weight, under its name in words (``TeddyBear`` -> ``teddy bear``): where the things outside the classes
+are kept, for searching them (``ontology.annotations.object_weights``).
 
 The mapping below is written by hand. Object types whose weight is 0 in all four rooms (``Sink``,
 ``Television``, ``Painting``: ProcTHOR places them with their counter, stand or wall, not by these
@@ -26,6 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SOURCE = ROOT.parent / "shared" / "data" / "procthor" / "placement-annotations.json"
 OUT = ROOT / "src" / "beliefscene" / "resources" / "procthor" / "placement.tsv"
+OBJECTS_OUT = OUT.with_name("objects.tsv")
 
 ROOM_KEYS = {
     "kitchen": "inKitchens",
@@ -60,6 +63,30 @@ def derive(data: dict) -> list[tuple[str, list[float], list[str]]]:
     return [(name, values, kinds) for name, (values, kinds) in sorted(rows.items())]
 
 
+def words(kind: str) -> str:
+    """``TeddyBear`` -> ``teddy bear``, ``TVStand`` -> ``tv stand``, ``CD`` -> ``cd``."""
+    out, previous = "", ""
+    for i, ch in enumerate(kind):
+        following = kind[i + 1] if i + 1 < len(kind) else ""
+        if ch.isupper() and out and (previous.islower() or (following.islower() and previous.isupper())):
+            out += " "
+        out += ch.lower()
+        previous = ch
+    return out
+
+
+def derive_objects(data: dict) -> list[tuple[str, str, list[float]]]:
+    """(object type, its words, [kitchen, living_room, bedroom, bathroom] weights in [0, 1]) of every
+    annotated type with a weight set in all four rooms and above 0 in one: the rooms where things outside
+    the classes are kept (a mug, a laptop, a key chain)."""
+    rows = []
+    for kind in sorted(data[ROOM_KEYS["kitchen"]]):
+        weights = [data[key].get(kind) for key in ROOM_KEYS.values()]
+        if all(w is not None for w in weights) and any(weights):
+            rows.append((kind, words(kind), [float(w) / 2.0 for w in weights]))
+    return rows
+
+
 def main(argv: list[str]) -> int:
     source = Path(argv[0]) if argv else SOURCE
     try:
@@ -78,6 +105,15 @@ def main(argv: list[str]) -> int:
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text("\n".join(lines) + "\n", "utf-8")
     print(f"wrote {OUT}: {len(lines) - 3} classes")
+    objects = [
+        lines[0],
+        "# weight = annotated room weight (0-2) / 2 of every object type with a weight in some room",
+        "object_type\twords\t" + "\t".join(ROOM_KEYS),
+    ]
+    for kind, name, values in derive_objects(data):
+        objects.append(f"{kind}\t{name}\t" + "\t".join(f"{v:g}" for v in values))
+    OBJECTS_OUT.write_text("\n".join(objects) + "\n", "utf-8")
+    print(f"wrote {OBJECTS_OUT}: {len(objects) - 3} object types")
     return 0
 
 

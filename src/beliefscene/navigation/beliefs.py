@@ -18,12 +18,20 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OTHER_CLASSES, OntologyLike, aligned_matrix, inside_mask, presence_table
+from beliefscene.composition.placement import (
+    OTHER_CLASSES,
+    OntologyLike,
+    aligned_matrix,
+    inside_mask,
+    presence_table,
+    room_type_posterior,
+)
 from beliefscene.core.labels import (
     CLASS_SIZE_M,
     CLASSES,
     DEFAULT_SIZE_M,
     OTHER,
+    map_label,
     map_room_type,
 )
 from beliefscene.core.scene import BlindNode, SceneGraph
@@ -52,6 +60,45 @@ def presence_probabilities(scene: SceneGraph, target: str, ontology: OntologyLik
     """q_r = P(at least one unseen ``target`` in room r | what the room shows) ``[rooms]``, counting every
     instance, whether the scene's labeller could name it or not (``placement.presence_table``)."""
     return presence_table(scene, ontology, CLASSES)[:, _columns(target, CLASSES)].mean(axis=1)
+
+
+def outside_presence(scene: SceneGraph, label: str, ontology: OntologyLike) -> NDArray[np.float64] | None:
+    """P(a ``label`` outside the classes is in room r) ``[rooms]`` from ProcTHOR's people-written placement
+    annotations (``ontology.annotations``: a mug, a laptop, a key chain; the annotated object type its words
+    name or the nearest by meaning), or None when no annotated type fits the label. A room's weight in the
+    four annotated room types (other types mixed by ``annotations.ROOM_MIX``; the rest: the mean of the four)
+    becomes a probability by the weight -> Omega map of the shipped ontology; a room of unknown type takes
+    its room-type posterior from what it shows."""
+    from beliefscene.ontology.annotations import (
+        ROOM_MIX,
+        TABLE_ROOMS,
+        match_object_type,
+        object_table,
+        weight_to_presence,
+    )
+
+    kind = match_object_type(label)
+    if kind is None:
+        return None
+    weights = object_table()[kind]  # [4]
+    omega = aligned_matrix(ontology, CLASSES)
+    levels, probabilities = weight_to_presence(tuple(ontology.rooms), omega)
+    hedge = float(np.mean(np.interp(weights, levels, probabilities)))
+
+    def of_type(room_type: str) -> float:
+        mix = ROOM_MIX.get(room_type)
+        if mix is None:
+            return hedge
+        weight = sum(share * weights[TABLE_ROOMS.index(t)] for t, share in mix.items())
+        return float(np.interp(weight, levels, probabilities))
+
+    by_type = np.array([of_type(t) for t in ontology.rooms], np.float64)
+    values = []
+    for room in scene.rooms:
+        seen = [c for o in room.objects if (c := map_label(o.label)) is not None]
+        post = room_type_posterior(seen, ontology, CLASSES, room.type, omega=omega, bounds=room.bounds)
+        values.append(float(post @ by_type))
+    return np.asarray(values, np.float64)
 
 
 def ontology_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:

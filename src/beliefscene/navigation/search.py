@@ -25,6 +25,7 @@ from beliefscene.navigation.beliefs import (
     OntologyLike,
     SearchMapPredictor,
     half_size,
+    outside_presence,
     presence_probabilities,
     room_beliefs,
     search_maps,
@@ -155,7 +156,8 @@ def plan_search(
 
             predictor = load_run(None)
         began = time.perf_counter()  # planning time: beliefs and order, not loading the model
-        presence = presence_probabilities(scene, mapped, ontology)
+        outside = outside_presence(scene, target, ontology) if mapped == OTHER else None
+        presence = presence_probabilities(scene, mapped, ontology) if outside is None else outside
         maps = search_maps(scene, mapped, predictor)
         beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
         plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel)

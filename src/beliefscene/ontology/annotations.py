@@ -83,3 +83,61 @@ class AnnotationProvider(TableProvider):
         for r, w in mix.items():
             row += w * self._weights[:, TABLE_ROOMS.index(r)]
         return [float(row[self._index[c]]) if c in self._index else UNKNOWN for c in classes]
+
+
+OBJECTS_TABLE = "resources/procthor/objects.tsv"
+MATCH_THRESHOLD = 0.6
+"""Least cosine similarity (``ontology.vocabulary``'s sentence model) of a label to an object type's words
+for the label to take that type's room weights, when no type's words equal the label."""
+
+
+def object_table() -> dict[str, np.ndarray]:
+    """Object type in words (``teddy bear``) -> ``[4]`` room weights in the order of ``TABLE_ROOMS``."""
+    text = resources.files("beliefscene").joinpath(OBJECTS_TABLE).read_text("utf-8")
+    rows = [line.split("\t") for line in text.splitlines() if line and not line.startswith("#")]
+    header, body = rows[0], rows[1:]
+    assert tuple(header[2:6]) == TABLE_ROOMS, f"{OBJECTS_TABLE}: unexpected header {header}"
+    return {r[1]: np.array([float(v) for v in r[2:6]], np.float64) for r in body}
+
+
+def _plain(text: str) -> str:
+    """Lower-case letters only, a plural's last ``s`` dropped: ``Key chains`` -> ``keychain``."""
+    letters = "".join(ch for ch in text.lower() if ch.isalpha())
+    return letters[:-1] if letters.endswith("s") and not letters.endswith("ss") else letters
+
+
+def match_object_type(label: str) -> str | None:
+    """The annotated object type (in words) a label outside the classes stands for: the type whose words
+    equal it (spaces, case and a plural aside), else the nearest type by meaning when its similarity is at
+    least ``MATCH_THRESHOLD``; None when no type fits (or the embedding extra is missing)."""
+    table = object_table()
+    plain = {_plain(name): name for name in table}
+    if (exact := plain.get(_plain(label))) is not None:
+        return exact
+    from beliefscene.ontology.vocabulary import OpenVocabulary
+
+    vocabulary = OpenVocabulary(classes=tuple(name.replace(" ", "_") for name in table))
+    values = vocabulary.similarities([label]).get(label)
+    if not values:
+        return None
+    best = int(np.argmax(values[: len(table)]))
+    return list(table)[best] if values[best] >= MATCH_THRESHOLD else None
+
+
+def weight_to_presence(omega_rows: Sequence[str], omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The map from an annotated room weight to a presence probability, read off the shipped ontology:
+    for each weight level of ``placement.tsv`` (0, 0.5, 1) the mean Omega of the (class, room) pairs the
+    annotations give that weight (``omega`` ``[rooms, classes]`` aligned to ``CLASSES``, its rows named by
+    ``omega_rows``). Returns (levels, probabilities), increasing, for ``np.interp``."""
+    from beliefscene.core.labels import CLASSES
+
+    classes, weights = placement_table()
+    pairs: dict[float, list[float]] = {}
+    for i, name in enumerate(classes):
+        for j, room in enumerate(TABLE_ROOMS):
+            if name in CLASSES and room in omega_rows:
+                value = omega[list(omega_rows).index(room), CLASSES.index(name)]
+                pairs.setdefault(float(weights[i, j]), []).append(float(value))
+    levels = np.array(sorted(pairs), np.float64)
+    means = np.maximum.accumulate(np.array([np.mean(pairs[w]) for w in levels], np.float64))
+    return levels, means
