@@ -333,3 +333,12 @@ def test_figure_labels_that_would_pile_up_are_left_out() -> None:
     points = [(0.0, 0.0), (0.1, 0.0), (1.0, 0.0), (1.05, 0.3), (0.0, 0.5)]
     assert spaced(points, 0.4) == [0, 2, 4]
     assert spaced(points, 0.0) == [0, 1, 2, 3, 4] and spaced([], 1.0) == []
+
+
+def test_a_blind_node_whose_best_cell_is_inside_the_sofa_goes_beside_it() -> None:
+    """Issue 21: the example's lamp was placed inside the sofa. Its best cell is the sofa's, far better than
+    any free one, so it goes to the best free cell within BESIDE_M (1 m) instead."""
+    sofa = ObjectNode("o1", "sofa", (1.25, 1.25, 0.4), (0.5, 0.5, 0.8))  # cells (2, 2) and around
+    room = _room((BlindNode("lamp"),), (sofa,))
+    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.90), (2, 4, 0.2), (7, 7, 0.3)]), S).blind[0]
+    assert lamp.cell == (2, 4)  # beside the sofa (1 m from its centre), not the far corner, not in it

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from beliefscene.composition.placement import (
+    BESIDE_M,
+    BESIDE_SHARE,
     EMPTY,
     MAX_SUPPORT_TOP_M,
     MIN_DISTANCE_M,
@@ -22,6 +24,7 @@ from beliefscene.composition.placement import (
     SIMILAR_FRACTION,
     SUPPORT_CLASSES,
     TABLETOP_HALF_HEIGHT_M,
+    WALL_MOUNTED,
     _pick_cell,
     aligned_matrix,
     candidates_at,
@@ -112,6 +115,8 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
                 if not (map_label(o.label) in SUPPORT_CLASSES and o.size is not None
                         and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M)]  # fmt: skip
     occupied_tabletop = np.asarray(masks[blocking].any(axis=0) if blocking else np.zeros((size, size)), bool)
+    sofa_like = [k for k in blocking if map_label(room.objects[k].label) not in WALL_MOUNTED]
+    furniture = np.asarray(masks[sofa_like].any(axis=0) if sofa_like else np.zeros((size, size)), bool)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps)
     xs, ys = cell_centres(room.bounds, size)
@@ -147,6 +152,11 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
                 eligible = inside.copy()
             blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
             cell = _pick_cell(scores, eligible, blocked, open_space, SIMILAR_FRACTION)
+            if furniture[cell]:
+                beside = eligible & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
+                beside &= scores >= BESIDE_SHARE * scores[cell]
+                if beside.any():
+                    cell = _pick_cell(scores, beside, blocked, open_space, SIMILAR_FRACTION)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)

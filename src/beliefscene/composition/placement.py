@@ -73,6 +73,14 @@ top plus this half height."""
 SUPPORT_CLASSES = frozenset(
     {"table", "dining_table", "desk", "counter", "nightstand", "chest_of_drawers", "cabinet", "shelf"}
 )
+WALL_MOUNTED = frozenset({"window", "door", "curtain", "picture", "mirror", "clock", "towel"})
+"""Classes on the walls: their footprints do not push a blind node aside (``BESIDE_M``)."""
+BESIDE_M = 1.0
+BESIDE_SHARE = 0.1
+"""A blind node whose best cell lies inside a piece of observed floor furniture that is no support (a sofa,
+a bed; not a table, which chairs go under and lamps on) goes to the best free cell within ``BESIDE_M``
+metres holding at least ``BESIDE_SHARE`` of that cell's probability (beside the sofa, not in it), when
+there is one."""
 MAX_SUPPORT_TOP_M = 1.5
 """A support object whose top is higher above the floor (a tall shelf or wardrobe) is nothing a table-top
 object is put on: its footprint counts as occupied for them, and no blind node is lifted onto it."""
@@ -131,6 +139,11 @@ def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
 def object_masks(room: Room, grid: int) -> NDArray[np.bool_]:
     """Footprints ``[n, S, S]`` of all the room's observed objects (known and unknown labels)."""
     return object_footprints(room.bounds, room.objects, grid)
+
+
+def _union(masks: NDArray[np.bool_], size: int) -> NDArray[np.bool_]:
+    """``[S, S]`` cells covered by any of ``masks`` ``[n, S, S]``."""
+    return np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
 
 
 def _supports(room: Room) -> NDArray[np.bool_]:
@@ -316,8 +329,12 @@ def place_blind_nodes(
     masks = object_masks(room, size)
     occupied: NDArray[np.bool_] = np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
     # a table-top class stands on a support: only the other objects' footprints are occupied for it
-    others = masks[~_supports(room)] if len(masks) else masks
-    occupied_tabletop = np.asarray(others.any(axis=0), bool) if len(others) else np.zeros((size, size), bool)
+    supports = _supports(room)
+    occupied_tabletop = _union(masks[~supports] if len(masks) else masks, size)
+    # floor furniture but the supports (things stand on a table, chairs go under it) and what hangs on the
+    # walls (a plant stands in front of a window): the beside rule's furniture
+    floor = np.array([map_label(o.label) not in WALL_MOUNTED for o in room.objects], bool)
+    furniture = _union(masks[floor & ~supports] if len(masks) else masks, size)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)
@@ -361,6 +378,12 @@ def place_blind_nodes(
                 eligible = inside.copy()  # more instances than cells: share cells
             blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
             cell = _pick_cell(scores, eligible, blocked, open_space, similar_fraction)
+            if furniture[cell]:
+                # inside a piece of furniture: beside it instead, when a free cell is near
+                beside = eligible & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
+                beside &= scores >= BESIDE_SHARE * scores[cell]
+                if beside.any():
+                    cell = _pick_cell(scores, beside, blocked, open_space, similar_fraction)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
             z = placement_height(room, label or OTHER, cell, masks)
