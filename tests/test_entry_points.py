@@ -3,6 +3,7 @@ path give the same predicted objects, open-vocabulary labels included."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -52,3 +53,29 @@ def test_cli_api_and_live_give_the_same_predictions(tmp_path: Path) -> None:
     assert from_cli, "the graph gets predicted objects"
     assert from_cli == from_api == from_live
     assert any("armoire" in line for line in completion.labels), "the label was mapped by meaning"
+
+
+@pytest.mark.parametrize(
+    "building",
+    ["gibson3dsg/3DSceneGraph_Allensville.npz", "gibson3dsg/3DSceneGraph_Benevolence.npz",
+     "gibson3dsg/3DSceneGraph_Collierville.npz", "mp3d/17DRP5sb8fy.house"],
+)  # fmt: skip
+def test_the_three_entry_points_agree_on_every_validation_building(
+    shared_data: Path, tmp_path: Path, building: str
+) -> None:
+    """Issue 21's done-when: the CLI, the Python API and live's message path give identical predicted objects
+    on the four real validation buildings (converted to spark_dsg as a Hydra user would)."""
+    source = shared_data / building
+    if not source.is_file():
+        pytest.skip(f"{source} is not here")
+    graph_file = tmp_path / "building.sparkdsg"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the real files' known problems (an object without a category, ...)
+        assert main(["convert", str(source), "--out", str(graph_file)]) == 0
+    predictor = load_run(None)
+    assert main(["predict", str(graph_file), "--out", str(tmp_path / "done.sparkdsg")]) == 0
+    from_cli = _summary(load_graph(tmp_path / "done.sparkdsg"))
+    completed, _ = complete_dsg(load_graph(graph_file), predictor, name="building", source=str(graph_file))
+    outcome = complete_message(load_graph(graph_file).to_binary(), predictor, LiveState(), "test")
+    assert outcome is not None
+    assert from_cli and from_cli == _summary(completed) == _summary(outcome.graph)
