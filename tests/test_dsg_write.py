@@ -272,3 +272,11 @@ def test_a_hostile_polygon_in_room_metadata_is_ignored() -> None:
     graph.get_node(rooms["r0"]).attributes.metadata.set({"beliefscene": {"polygon": [[0, 0], [1e9, 0], [1, 1]]}})
     with pytest.warns(UserWarning, match="polygon dropped"):
         assert from_dsg(graph, "s").rooms[0].polygon is None
+
+
+def test_a_graph_without_any_objects_labelspace_warns_once() -> None:
+    graph = hydra_graph(2)
+    graph.set_labelspace(spark_dsg.Labelspace({}), L.OBJECTS)
+    with pytest.warns(UserWarning, match="no OBJECTS labelspace") as caught:
+        from_dsg(graph, "hydra")
+    assert sum("no OBJECTS labelspace" in str(w.message) for w in caught) == 1

@@ -204,6 +204,13 @@ def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: 
     rooms_key = room_layer.key if room_layer is not None else None
     objects: dict[int, list[ObjectNode]] = {key: [] for key in rooms}
     names = labelspace_names(graph, spark_dsg.DsgLayers.OBJECTS) if object_layer is not None else {}
+    if (
+        not names
+        and object_layer is not None
+        and any(n.attributes.semantic_label != n.attributes.NO_SEMANTIC_LABEL for n in object_layer.nodes)
+    ):
+        issues.report("no labelspace", "objects carry semantic labels but the graph has no OBJECTS labelspace (by "
+                      "name or by layer id); their names are used", path, "labelspace")  # fmt: skip
     for node in object_layer.nodes if object_layer is not None else ():
         if getattr(node.attributes, "is_predicted", False):  # a belief (e.g. beliefscene's own), not an observation
             continue
