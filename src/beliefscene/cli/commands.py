@@ -108,14 +108,17 @@ def cli_train(args: argparse.Namespace) -> int:
     from beliefscene.learning.train import make_config, pick_device, resume_config, train
 
     run = Path(args.out)
+    rank = int(os.environ.get("RANK", "0"))  # under torchrun only rank 0 writes the run folder
     if args.resume:
         config = resume_config(args, run)
     else:
-        if RunFolder(run).config.is_file():
+        # only rank 0 looks: a later rank would find the config rank 0 just wrote, stop, and leave rank 0
+        # waiting for it forever
+        if rank == 0 and RunFolder(run).config.is_file():
             raise BeliefSceneError("a run already exists here; use --resume to continue or another --out", run)
         config = make_config(args, load_dataset(args.data))
     summary = train(config, run, resume=args.resume, device=pick_device(args.device))
-    if int(os.environ.get("RANK", "0")) == 0:
+    if rank == 0:
         print(
             f"run {run}: {summary['epochs']} epochs, best validation {config.loss} {summary['best_val_loss']:.6f} "
             f"at epoch {summary['best_epoch']}; checkpoints best.pt / last.pt, curve training_curve.png"

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Polygon, Rectangle
+from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 
 from beliefscene.composition.placement import EMPTY, MIN_THRESHOLD, argmax_layout, layout, resolve_threshold
@@ -181,17 +182,21 @@ def plot_room_composition(
         else:
             ax.axis("off")
         axes[r, 0].set_ylabel(name, fontsize=9)
-    for ax in axes.ravel():
+    for (r, k), ax in np.ndenumerate(axes):
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
-        ax.tick_params(labelsize=6)
+        # metres on the left column and the bottom row only (each tick label costs drawing time)
+        ax.tick_params(labelsize=6, labelleft=k == 0, labelbottom=r == len(rows) - 1)
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.yaxis.set_major_locator(MaxNLocator(4))
     handles = [Patch(color=colour, label=classes[c]) for c, colour in colours.items()]
     if handles:
         fig.legend(handles=handles, loc="lower center", ncol=min(8, len(handles)), fontsize=7, frameon=False)
     fig.suptitle(title or f"room {room.id}" + (f" ({room.type})" if room.type else ""), fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
-    return save_figure(fig, path)
+    # fixed margins: tight_layout and a tight bounding box would draw the figure twice more (2.5 s a room)
+    fig.subplots_adjust(left=0.045, right=0.985, bottom=0.16, top=0.86, wspace=0.45, hspace=0.35)
+    return atomic_save_figure(fig, path, dpi=110)
 
 
 def plot_completed_floorplan(scene: SceneGraph, path: str | Path, title: str | None = None) -> Path:

@@ -10,6 +10,7 @@ CPU, NCCL on GPUs); only rank 0 writes files.
 from __future__ import annotations
 
 import csv
+import gc
 import io
 import json
 import math
@@ -377,6 +378,10 @@ def train(
     if rank == 0 and progress.history:
         plot_history(progress.history, RunFolder(run).curve, config.loss)
     if world > 1:
+        # the DDP wrapper (its reducer) must go before its process group: freed after it, on return, its
+        # destructor could wait for the group forever (a rank hung at exit, seen under load)
+        del net
+        gc.collect()
         dist.barrier()
         dist.destroy_process_group()
     return {"epochs": len(progress.history), "best_epoch": progress.best_epoch, "best_val_loss": progress.best_val}
