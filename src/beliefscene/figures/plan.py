@@ -95,7 +95,7 @@ def plot_plan(scene: SceneGraph, result: SearchPlan, path: str | Path) -> Path:
         ax.set_ylabel("y (m)")
         ax.set_title(f"level {level}", fontsize=10)
         bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=shades), ax=ax, shrink=0.7, pad=0.02)
-        bar.set_label(f"P({result.target_class} in room)")
+        bar.set_label(f"P({result.target} in room)")
     handles = [
         Line2D([], [], marker="*", ls="", ms=12, mfc="#2ca02c", mec="black", label="start"),
         Line2D([], [], marker="o", ls="-", color=order(0.1), mec="black", label="waypoints (colour: visiting order)"),
