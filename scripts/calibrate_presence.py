@@ -45,11 +45,12 @@ from beliefscene.composition.calibration import (
     max_bin_error,
     table_json,
 )
-from beliefscene.composition.placement import NOT_PROPOSED, OntologyLike, aligned_matrix, unseen_presence
+from beliefscene.composition.placement import OntologyLike, aligned_matrix, unseen_presence
 from beliefscene.core.files import atomic_write_json
 from beliefscene.core.labels import CLASSES, coco_labelled_probability
 from beliefscene.core.scene import Room, SceneGraph
 from beliefscene.data.dataset import SPLITS, assign_splits, procedural_building
+from beliefscene.learning.presence import CLAIMED
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "src" / "beliefscene" / "resources" / "presence_calibration.json"
@@ -73,8 +74,6 @@ SETTINGS: dict[str, tuple[bool, bool]] = {
 FITTED_ON = ("whole building", "single room")
 """The settings whose validation claims the map is fitted on (a plain scene graph: no room types)."""
 
-CLAIMED = np.array([j for j, name in enumerate(CLASSES) if name not in NOT_PROPOSED])
-"""The classes claimed for (doors and windows are structure, never proposed nor counted)."""
 
 
 # ----------------------------------------------------------------------------------------- claims

@@ -327,14 +327,14 @@ def place_blind_nodes(
         return replace(room, blind=tuple(room.blind))
     index = {name: i for i, name in enumerate(classes)}
     masks = object_masks(room, size)
-    occupied: NDArray[np.bool_] = np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
+    occupied = _union(masks, size)
     # a table-top class stands on a support: only the other objects' footprints are occupied for it
     supports = _supports(room)
-    occupied_tabletop = _union(masks[~supports] if len(masks) else masks, size)
+    occupied_tabletop = _union(masks[~supports], size)
     # floor furniture but the supports (things stand on a table, chairs go under it) and what hangs on the
     # walls (a plant stands in front of a window): the beside rule's furniture
     floor = np.array([map_label(o.label) not in WALL_MOUNTED for o in room.objects], bool)
-    furniture = _union(masks[floor & ~supports] if len(masks) else masks, size)
+    furniture = _union(masks[floor & ~supports], size)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)

@@ -31,6 +31,8 @@ from beliefscene.io.common import adjacency_edges, canonical_yaw
 from beliefscene.io.dsg_guard import bounded_memory, check_json_depth
 from beliefscene.io.scene_json import MAX_OBJECTS_PER_ROOM, MAX_ROOMS, validate_scene
 
+METADATA_KEY = "beliefscene"
+"""Key of beliefscene's entry in the metadata of a graph and of the nodes it writes (``io.dsg_writer``)."""
 MAX_POLYGON_POINTS = 10_000
 """Vertices a room polygon read from a graph's metadata may have (more: the polygon is ignored)."""
 ROOM_MARGIN_M = 0.25
@@ -167,7 +169,7 @@ def _written_by_us(attrs: Any) -> tuple[int, tuple[tuple[float, float], ...] | N
     """(level, floor polygon) of a room node from its ``metadata["beliefscene"]`` (``scene_to_dsg`` writes
     them); (0, None) where absent or not well formed (the metadata is the sender's, not trusted)."""
     try:
-        entry = attrs.metadata.get().get("beliefscene", {})
+        entry = attrs.metadata.get().get(METADATA_KEY, {})
     except (RuntimeError, ValueError, AttributeError):
         return 0, None
     entry = entry if isinstance(entry, dict) else {}

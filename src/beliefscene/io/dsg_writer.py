@@ -27,15 +27,13 @@ from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.files import atomic_write_bytes
 from beliefscene.core.labels import CLASS_SIZE_M, DEFAULT_SIZE_M, map_label
 from beliefscene.core.scene import BlindNode, Bounds, Room, SceneGraph, Vec3
-from beliefscene.io.dsg import labelspace_key, labelspace_names, spark
+from beliefscene.io.dsg import METADATA_KEY, labelspace_key, labelspace_names, spark
 from beliefscene.io.kinds import DSG_SUFFIX
 
 PREDICTED_SYMBOL = "Z"
 """Node symbol category of predicted objects (``Z0``, ``Z1``, ...). Hydra uses ``O`` for objects, ``p`` /
 ``P`` / ``Q`` / ``S`` for places, ``R`` rooms, ``B`` buildings, lower-case robot prefixes for agents;
 an id already taken in the input graph is skipped, so a predicted node never replaces one of its nodes."""
-METADATA_KEY = "beliefscene"
-"""Key of beliefscene's entry in the graph's and the predicted nodes' metadata."""
 FORMAT = "beliefscene.dsg/1"
 """``metadata["beliefscene"]["format"]`` of a graph written by beliefscene."""
 MAP_DECIMALS = 5

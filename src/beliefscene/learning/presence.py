@@ -24,8 +24,6 @@ from beliefscene.core.labels import CLASSES, ROOM_TYPES, coco_labelled_probabili
 from beliefscene.core.scene import Bounds, ObjectNode, Room
 from beliefscene.data.dataset import HeatmapDataset
 
-HIDDEN_SHARE = 1 / 3
-"""Share of a building's objects each hiding removes (the proposal protocol's third)."""
 HIDINGS = 2
 """Seeded hidings per building."""
 CLAIMED = np.array([j for j, name in enumerate(CLASSES) if name not in NOT_PROPOSED])

@@ -36,6 +36,7 @@ from beliefscene.core.labels import (
 )
 from beliefscene.core.scene import BlindNode, SceneGraph
 from beliefscene.navigation.planner import RoomBelief, room_spots
+from beliefscene.ontology.annotations import match_object_type, mixed_weights, object_table, weight_to_presence
 
 
 class SearchMapPredictor(Protocol):
@@ -69,14 +70,6 @@ def outside_presence(scene: SceneGraph, label: str, ontology: OntologyLike) -> N
     four annotated room types (other types mixed by ``annotations.ROOM_MIX``; the rest: the mean of the four)
     becomes a probability by the weight -> Omega map of the shipped ontology; a room of unknown type takes
     its room-type posterior from what it shows."""
-    from beliefscene.ontology.annotations import (
-        ROOM_MIX,
-        TABLE_ROOMS,
-        match_object_type,
-        object_table,
-        weight_to_presence,
-    )
-
     kind = match_object_type(label)
     if kind is None:
         return None
@@ -86,11 +79,8 @@ def outside_presence(scene: SceneGraph, label: str, ontology: OntologyLike) -> N
     hedge = float(np.mean(np.interp(weights, levels, probabilities)))
 
     def of_type(room_type: str) -> float:
-        mix = ROOM_MIX.get(room_type)
-        if mix is None:
-            return hedge
-        weight = sum(share * weights[TABLE_ROOMS.index(t)] for t, share in mix.items())
-        return float(np.interp(weight, levels, probabilities))
+        weight = mixed_weights(weights, room_type)
+        return hedge if weight is None else float(np.interp(weight, levels, probabilities))
 
     by_type = np.array([of_type(t) for t in ontology.rooms], np.float64)
     values = []

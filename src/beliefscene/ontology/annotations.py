@@ -12,10 +12,12 @@ and ``NEUTRAL`` in a stand-alone Omega.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from importlib import resources
 
 import numpy as np
 
+from beliefscene.core.labels import CLASSES
 from beliefscene.ontology.core import NEUTRAL
 from beliefscene.ontology.scores import standard_z
 
@@ -34,13 +36,30 @@ UNKNOWN = -1.0
 """Raw score of a cell the annotations say nothing about (the query cache stores plain numbers)."""
 
 
-def placement_table() -> tuple[tuple[str, ...], np.ndarray]:
-    """(classes, ``[classes, 4]`` weights in the order of ``TABLE_ROOMS``) of the shipped table."""
-    text = resources.files("beliefscene").joinpath(TABLE).read_text("utf-8")
+def _weight_rows(table: str, first: int) -> tuple[tuple[str, ...], np.ndarray]:
+    """(column ``first - 1`` of every row, ``[rows, 4]`` weights from column ``first`` on, in the order of
+    ``TABLE_ROOMS``) of a shipped tab-separated table (``#`` lines are comments, the first row the header)."""
+    text = resources.files("beliefscene").joinpath(table).read_text("utf-8")
     rows = [line.split("\t") for line in text.splitlines() if line and not line.startswith("#")]
     header, body = rows[0], rows[1:]
-    assert tuple(header[1:5]) == TABLE_ROOMS, f"{TABLE}: unexpected header {header}"
-    return tuple(r[0] for r in body), np.array([[float(v) for v in r[1:5]] for r in body], dtype=np.float64)
+    columns = slice(first, first + len(TABLE_ROOMS))
+    assert tuple(header[columns]) == TABLE_ROOMS, f"{table}: unexpected header {header}"
+    names = tuple(r[first - 1] for r in body)
+    return names, np.array([[float(v) for v in r[columns]] for r in body], dtype=np.float64)
+
+
+def placement_table() -> tuple[tuple[str, ...], np.ndarray]:
+    """(classes, ``[classes, 4]`` weights in the order of ``TABLE_ROOMS``) of the shipped table."""
+    return _weight_rows(TABLE, 1)
+
+
+def mixed_weights(weights: np.ndarray, room: str) -> np.ndarray | None:
+    """The weights ``[...]`` of an ontology room type, mixed by ``ROOM_MIX`` from weights ``[..., 4]`` of the
+    four annotated room types; None for a room type without a mix."""
+    mix = ROOM_MIX.get(room)
+    if mix is None:
+        return None
+    return np.asarray(sum(share * weights[..., TABLE_ROOMS.index(t)] for t, share in mix.items()), np.float64)
 
 
 class TableProvider:
@@ -76,12 +95,9 @@ class AnnotationProvider(TableProvider):
 
     def score(self, room: str, classes: Sequence[str]) -> list[float]:
         """The room's weight of every class, or ``UNKNOWN``."""
-        mix = ROOM_MIX.get(room)
-        if mix is None:
+        row = mixed_weights(self._weights, room)
+        if row is None:
             return [UNKNOWN] * len(classes)
-        row = np.zeros(len(self._index))
-        for r, w in mix.items():
-            row += w * self._weights[:, TABLE_ROOMS.index(r)]
         return [float(row[self._index[c]]) if c in self._index else UNKNOWN for c in classes]
 
 
@@ -91,13 +107,13 @@ MATCH_THRESHOLD = 0.6
 for the label to take that type's room weights, when no type's words equal the label."""
 
 
+@lru_cache(maxsize=1)
 def object_table() -> dict[str, np.ndarray]:
-    """Object type in words (``teddy bear``) -> ``[4]`` room weights in the order of ``TABLE_ROOMS``."""
-    text = resources.files("beliefscene").joinpath(OBJECTS_TABLE).read_text("utf-8")
-    rows = [line.split("\t") for line in text.splitlines() if line and not line.startswith("#")]
-    header, body = rows[0], rows[1:]
-    assert tuple(header[2:6]) == TABLE_ROOMS, f"{OBJECTS_TABLE}: unexpected header {header}"
-    return {r[1]: np.array([float(v) for v in r[2:6]], np.float64) for r in body}
+    """Object type in words (``teddy bear``) -> ``[4]`` room weights in the order of ``TABLE_ROOMS`` (read
+    once: the search matches a label and then reads its weights)."""
+    names, weights = _weight_rows(OBJECTS_TABLE, 2)
+    weights.flags.writeable = False
+    return dict(zip(names, weights, strict=True))
 
 
 def _plain(text: str) -> str:
@@ -129,8 +145,6 @@ def weight_to_presence(omega_rows: Sequence[str], omega: np.ndarray) -> tuple[np
     for each weight level of ``placement.tsv`` (0, 0.5, 1) the mean Omega of the (class, room) pairs the
     annotations give that weight (``omega`` ``[rooms, classes]`` aligned to ``CLASSES``, its rows named by
     ``omega_rows``). Returns (levels, probabilities), increasing, for ``np.interp``."""
-    from beliefscene.core.labels import CLASSES
-
     classes, weights = placement_table()
     pairs: dict[float, list[float]] = {}
     for i, name in enumerate(classes):
