@@ -48,9 +48,13 @@ def _weight_rows(table: str, first: int) -> tuple[tuple[str, ...], np.ndarray]:
     return names, np.array([[float(v) for v in r[columns]] for r in body], dtype=np.float64)
 
 
+@lru_cache(maxsize=1)
 def placement_table() -> tuple[tuple[str, ...], np.ndarray]:
-    """(classes, ``[classes, 4]`` weights in the order of ``TABLE_ROOMS``) of the shipped table."""
-    return _weight_rows(TABLE, 1)
+    """(classes, ``[classes, 4]`` weights in the order of ``TABLE_ROOMS``) of the shipped table (read once,
+    read-only)."""
+    names, weights = _weight_rows(TABLE, 1)
+    weights.flags.writeable = False
+    return names, weights
 
 
 def mixed_weights(weights: np.ndarray, room: str) -> np.ndarray | None:

@@ -17,10 +17,11 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OntologyLike, compose_scene, presence_table, propose_blind_nodes
+from beliefscene.composition.placement import OntologyLike, compose_scene, propose_blind_nodes
 from beliefscene.core.completion import Completion, Maps
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.scene import SceneGraph
+from beliefscene.navigation.beliefs import room_presence
 
 PROPOSE_MODES: dict[str, str] = {
     "auto": "only when the scene has no blind nodes",
@@ -107,7 +108,7 @@ def complete_scene(
     if heatmaps.shape != expected or (search is not None and search.shape != expected):
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
     completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source, search=search)
-    presence = presence_table(scene, ontology, predictor.classes).astype(np.float32)
+    presence = room_presence(scene, ontology, predictor.classes).astype(np.float32)
     return Completion(scene, completed, heatmaps, maps.classes, proposed, search, report, presence)
 
 
