@@ -7,9 +7,12 @@ In each validation building (``../shared/data``: Gibson Allensville, Benevolence
 and given to its room as blind nodes (label and count); ``complete_scene`` places them (no proposals).
 Each placed node is scored by its XY distance (metres) to the nearest hidden object of its class in its
 room, and against a random point of the room (seeded). Prints the median and mean, for all classes and
-for the table-top classes, and how many placed nodes lie inside the footprint of an observed piece of
-furniture of another class that is not a support (a lamp in the sofa); writes the JSON. Without the data
-it says so and exits 0.
+for the table-top classes, how many placed nodes lie inside the footprint of an observed piece of
+furniture of another class that is not a support (a lamp in the sofa), how many table-top nodes stand on a
+support (inside its footprint, at its top: a lamp on the table), how many lie inside any observed object
+of a known class otherwise (``inside_any_object_not_on_top``: its own class and supports included, a chair
+under a table too) and how many blind nodes were left unplaced (no free cell in the room); writes the
+JSON. Without the data it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -29,7 +32,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ontology_auc import BUILDINGS, DATA, load_building
 
-from beliefscene.composition.placement import NOT_PROPOSED, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
+from beliefscene.composition.placement import (
+    MAX_SUPPORT_TOP_M,
+    NOT_PROPOSED,
+    SUPPORT_CLASSES,
+    TABLETOP_HALF_HEIGHT_M,
+)
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
@@ -63,6 +71,27 @@ def _inside_other(point: tuple[float, float, float], label: str, room: Any) -> b
                for o in room.objects)  # fmt: skip
 
 
+def _inside_any(point: tuple[float, float, float], room: Any) -> bool:
+    """Whether a point lies inside the footprint of any observed object of a known class (doors and windows
+    aside), of its own class and supports included: the count the placement rule must bring to 0 apart
+    from table-top nodes on a support (``_on_top``)."""
+    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := map_label(o.label)) is not None
+               and c not in NOT_PROPOSED for o in room.objects)  # fmt: skip
+
+
+def _on_top(point: tuple[float, float, float], label: str, room: Any) -> bool:
+    """Whether a table-top class's point lies inside the footprint of a support at most ``MAX_SUPPORT_TOP_M``
+    high, at the highest such support's top plus the class's half height (within the room's z range)."""
+    floor, ceiling = room.bounds.min[2], room.bounds.max[2]
+    tops = [o.position[2] + o.size[2] / 2 for o in room.objects
+            if o.size is not None and map_label(o.label) in SUPPORT_CLASSES and _footprint_distance(point, o) == 0.0
+            and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M]  # fmt: skip
+    if label not in TABLETOP_HALF_HEIGHT_M or not tops:
+        return False
+    z = min(max(max(tops) + TABLETOP_HALF_HEIGHT_M[label], floor), max(floor, ceiling))
+    return math.isclose(point[2], z, abs_tol=1e-6)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=3)
@@ -72,7 +101,8 @@ def main() -> int:
         print(f"real data not found under {DATA}: nothing measured")
         return 0
     predictor = load_run(None)
-    rows: list[tuple[str, float, float, bool]] = []  # class, metres, random metres, inside another object
+    rows: list[tuple[str, float, float, bool, bool, bool]] = []  # class, metres, random, inside another, on top, any
+    unplaced = 0
     for name, path in BUILDINGS.items():
         scene = load_building(path)
         for seed in range(args.seeds):
@@ -83,24 +113,32 @@ def main() -> int:
                 low, high = room.bounds.min, room.bounds.max
                 for node in room.blind:
                     truth = [o for o in hidden[room.id] if map_label(o.label) == node.label]
+                    unplaced += node.position is None
                     if node.position is None or not truth:
                         continue
                     guess = (float(rng.uniform(low[0], high[0])), float(rng.uniform(low[1], high[1])), 0.0)
                     metres = min(_footprint_distance(node.position, o) for o in truth)
                     chance = min(_footprint_distance(guess, o) for o in truth)
-                    rows.append((node.label, metres, chance, _inside_other(node.position, node.label, room)))
+                    inside = _inside_other(node.position, node.label, room)
+                    on_top = _on_top(node.position, node.label, room)
+                    anywhere = _inside_any(node.position, room) and not on_top
+                    rows.append((node.label, metres, chance, inside, on_top, anywhere))
 
-    def stats(selected: list[tuple[str, float, float, bool]]) -> dict[str, Any]:
-        d = np.array([r[1] for r in selected]); g = np.array([r[2] for r in selected])  # noqa: E702
+    def stats(selected: list[tuple[str, float, float, bool, bool, bool]]) -> dict[str, Any]:
+        d = np.array([r[1] for r in selected])
+        g = np.array([r[2] for r in selected])
         return {"placed": len(selected), "median_m": round(float(np.median(d)), 3), "mean_m": round(float(d.mean()), 3),
                 "random_median_m": round(float(np.median(g)), 3),
-                "inside_another_object": int(sum(r[3] for r in selected))}  # fmt: skip
+                "inside_another_object": int(sum(r[3] for r in selected)),
+                "on_top": int(sum(r[4] for r in selected)),
+                "inside_any_object_not_on_top": int(sum(r[5] for r in selected))}  # fmt: skip
 
-    report = {"seeds": args.seeds, "all": stats(rows),
+    report = {"seeds": args.seeds, "unplaced": unplaced, "all": stats(rows),
               "table_top": stats([r for r in rows if r[0] in TABLETOP_HALF_HEIGHT_M])}  # fmt: skip
     atomic_write_text(args.out, json.dumps(report, indent=1) + "\n")
     for key in ("all", "table_top"):
         print(key, report[key])
+    print("unplaced", unplaced)
     return 0 if math.isfinite(report["all"]["median_m"]) else 1
 
 

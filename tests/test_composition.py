@@ -117,13 +117,13 @@ def test_a_table_top_class_goes_on_the_table_not_into_the_sofa() -> None:
 
 def test_a_tall_shelf_lifts_nothing() -> None:
     """Issue 21: a lamp at z = 2.67 m on top of a 2.28 m shelf. A support higher than MAX_SUPPORT_TOP_M is
-    occupied for table-top classes and lifts nothing placed on its cell."""
+    no place for table-top classes: none is placed inside its footprint, nor lifted onto it."""
     shelf = ObjectNode("o1", "shelf", (1.25, 1.25, 1.14), (0.4, 0.4, 2.28))
     room = _room((BlindNode("lamp"), BlindNode("vase")), (shelf,))
     out = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)], vase=[(2, 2, 0.9)]), S)
     lamp, vase = out.blind
     assert lamp.cell == (6, 6)  # the free cell, within 10 % of the shelf's
-    assert vase.cell == (2, 2) and vase.position is not None and vase.position[2] < 1.5  # not on top of it
+    assert vase.cell != (2, 2) and vase.position is not None and vase.position[2] < 1.5  # not in it, not on it
 
 
 def test_occupied_cell_used_when_far_better() -> None:

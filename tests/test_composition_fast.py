@@ -7,6 +7,7 @@ placed (with the size prior of ``search.half_size_prior``, as placement has it).
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import replace
 
@@ -17,6 +18,7 @@ from beliefscene.composition.placement import (
     BESIDE_M,
     BESIDE_SHARE,
     EMPTY,
+    FOOTPRINT_TOLERANCE_M,
     MAX_SUPPORT_TOP_M,
     MIN_DISTANCE_M,
     OTHER,
@@ -104,8 +106,40 @@ def plan_cells_reference(
     return order, q.ravel()[order]
 
 
+def _inside_reference(point: tuple[float, float], obj: ObjectNode) -> bool:
+    """Whether an XY point lies inside an object's oriented footprint (``FOOTPRINT_TOLERANCE_M`` allowed)."""
+    assert obj.size is not None
+    x, y = point[0] - obj.position[0], point[1] - obj.position[1]
+    u, v = math.cos(obj.yaw) * x + math.sin(obj.yaw) * y, -math.sin(obj.yaw) * x + math.cos(obj.yaw) * y
+    return (
+        abs(u) <= abs(obj.size[0]) / 2 + FOOTPRINT_TOLERANCE_M
+        and abs(v) <= abs(obj.size[1]) / 2 + FOOTPRINT_TOLERANCE_M
+    )
+
+
+def _covers_reference(room: Room, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """``[n, S, S]`` cells whose centre is inside each sized object's footprint, cell by cell."""
+    out = np.zeros((len(room.objects), len(ys), len(xs)), bool)
+    for k, obj in enumerate(room.objects):
+        for row, y in enumerate(ys):
+            for col, x in enumerate(xs):
+                out[k, row, col] = obj.size is not None and _inside_reference((float(x), float(y)), obj)
+    return out
+
+
+def _blocks_reference(obj: ObjectNode, label: str | None, floor: float) -> bool:
+    """Whether a blind node of class ``label`` may not stand inside ``obj``: every object of a class but doors
+    and windows, apart from a support low enough for a table-top node to stand on."""
+    c = map_label(obj.label)
+    if obj.size is None or c is None or c in ("door", "window"):
+        return False
+    low = obj.position[2] + obj.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M
+    return not (label in TABLETOP_HALF_HEIGHT_M and c in SUPPORT_CLASSES and low)
+
+
 def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None) -> Room:
-    """The placement loop as it was: a plan per class, computed when its first instance is placed."""
+    """The placement loop as it was: a plan per class, computed when its first instance is placed; the cells
+    inside blocking objects found cell by cell."""
     size = heatmaps.shape[-1]
     index = {name: i for i, name in enumerate(CLASSES)}
     masks = object_masks(room, size)
@@ -121,6 +155,7 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
     room_layout = layout(heatmaps)
     xs, ys = cell_centres(room.bounds, size)
     px, py = np.meshgrid(xs, ys)
+    covers = _covers_reference(room, xs, ys)
     taken = np.zeros((size, size), bool)
     for node in room.blind:
         if node.cell is not None:
@@ -141,6 +176,13 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
         c = index[label] if label is not None and label in index else EMPTY
         scores = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
         open_space = (room_layout == c) | (room_layout == EMPTY)
+        allowed = inside.copy()
+        for k, obj in enumerate(room.objects):
+            if _blocks_reference(obj, label, floor):
+                allowed &= ~covers[k]
+        if not allowed.any():
+            out.append(node)
+            continue
         for _ in range(max(1, node.count)):
             near = np.zeros((size, size), bool)
             for r, q in placed_at.get(c, []):
@@ -152,14 +194,25 @@ def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None)
                 eligible = inside.copy()
             blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
             cell = _pick_cell(scores, eligible, blocked, open_space, SIMILAR_FRACTION)
-            if furniture[cell]:
-                beside = eligible & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
+            if furniture[cell] or not allowed[cell]:
+                beside = eligible & allowed & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
                 beside &= scores >= BESIDE_SHARE * scores[cell]
                 if beside.any():
                     cell = _pick_cell(scores, beside, blocked, open_space, SIMILAR_FRACTION)
+            if not allowed[cell]:
+                free = allowed & ~taken & ~near
+                if not free.any():
+                    free = allowed & ~taken
+                if not free.any():
+                    free = allowed.copy()
+                order = sorted(
+                    zip(*np.nonzero(free), strict=True),
+                    key=lambda rc: (round(math.hypot(px[rc] - px[cell], py[rc] - py[cell]), 9), -scores[rc], rc),
+                )
+                cell = (int(order[0][0]), int(order[0][1]))
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
-            z = placement_height(room, label or OTHER, cell, masks)
+            z = placement_height(room, label or OTHER, cell, covers)
             if c not in plans:
                 extents = np.array([np.subtract(room.bounds.max[:2], room.bounds.min[:2])])
                 prior = half_size_prior([CLASSES[c] if c != EMPTY else OTHER], extents, size)[0]

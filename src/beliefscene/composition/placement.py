@@ -7,6 +7,7 @@ The rules and their thresholds are explained in ``docs/composition.md``.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -77,13 +78,16 @@ WALL_MOUNTED = frozenset({"window", "door", "curtain", "picture", "mirror", "clo
 """Classes on the walls: their footprints do not push a blind node aside (``BESIDE_M``)."""
 BESIDE_M = 1.0
 BESIDE_SHARE = 0.1
-"""A blind node whose best cell lies inside a piece of observed floor furniture that is no support (a sofa,
+"""A blind node whose best cell overlaps a piece of observed floor furniture that is no support (a sofa,
 a bed; not a table, which chairs go under and lamps on) goes to the best free cell within ``BESIDE_M``
-metres holding at least ``BESIDE_SHARE`` of that cell's probability (beside the sofa, not in it), when
-there is one."""
+metres holding at least ``BESIDE_SHARE`` of that cell's probability (beside the sofa, not at its edge),
+when there is one. Cells whose centre is inside such furniture are never taken (``blocking``)."""
 MAX_SUPPORT_TOP_M = 1.5
 """A support object whose top is higher above the floor (a tall shelf or wardrobe) is nothing a table-top
-object is put on: its footprint counts as occupied for them, and no blind node is lifted onto it."""
+object is put on: no table-top blind node is placed inside its footprint (``blocking``), and none is lifted
+onto it."""
+FOOTPRINT_TOLERANCE_M = 1e-6
+"""A cell centre this close to an observed object's footprint counts as inside it (``centre_footprints``)."""
 
 Layout = NDArray[np.int64]
 """``[S, S]`` class index per cell, ``EMPTY`` (-1) where empty."""
@@ -157,17 +161,59 @@ def _supports(room: Room) -> NDArray[np.bool_]:
     )  # fmt: skip
 
 
-def placement_height(room: Room, label: str, cell: tuple[int, int], masks: NDArray[np.bool_]) -> float:
-    """z (metres) of a placed blind node: on top of a support object under it for table-top classes (not
-    higher than ``MAX_SUPPORT_TOP_M``), else the class's typical centre height above the floor; clamped to
-    the room's z range."""
+def centre_footprints(room: Room, grid: int) -> NDArray[np.bool_]:
+    """``[n, S, S]`` cells whose centre lies inside (or within ``FOOTPRINT_TOLERANCE_M`` of) each observed
+    object's oriented footprint, none for an object without a size: where a blind node placed at the cell
+    (its position is the cell centre) would stand inside the object. ``object_masks`` holds every cell the
+    footprint overlaps, these only the cells it covers the centre of."""
+    xs, ys = cell_centres(room.bounds, grid)
+    out = np.zeros((len(room.objects), grid, grid), bool)
+    keep = [k for k, o in enumerate(room.objects) if o.size is not None]
+    if not keep:
+        return out
+    sized = [room.objects[k] for k in keep]
+    centres = np.array([o.position[:2] for o in sized], np.float64)  # [m, 2]
+    halves = np.abs(np.array([o.size[:2] for o in sized if o.size is not None], np.float64)) / 2  # [m, 2]
+    cos = np.array([math.cos(o.yaw) for o in sized])[:, None, None]  # as the evaluation computes them
+    sin = np.array([math.sin(o.yaw) for o in sized])[:, None, None]
+    x = xs[None, None, :] - centres[:, 0, None, None]  # [m, 1, S]
+    y = ys[None, :, None] - centres[:, 1, None, None]  # [m, S, 1]
+    u, v = cos * x + sin * y, -sin * x + cos * y  # the cell centres in each object's frame, [m, S, S]
+    tolerance = halves[:, :, None, None] + FOOTPRINT_TOLERANCE_M
+    out[keep] = (np.abs(u) <= tolerance[:, 0]) & (np.abs(v) <= tolerance[:, 1])
+    return out
+
+
+def blocking(room: Room, label: str | None, supports: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
+    """``[n]`` whether a blind node of class ``label`` may not be placed inside each observed object (its
+    position in the object's footprint, ``centre_footprints``). Every object of a known class with a size
+    blocks (another of the node's own class too: a hidden chair is not where a chair is seen), but doors and
+    windows (``NOT_PROPOSED``: openings one walks through) and, for a table-top class, a support it stands on
+    (``SUPPORT_CLASSES`` no higher than ``MAX_SUPPORT_TOP_M``, ``_supports``: a lamp on the table, at its top).
+    Objects of no class (walls, floors, rugs, a bottle) block nothing. ``supports``: ``_supports(room)``,
+    when at hand."""
+    supports = _supports(room) if supports is None else supports
+    tabletop = label in TABLETOP_HALF_HEIGHT_M
+    classes = [map_label(o.label) for o in room.objects]
+    out = [
+        o.size is not None and c is not None and c not in NOT_PROPOSED and not (tabletop and support)
+        for o, c, support in zip(room.objects, classes, supports, strict=True)
+    ]  # fmt: skip
+    return np.array(out, bool).reshape(len(room.objects))
+
+
+def placement_height(room: Room, label: str, cell: tuple[int, int], covers: NDArray[np.bool_]) -> float:
+    """z (metres) of a placed blind node: for a table-top class whose cell centre is on a support object
+    (``covers``: ``centre_footprints``; a support: ``_supports``), the highest such support's top plus the
+    class's half height, else the class's typical centre height above the floor; clamped to the room's z
+    range."""
     floor, ceiling = room.bounds.min[2], room.bounds.max[2]
     z = floor + CLASS_HEIGHT_M.get(label, DEFAULT_HEIGHT_M)
     if label in TABLETOP_HALF_HEIGHT_M:
         tops = [
             obj.position[2] + obj.size[2] / 2
-            for obj, mask, support in zip(room.objects, masks, _supports(room), strict=True)
-            if mask[cell] and support and obj.size is not None
+            for obj, cover, support in zip(room.objects, covers, _supports(room), strict=True)
+            if cover[cell] and support and obj.size is not None
         ]
         if tops:
             z = max(tops) + TABLETOP_HALF_HEIGHT_M[label]
@@ -194,6 +240,30 @@ def _pick_cell(
     centre = (grid - 1) / 2
     # highest probability, then nearest the room's centre, then lowest (row, col)
     order = np.lexsort((cols, rows, (rows - centre) ** 2 + (cols - centre) ** 2, -scores[rows, cols]))
+    return int(rows[order[0]]), int(cols[order[0]])
+
+
+def _eligible(space: NDArray[np.bool_], taken: NDArray[np.bool_], near: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """The cells of ``space`` ``[S, S]`` an instance may take: not ``taken`` by another blind node and not
+    ``near`` one of its class; else not taken; else any (more instances than cells: they share cells)."""
+    for eligible in (space & ~taken & ~near, space & ~taken):
+        if eligible.any():
+            return eligible
+    return space.copy()
+
+
+def _nearest_cell(
+    scores: NDArray[np.floating],
+    eligible: NDArray[np.bool_],
+    cell: tuple[int, int],
+    px: NDArray[np.floating],
+    py: NDArray[np.floating],
+) -> tuple[int, int]:
+    """The ``eligible`` ``[S, S]`` cell nearest ``cell`` (centre to centre; ``px`` / ``py``: the cell centres
+    ``[S, S]``), then of the highest probability, then the lowest (row, col)."""
+    rows, cols = np.nonzero(eligible)
+    distance = np.round(np.hypot(px[rows, cols] - px[cell], py[rows, cols] - py[cell]), 9)
+    order = np.lexsort((cols, rows, -scores[rows, cols], distance))
     return int(rows[order[0]]), int(cols[order[0]])
 
 
@@ -316,7 +386,11 @@ def place_blind_nodes(
     taken before an occupied one, and an occupied cell only when it is better than every free one by more
     than that margin. Within the similar free cells, cells that the
     layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
-    the highest probability. Unknown labels warn (naming ``source``, the scene's file, when given)
+    the highest probability. A cell at or in floor furniture goes beside it (``BESIDE_M``), and a node is
+    never placed inside an observed object that ``blocking`` names for its class (a lamp is not in the
+    sofa nor in a wardrobe, but on a table, at its top, and a chair under it): a cell whose centre is in
+    one gives way to the nearest cell outside them all, however far (beside it); a node whose room has no
+    such cell stays unplaced, as given. Unknown labels warn (naming ``source``, the scene's file, when given)
     and stay unplaced; placed input nodes are kept. ``plans``: the search plans (``plan_cells``) of
     the classes of ``ranking_maps``, when already computed (``compose_scene`` plans all rooms at once).
     """
@@ -335,6 +409,7 @@ def place_blind_nodes(
     # walls (a plant stands in front of a window): the beside rule's furniture
     floor = np.array([map_label(o.label) not in WALL_MOUNTED for o in room.objects], bool)
     furniture = _union(masks[floor & ~supports], size)
+    covers = centre_footprints(room, size)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)
@@ -367,26 +442,29 @@ def place_blind_nodes(
         label = map_label(node.label)
         scores = ranking[c]
         open_space = (room_layout == c) | (room_layout == EMPTY)
+        # never inside an observed object (but on a support for a table-top class): no cell left, no place
+        allowed = inside & ~_union(covers[blocking(room, label, supports)], size)
+        if not allowed.any():
+            out.append(node)
+            continue
         for _ in range(max(1, node.count)):
             near = np.zeros((size, size), bool)
             for r, q in placed_at.get(c, []):
                 near |= np.hypot(px - px[r, q], py - py[r, q]) < min_distance - 1e-9
-            eligible = inside & ~taken & ~near
-            if not eligible.any():
-                eligible = inside & ~taken
-            if not eligible.any():
-                eligible = inside.copy()  # more instances than cells: share cells
+            eligible = _eligible(inside, taken, near)
             blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
             cell = _pick_cell(scores, eligible, blocked, open_space, similar_fraction)
-            if furniture[cell]:
-                # inside a piece of furniture: beside it instead, when a free cell is near
-                beside = eligible & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
+            if furniture[cell] or not allowed[cell]:
+                # in or at a piece of furniture: beside it instead, when a free cell is near
+                beside = eligible & allowed & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
                 beside &= scores >= BESIDE_SHARE * scores[cell]
                 if beside.any():
                     cell = _pick_cell(scores, beside, blocked, open_space, similar_fraction)
+            if not allowed[cell]:  # still inside it: the nearest cell outside every blocking object, however far
+                cell = _nearest_cell(scores, _eligible(allowed, taken, near), cell, px, py)
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
-            z = placement_height(room, label or OTHER, cell, masks)
+            z = placement_height(room, label or OTHER, cell, covers)
             position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
             out.append(
                 replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
