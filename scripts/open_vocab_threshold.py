@@ -1,47 +1,75 @@
-"""Choose ``vocabulary.THRESHOLD`` on the held-out free-form phrases: accuracy per threshold.
+"""Choose the open-vocabulary rule's five numbers (``ontology.vocabulary``: ``THRESHOLD``, ``MARGIN``,
+``COMPOUND_THRESHOLD``, ``HEAD_THRESHOLD``, ``HEAD_MARGIN``) on one half of the raw Matterport3D
+categories, never on the half they are reported on.
 
-A phrase is right when it maps to its expected class, or when it is expected to be ``other`` and
-maps to ``other``. Prints one line per threshold and the class-only top-1 accuracy (nearest class,
-no threshold, over the phrases that have a class). Usage: ``python scripts/open_vocab_threshold.py``.
+    python scripts/open_vocab_threshold.py [--on A|B] [--tsv ../shared/data/mp3d/category_mapping.tsv]
+
+The halves, the truth and the choice are ``scripts/open_vocab_precision.py``'s (``half``, ``truth``,
+``choose``: every combination of ``GRID``; the most label coverage among those with label and
+instance precision at least ``CHOICE_PRECISION`` on the half). The module ships the choice made on A;
+this prints it, the same choice made on the other half, and the scores of each on both halves and on
+the free-form phrases of ``tests/fixtures/free_form_labels.tsv``. Without the file it says so and exits 0.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary
+from open_vocab_precision import (
+    GRID,
+    PHRASES,
+    TSV,
+    by_half,
+    choose,
+    free_form_scores,
+    half,
+    read_categories,
+    read_phrases,
+    with_numbers,
+)
 
-PHRASES = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "free_form_labels.tsv"
+from beliefscene.ontology.vocabulary import OpenVocabulary
 
 
-def read_phrases(path: Path = PHRASES) -> list[tuple[str, str]]:
-    rows = [line.split("\t") for line in path.read_text("utf-8").splitlines() if line and not line.startswith("#")]
-    return [(label, expected.strip()) for label, expected in rows]
-
-
-def accuracy(vocabulary: OpenVocabulary, phrases: list[tuple[str, str]]) -> float:
-    matches = vocabulary.match_many(label for label, _ in phrases)
-    return float(np.mean([matches[label].target == expected for label, expected in phrases]))
-
-
-def main() -> int:
-    phrases = read_phrases()
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tsv", type=Path, default=TSV)
+    parser.add_argument("--on", choices=("A", "B"), default="A", help="the half to choose on (default A)")
+    args = parser.parse_args(argv)
+    if not args.tsv.is_file():
+        print(f"{args.tsv} not found: nothing chosen")
+        return 0
     vocabulary = OpenVocabulary(cache=None)
     if not vocabulary.available:
         print("the embedding extra is not installed", file=sys.stderr)
         return 1
-    matches = vocabulary.match_many(label for label, _ in phrases)
-    with_class = [(label, e) for label, e in phrases if e != OTHER]
-    top1 = np.mean([matches[label].nearest == e for label, e in with_class])
-    share_other = np.mean([e == OTHER for _, e in phrases])
-    print(f"{len(phrases)} phrases ({len(with_class)} with a class); nearest-class top-1 on those: {top1:.3f}")
-    print(f"all 'other' would score {share_other:.3f}")
-    for threshold in np.arange(0.30, 0.80, 0.05):
-        vocabulary.threshold = float(threshold)
-        print(f"threshold {threshold:.2f}: accuracy {accuracy(vocabulary, phrases):.3f}")
+    rows = read_categories(args.tsv)
+    parsed = {label: vocabulary.parse(label) for label, _, _ in rows}
+    sims = vocabulary.similarities(t for p in parsed.values() for t in p.texts)
+    phrases = read_phrases() if PHRASES.is_file() else []
+    shipped = {n: getattr(vocabulary, n) for n in GRID}
+    for name in (args.on, "B" if args.on == "A" else "A"):
+        numbers = choose(vocabulary, parsed, sims, [r for r in rows if half(r[0]) == name])
+        if numbers is None:
+            print(f"chosen on {name}: no numbers reach the precision")
+            continue
+        rule = with_numbers(vocabulary, numbers)
+        scores = by_half(rows, {label: rule.decide(parsed[label], sims).target for label, _, _ in rows})
+        same = " (the module's numbers)" if numbers == shipped else ""
+        print(f"chosen on {name}: {numbers}{same}")
+        for part in "AB":
+            entry = scores[part]
+            role = "choosing half" if part == name else "held out"
+            print(f"  {part} ({role}): labels precision {entry['labels']['precision']} coverage "
+                  f"{entry['labels']['coverage']}; instances precision {entry['instances']['precision']} "
+                  f"coverage {entry['instances']['coverage']}")  # fmt: skip
+        if phrases:
+            print(f"  free-form phrases: {free_form_scores(rule, phrases)}")
     return 0
 
 

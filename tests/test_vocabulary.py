@@ -17,7 +17,7 @@ from beliefscene.composition.placement import OTHER_CLASSES, place_blind_nodes
 from beliefscene.core.labels import CLASSES, lookup_label, map_label
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.io.scene_json import load_scene, save_scene, scene_from_dict, scene_to_dict
-from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary, report_lines, resolve_labels
+from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary, parse_label, report_lines, resolve_labels
 
 PHRASES = Path(__file__).resolve().parent / "fixtures" / "free_form_labels.tsv"
 TARGETS = {*CLASSES, OTHER}
@@ -45,52 +45,86 @@ def test_detector_phrases_map_to_a_class_or_other(vocabulary: OpenVocabulary) ->
         assert m.target in TARGETS and m.nearest in CLASSES and -1.0 <= m.similarity <= 1.0
         assert m.line().startswith(f"{label} -> {m.target}")
     # small things no class names are 'other', not forced onto furniture
-    assert {matches[x].target for x in ("bottle", "laptop", "cup", "teddy bear")} == {OTHER}
-    clear = {"paperback": "book", "shelving unit": "shelf", "windowpane": "window", "flat screen": "tv"}
+    assert {matches[x].target for x in detector} == {OTHER}
+    clear = {"paperback": "book", "novel": "book", "flat screen": "tv", "gas burner": "stove"}
     assert {k: m.target for k, m in vocabulary.match_many(clear).items()} == clear
 
 
-def test_parts_of_the_building_are_other_not_the_nearest_furniture(vocabulary: OpenVocabulary) -> None:
-    """Issue 21's wrong meanings: a wall is no nightstand, a vent no fireplace, a step no door."""
-    structure = ["wall", "ceiling", "floor", "vent", "step", "ledge", "light switch", "pool", "furnace", "column"]
-    matches = vocabulary.match_many(structure)
-    assert {label: m.target for label, m in matches.items()} == dict.fromkeys(structure, OTHER)
+def test_a_compound_is_the_kind_its_head_names(vocabulary: OpenVocabulary) -> None:
+    """Issue 21: "sofa chair" is a chair, "table lamp" a lamp; "door frame" no door, "toilet paper" no toilet."""
+    heads = {"sofa chair": "chair", "table lamp": "lamp", "bath towel": "towel", "dining chair": "chair"}
+    assert {k: m.target for k, m in vocabulary.match_many(heads).items()} == heads
+    modifier_only = ["door frame", "toilet paper", "tv stand", "towel rack", "doormat", "toiletry", "doorframe"]
+    across = ["bathrobe", "bar", "window / door", "desk and chairs", "basket of towels", "wall behind stove"]
+    matches = vocabulary.match_many(modifier_only + across)
+    assert {label: m.target for label, m in matches.items()} == dict.fromkeys(modifier_only + across, OTHER)
+    assert "the head 'frame'" in matches["door frame"].line() or "nearer" in matches["door frame"].reason
+    assert matches["window / door"].reason == "names two things"
+
+
+def test_labels_are_read_as_compounds() -> None:
+    lexicon = frozenset({"door", "frame", "book", "shelf", "toilet", "tv", "stand"})
+    assert parse_label("table /w books").phrase == "table" and parse_label("table /w books").head is None
+    assert (parse_label("basket of towels").phrase, parse_label("basket of towels").head) == ("basket", None)
+    assert parse_label("set of armchairs").phrase == "armchairs"
+    assert parse_label("tv stand", lexicon=lexicon).head == "stand"
+    assert parse_label("doorframe", lexicon=lexicon).head == "frame"
+    assert parse_label("bookshelf", lexicon=lexicon).head == "shelf"
+    assert parse_label("doorframe").head is None, "no word list: no split"
+    toilet, door = CLASSES.index("toilet"), CLASSES.index("door")
+    assert toilet in parse_label("toiletry").refused and door in parse_label("doormat").refused
+    assert not parse_label("toilets").refused and not parse_label("benches").refused, "plurals are the class"
+    assert parse_label("window / door").alternatives == ("window", "door")
+    assert parse_label("table /w books").alternatives == (), "/w is 'with', not an alternative"
+    assert parse_label("  ").head is None and parse_label("?").texts == ("?",), "no word: one phrase"
 
 
 def test_precision_on_the_raw_matterport_categories() -> None:
-    """The mapper alone on the 1 659 raw Matterport3D categories (``scripts/open_vocab_precision.py``): a
-    regression guard on labels nobody tuned to (measured: precision 0.48 of labels, 0.87 of instances)."""
+    """The mapper alone on the 1 659 raw Matterport3D categories (``scripts/open_vocab_precision.py``),
+    scored on half B (the rule's numbers were chosen on half A): issue 21's precision >= 0.9, over labels
+    and instances (measured: 0.906 of 170 mapped labels, coverage 0.54; 0.988 of instances, coverage 0.67)."""
     table = Path(__file__).resolve().parents[2] / "shared" / "data" / "mp3d" / "category_mapping.tsv"
     if not table.is_file():
         pytest.skip("../shared/data is not here")
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    from open_vocab_precision import read_categories, score
+    from open_vocab_precision import by_half, read_categories
 
     rows = read_categories(table)
     matches = OpenVocabulary(cache=None).match_many(label for label, _, _ in rows)
-    result = score(rows, {label: matches[label].target for label, _, _ in rows})
+    result = by_half(rows, {label: matches[label].target for label, _, _ in rows})
     assert len(rows) > 1600
-    assert result["labels"]["precision"] >= 0.45 and result["instances"]["precision"] >= 0.8
-    assert result["instances"]["other_kept"] >= 0.9  # walls, floors and ceilings stay 'other'
+    held_out = result["B"]
+    assert held_out["labels"]["precision"] >= 0.9 and held_out["instances"]["precision"] >= 0.9
+    assert held_out["labels"]["coverage"] >= 0.5 and held_out["instances"]["coverage"] >= 0.6
+    assert result["A"]["labels"]["precision"] >= 0.9, "the choosing half, for comparison"
+    assert result["all"]["instances"]["other_kept"] >= 0.95  # walls, floors and ceilings stay 'other'
 
 
 def test_accuracy_on_the_held_out_phrases(vocabulary: OpenVocabulary) -> None:
+    """Precision first: of the free-form phrases mapped to a class nearly all are right (measured 10 of 10),
+    at the price of recall (0.20; the v2 rule: precision 0.70, recall 0.47, accuracy 0.73)."""
     phrases = _phrases()
     assert len(phrases) >= 100 and all(lookup_label(label) is None for label, _ in phrases)
     matches = vocabulary.match_many(label for label, _ in phrases)
     accuracy = np.mean([matches[label].target == expected for label, expected in phrases])
     all_other = np.mean([expected == OTHER for _, expected in phrases])
-    assert accuracy >= 0.70 > all_other + 0.15  # measured 0.714 at THRESHOLD 0.50; all-'other' scores 0.524
+    mapped = [matches[label].target == expected for label, expected in phrases if matches[label].mapped]
+    assert len(mapped) >= 5 and np.mean(mapped) >= 0.9
+    assert accuracy > all_other  # measured 0.625; all-'other' scores 0.529
 
 
-def test_threshold_and_prototypes_decide(vocabulary: OpenVocabulary) -> None:
-    values = vocabulary.similarities(["paperback"])["paperback"]
-    assert len(values) == len(CLASSES) + 1
-    assert vocabulary.decide("paperback", values).target == "book"
+def test_threshold_margin_and_prototypes_decide(vocabulary: OpenVocabulary) -> None:
+    parsed = vocabulary.parse("paperback")
+    sims = vocabulary.similarities(parsed.texts)
+    values = sims["paperback"]
+    assert parsed.texts == ("paperback",) and len(values) == len(CLASSES) + 1
+    assert vocabulary.decide(parsed, sims).target == "book"
     strict = OpenVocabulary(threshold=0.99, cache=None)
-    assert strict.decide("paperback", values).target == OTHER
-    nearer_other = [*values[:-1], max(values) + 0.01]  # a non-class prototype nearer than every class
-    assert vocabulary.decide("paperback", nearer_other).target == OTHER
+    assert strict.decide(parsed, sims).target == OTHER and "below 0.99" in strict.decide(parsed, sims).reason
+    unsure = OpenVocabulary(margin=0.9, cache=None)
+    assert unsure.decide(parsed, sims).target == OTHER, "a lead below the margin"
+    nearer_other = {"paperback": [*values[:-1], max(values) + 0.01]}  # a prototype nearer than every class
+    assert vocabulary.decide(parsed, nearer_other).target == OTHER
 
 
 def test_cache_file_spares_the_model(tmp_path: Path) -> None:
@@ -191,10 +225,13 @@ def test_every_raw_label_of_the_real_files(shared_data: Path, vocabulary: OpenVo
     assert set(matches) == set(unknown), "every label outside the table gets a class or 'other'"
     assert all(m.target in TARGETS for m in matches.values())
     assert {"bottle", "teddy bear", "bowl", "cup", "apple", "keyboard"} <= set(unknown)
-    # Matterport raw categories outside the table whose mpcat40 category is a class: mapped ones agree
+    # Matterport raw categories outside the table: precision first, nearly all stay 'other' (measured 8 of
+    # 845 mapped; v2 mapped 196, most of them parts and accessories: faucet -> sink, toiletry -> toilet)
+    assert sum(matches[raw].mapped for raw, _ in mp3d if raw in matches) <= 0.02 * len(unknown)
+    # those whose mpcat40 category is a class: mapped ones agree (measured 2 of 3; v2: 11 of 14)
     pairs = [(matches[raw], map_label(cat)) for raw, cat in mp3d if raw in matches and map_label(cat) is not None]
     agree = [m.target == ref for m, ref in pairs if m.mapped]
-    assert len(agree) >= 10 and np.mean(agree) >= 0.7  # measured 11 of 14
+    assert len(agree) >= 2 and np.mean(agree) >= 0.6
 
 
 def _hide_a_third(scene: SceneGraph) -> SceneGraph:

@@ -73,7 +73,7 @@ def _normalise(label: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"[#_\-/]", " ", label.strip().lower())).strip()
 
 
-def _core(label: str) -> str:
+def label_core(label: str) -> str:
     """The label without annotator qualifiers: ``"table /w books"`` -> ``"table"``, ``"window3"`` -> ``"window"``."""
     text = _DROP_CHARS.sub("", label.strip().lower().replace("#", " "))
     core = _QUALIFIER.sub("", text).strip() or text
@@ -123,7 +123,7 @@ def lookup_label(raw: str) -> str | None:
     key = _normalise(raw)
     if key in table:
         return table[key]
-    words = _core(raw).split(" ")
+    words = label_core(raw).split(" ")
     for start in range(len(words)):
         phrase = " ".join(words[start:])
         for candidate in (phrase, " ".join([*words[start:-1], _singular(words[-1])])):
