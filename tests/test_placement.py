@@ -34,6 +34,10 @@ def _room(blind: tuple[BlindNode, ...], objects: tuple[ObjectNode, ...] = (), si
     return Room(id="r0", bounds=Bounds((0.0, 0.0, 0.0), (size, size, 2.5)), objects=objects, blind=blind)
 
 
+def _size(values: np.ndarray) -> tuple[float, float, float]:
+    return float(values[0]), float(values[1]), float(values[2])
+
+
 def _maps(**cells: list[tuple[int, int, float]]) -> np.ndarray:
     maps = np.zeros((len(CLASSES), S, S), np.float32)
     for name, values in cells.items():
@@ -140,7 +144,7 @@ def test_no_node_of_random_rooms_is_inside_a_blocking_object(seed: int) -> None:
     for i in range(8):
         objects = tuple(
             ObjectNode(f"o{i}_{j}", str(rng.choice(labels)), (float(rng.uniform(0, 4)), float(rng.uniform(0, 4)),
-                       float(rng.uniform(0.2, 1.2))), tuple(float(v) for v in rng.uniform(0.3, 2.0, 3)),
+                       float(rng.uniform(0.2, 1.2))), _size(rng.uniform(0.3, 2.0, 3)),
                        yaw=float(rng.uniform(-math.pi, math.pi)))
             for j in range(int(rng.integers(2, 9)))
         )  # fmt: skip

@@ -1,30 +1,46 @@
-"""Top-down floor plan of a scene graph: rooms, oriented object boxes coloured by class, blind nodes."""
+"""Top-down floor plan of a scene graph: rooms, oriented object boxes coloured by class, blind nodes.
+
+One panel per level, side by side or stacked (whichever draws the building larger), at one scale in
+inches per metre, so that label sizes are known in metres before drawing: labels are placed where their
+estimated boxes (``figures.text``) overlap no other label and no star, or left out.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch, Polygon, Rectangle
+from matplotlib.patches import Patch, Polygon
 
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
-from beliefscene.core.scene import ObjectNode, SceneGraph
-from beliefscene.figures.text import OUTLINE, spaced
+from beliefscene.core.scene import ObjectNode, Room, SceneGraph
+from beliefscene.figures.text import OUTLINE, Box, beside, first_free, inside, text_size
 
 BLIND_COLOUR = "#d62728"
 THIN = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock"})
 """Wall-mounted classes, drawn on top of the floor furniture."""
-STAR_LABEL_GAP_M = 0.6
-"""A blind node's label is left out when a label of its room was drawn within this many metres."""
-
-
 FIXED_COLOURS = {"door": (0.55, 0.3, 0.1, 1.0), "window": (0.2, 0.75, 0.95, 1.0), "curtain": (0.95, 0.6, 0.8, 1.0)}
+DPI = 110
+PNG = {"compress_level": 3}
+"""PIL's options for the figures' PNGs: zlib level 3 writes them 40% faster than the default 6, a fifth larger."""
+
+# Layout in inches (a level's panel: its plan at SCALE_IN_PER_M, with the metres left of and under it).
+MAX_SCALE_IN_PER_M = 0.7
+MAX_WIDTH_IN, MAX_HEIGHT_IN, MIN_WIDTH_IN = 16.0, 20.0, 6.0
+MARGIN_M = 0.4
+"""Free floor around the rooms of a level."""
+_PANEL_LEFT_IN, _PANEL_BOTTOM_IN, _PANEL_TOP_IN = 0.55, 0.42, 0.25
+_TOP_IN, _RIGHT_IN, _LEGEND_PT = 0.3, 0.15, 6
+_ROOM_PT, _BLIND_PT, _OBJECT_PT, _STAR_PT = 6, 5, 4.5, 11
 
 
 def class_colour(label: str) -> tuple[float, float, float, float]:
@@ -36,7 +52,7 @@ def class_colour(label: str) -> tuple[float, float, float, float]:
     index = CLASS_INDEX.get(label)
     if index is None:
         return (0.6, 0.6, 0.6, 1.0)
-    cmap = plt.get_cmap("tab20") if index < 20 else plt.get_cmap("tab20b")
+    cmap = matplotlib.colormaps["tab20" if index < 20 else "tab20b"]
     return tuple(cmap(index % 20))  # type: ignore[return-value]
 
 
@@ -51,126 +67,204 @@ def object_corners(obj: ObjectNode) -> list[tuple[float, float]]:
     ]
 
 
-def _draw_level(ax: plt.Axes, scene: SceneGraph, level: int, labels: bool, edges: bool) -> set[str]:
+@dataclass(frozen=True)
+class _Level:
+    """A level's rooms and the metres its panel shows: ``(x0, y0, x1, y1)``."""
+
+    level: int
+    rooms: tuple[Room, ...]
+    extent: Box
+
+    @property
+    def size(self) -> tuple[float, float]:
+        return self.extent[2] - self.extent[0], self.extent[3] - self.extent[1]
+
+
+def _levels(scene: SceneGraph) -> list[_Level]:
+    out = []
+    for level in sorted({room.level for room in scene.rooms}):
+        rooms = tuple(r for r in scene.rooms if r.level == level)
+        x0, y0 = min(r.bounds.min[0] for r in rooms) - MARGIN_M, min(r.bounds.min[1] for r in rooms) - MARGIN_M
+        x1, y1 = max(r.bounds.max[0] for r in rooms) + MARGIN_M, max(r.bounds.max[1] for r in rooms) + MARGIN_M
+        out.append(_Level(level, rooms, (x0, y0, x1, y1)))
+    return out
+
+
+def _arrangement(sizes: Sequence[tuple[float, float]], titled: bool) -> tuple[bool, float]:
+    """Whether the level panels go side by side (else stacked), and the scale in inches per metre: the larger
+    that keeps the figure within MAX_WIDTH_IN x MAX_HEIGHT_IN (less the legend's room)."""
+    top = _PANEL_TOP_IN if titled else 0.0
+    fixed_w, fixed_h = _PANEL_LEFT_IN + _RIGHT_IN, _TOP_IN + _PANEL_BOTTOM_IN + top + 0.6
+    row_w, row_h = sum(w for w, _ in sizes), max(h for _, h in sizes)
+    col_w, col_h = max(w for w, _ in sizes), sum(h for _, h in sizes)
+    n = len(sizes)
+    side = min((MAX_WIDTH_IN - n * fixed_w) / row_w, (MAX_HEIGHT_IN - fixed_h) / row_h)
+    stacked = min((MAX_WIDTH_IN - fixed_w) / col_w, (MAX_HEIGHT_IN - n * fixed_h) / col_h)
+    return side >= stacked, max(0.05, min(MAX_SCALE_IN_PER_M, max(side, stacked)))
+
+
+class _Labels:
+    """The label boxes (metres) taken on one panel, and the stars' boxes labels keep clear of where they can."""
+
+    def __init__(self, ax: Axes, scale: float, bounds: Box, stars: Sequence[Box]) -> None:
+        self.ax, self.scale, self.bounds = ax, scale, bounds
+        self.taken: list[Box] = []
+        self.stars = list(stars)
+
+    def size(self, text: str, fontsize: float, bold: bool = False) -> tuple[float, float]:
+        w, h = text_size(text, fontsize, bold)
+        return w / self.scale, h / self.scale
+
+    def place(self, candidates: Sequence[Box], within: Box | None = None, own: Box | None = None) -> Box | None:
+        """The first candidate inside the panel (and ``within``) that overlaps no label and no star; else (a
+        star's label, ``own`` its star's box) the first that overlaps no label and not its own star. It is taken."""
+        candidates = [b for b in candidates if within is None or inside(b, within)]
+        box = first_free(candidates, self.taken + self.stars, self.bounds)
+        if box is None and own is not None:
+            box = first_free(candidates, [*self.taken, own], self.bounds)
+        if box is not None:
+            self.taken.append(box)
+        return box
+
+
+def _draw_level(ax: Axes, scene: SceneGraph, level: _Level, scale: float, labels: bool, edges: bool) -> set[str]:
     used: set[str] = set()
-    rooms = [r for r in scene.rooms if r.level == level]
-    centres = {}
-    for room in rooms:
+    star = _STAR_PT / 72 / scale / 2
+    placed = [b for room in level.rooms for b in room.blind if b.position is not None]
+    stars = [(b.position[0], b.position[1]) for b in placed if b.position is not None]
+    star_boxes = [(x - star, y - star, x + star, y + star) for x, y in stars]
+    text = _Labels(ax, scale, level.extent, star_boxes)
+    outlines, centres = [], {}
+    floor: list[tuple[list[tuple[float, float]], tuple[float, float, float, float]]] = []
+    thin: list[tuple[list[tuple[float, float]], tuple[float, float, float, float]]] = []
+    names: list[tuple[float, float, str]] = []
+    for room in level.rooms:
         (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1.6, ec="black", zorder=2.5))
+        outlines.append([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)])
         centres[room.id] = ((x0 + x1) / 2, (y0 + y1) / 2)
-        ax.text(
-            x0 + 0.1,
-            y1 - 0.1,
-            f"{room.type or 'room'} ({room.id})",
-            fontsize=6,
-            va="top",
-            ha="left",
-            weight="bold",
-            zorder=8,  # above the blind nodes and their labels
-            bbox={"fc": "white", "ec": "none", "alpha": 0.9, "pad": 0.5},
-        )
+        pad = 0.06 / scale
+        for name in (f"{room.type or 'room'} ({room.id})", room.id):
+            w, h = text.size(name, _ROOM_PT, bold=True)
+            w, h = w + 2 * pad, h + 2 * pad
+            corners = [
+                (x0 + pad, y1 - pad - h),
+                (x1 - pad - w, y1 - pad - h),
+                (x0 + pad, y0 + pad),
+                (x1 - pad - w, y0 + pad),
+            ]
+            box = text.place([(u, v, u + w, v + h) for u, v in corners], within=(x0, y0, x1, y1))
+            if box is not None:
+                names.append((box[0] + pad, box[3] - pad, name))
+                break
         # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
         shown = [o for o in room.objects if lookup_label(o.label) != "-"]
-        ordered = sorted(shown, key=lambda o: (map_label(o.label) in THIN, o.position[2]))
-        for obj in ordered:
+        for obj in sorted(shown, key=lambda o: (map_label(o.label) in THIN, o.position[2])):
             label = map_label(obj.label) or "unknown"
-            colour = class_colour(label)
             used.add(label)
-            thin = label in THIN
-            ax.add_patch(
-                Polygon(
-                    object_corners(obj),
-                    closed=True,
-                    fc=colour,
-                    ec="black" if not thin else colour,
-                    lw=0.3 if not thin else 1.2,
-                    alpha=0.9,
-                    zorder=3 if thin else 2,
-                )
-            )
-            big = obj.size is not None and obj.size[0] * obj.size[1] > 0.25 and not thin
-            if labels and big:
-                ax.text(
-                    obj.position[0],
-                    obj.position[1],
-                    label.replace("_", " "),
-                    fontsize=3.5,
-                    ha="center",
-                    va="center",
-                    zorder=4,
-                )
-        placed = [b for b in room.blind if b.position is not None]
-        points = [(b.position[0], b.position[1]) for b in placed if b.position is not None]
-        for blind in placed:
-            assert blind.position is not None
-            ax.plot(
-                blind.position[0],
-                blind.position[1],
-                marker="*",
-                ms=11,
-                mfc=BLIND_COLOUR,
-                mec="black",
-                mew=0.5,
-                zorder=7,
-                ls="none",
-            )
-        for i in spaced(points, STAR_LABEL_GAP_M):
-            ax.text(
-                points[i][0] + 0.12,
-                points[i][1] + 0.12,
-                placed[i].label,
-                fontsize=5,
-                color=BLIND_COLOUR,
-                weight="bold",
-                zorder=7,
-                path_effects=OUTLINE,
-            )
+            (thin if label in THIN else floor).append((object_corners(obj), class_colour(label)))
+    ax.add_collection(LineCollection(outlines, colors="black", linewidths=1.6, zorder=2.5))
+    for shapes, zorder, edge, width in ((floor, 2, None, 0.3), (thin, 3, "self", 1.2)):
+        if shapes:
+            faces = [colour for _, colour in shapes]
+            ax.add_collection(PatchCollection([Polygon(corners, closed=True) for corners, _ in shapes],
+                                              facecolors=faces, edgecolors=faces if edge else "black",
+                                              linewidths=width, alpha=0.9, zorder=zorder))  # fmt: skip
+    for x, y, name in names:
+        ax.text(x, y, name, fontsize=_ROOM_PT, va="top", ha="left", weight="bold", zorder=8,
+                bbox={"fc": "white", "ec": "none", "alpha": 0.9, "pad": 0.5})  # fmt: skip
+    if labels:
+        _object_labels(text, level)
+    if stars:
+        ax.plot([x for x, _ in stars], [y for _, y in stars], marker="*", ms=_STAR_PT, mfc=BLIND_COLOUR, mec="black",
+                mew=0.5, zorder=7, ls="none")  # fmt: skip
+    for blind, (x, y), own in zip(placed, stars, star_boxes, strict=True):
+        w, h = text.size(blind.label, _BLIND_PT, bold=True)
+        box = text.place(beside(x, y, w, h, star, 0.02 / scale), own=own)
+        if box is not None:
+            ax.text(box[0], box[1], blind.label, fontsize=_BLIND_PT, color=BLIND_COLOUR, weight="bold", ha="left",
+                    va="bottom", zorder=7, path_effects=OUTLINE)  # fmt: skip
     if edges:
-        for a, b in scene.edges:
-            if a in centres and b in centres:
-                (xa, ya), (xb, yb) = centres[a], centres[b]
-                ax.plot([xa, xb], [ya, yb], color="#1f77b4", lw=0.6, ls="--", alpha=0.6, zorder=5)
+        links = [[centres[a], centres[b]] for a, b in scene.edges if a in centres and b in centres]
+        ax.add_collection(LineCollection(links, colors="#1f77b4", linewidths=0.6, linestyles="--", alpha=0.6,
+                                         zorder=5))  # fmt: skip
     return used
+
+
+def _object_labels(text: _Labels, level: _Level) -> None:
+    """Class names on the floor furniture whose footprint holds them (and no other label)."""
+    for room in level.rooms:
+        for obj in room.objects:
+            label = map_label(obj.label)
+            if label is None or label in THIN or obj.size is None or lookup_label(obj.label) == "-":
+                continue
+            name = label.replace("_", " ")
+            w, h = text.size(name, _OBJECT_PT)
+            xs, ys = zip(*object_corners(obj), strict=True)
+            x, y = obj.position[0], obj.position[1]
+            box = text.place(
+                [(x - w / 2, y - h / 2, x + w / 2, y + h / 2)], within=(min(xs), min(ys), max(xs), max(ys))
+            )
+            if box is not None:
+                text.ax.text(x, y, name, fontsize=_OBJECT_PT, ha="center", va="center", zorder=4, path_effects=OUTLINE)
 
 
 def plot_floorplan(
     scene: SceneGraph, path: str | Path, title: str | None = None, edges: bool = True, labels: bool = True
 ) -> None:
     """Write a top-down PNG of the scene (one panel per level) to ``path``, atomically."""
-    levels = sorted({room.level for room in scene.rooms}) or [0]
-    spans = []
-    for level in levels:
-        rooms = [r for r in scene.rooms if r.level == level]
-        spans.append(
-            (
-                max(r.bounds.max[0] for r in rooms) - min(r.bounds.min[0] for r in rooms),
-                max(r.bounds.max[1] for r in rooms) - min(r.bounds.min[1] for r in rooms),
-            )
-        )
-    width = min(16.0, max(6.0, 0.55 * max(s[0] for s in spans)))
-    height = sum(min(9.0, max(2.5, 0.55 * s[1] * width / (0.55 * max(1e-3, s[0])))) for s in spans) + 1.5
-    fig, axes = plt.subplots(len(levels), 1, figsize=(width, min(height, 20.0)), squeeze=False)
+    atomic_save_figure(floorplan_figure(scene, title, edges, labels), path, dpi=DPI, pil_kwargs=PNG)
+
+
+def floorplan_figure(scene: SceneGraph, title: str | None = None, edges: bool = True, labels: bool = True) -> Figure:
+    """The top-down figure of the scene: one panel per level, the legend of the classes drawn under them;
+    ``edges``: the room connections as dashed lines, ``labels``: class names on the larger objects."""
+    levels = _levels(scene) or [_Level(0, (), (0.0, 0.0, 1.0, 1.0))]
+    titled = len(levels) > 1
+    side, scale = _arrangement([lv.size for lv in levels], titled)
+    top = _PANEL_TOP_IN if titled else 0.0
+    boxes = [(w * scale, h * scale) for w, h in (lv.size for lv in levels)]
+    cell_w = [w + _PANEL_LEFT_IN for w, _ in boxes]
+    cell_h = [h + _PANEL_BOTTOM_IN + top for _, h in boxes]
+    plan_w = sum(cell_w) if side else max(cell_w)
+    plan_h = max(cell_h) if side else sum(cell_h)
+    width = max(MIN_WIDTH_IN, plan_w + _RIGHT_IN)
+
+    fig = Figure(dpi=DPI)
+    FigureCanvasAgg(fig)
     used: set[str] = set()
-    for ax, level in zip(axes[:, 0], levels, strict=True):
-        used |= _draw_level(ax, scene, level, labels, edges)
-        ax.set_aspect("equal")
-        ax.autoscale_view()
-        ax.set_xlabel("x (m)", fontsize=7)
-        ax.set_ylabel("y (m)", fontsize=7)
+    axes = []
+    for lv, (w, h) in zip(levels, boxes, strict=True):
+        ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        axes.append((ax, w, h))
+        if lv.rooms:
+            used |= _draw_level(ax, scene, lv, scale, labels, edges)
+        ax.set_xlim(lv.extent[0], lv.extent[2])
+        ax.set_ylim(lv.extent[1], lv.extent[3])
+        ax.set_xlabel("x (m)", fontsize=7, labelpad=2)
+        ax.set_ylabel("y (m)", fontsize=7, labelpad=2)
         ax.tick_params(labelsize=6)
-        if len(levels) > 1:
-            ax.set_title(f"level {level}", fontsize=8)
+        if titled:
+            ax.set_title(f"level {lv.level}", fontsize=8, pad=4, y=1.0)
     handles: list[Patch | Line2D] = [
         Patch(fc=class_colour(c), ec="black", lw=0.3, label=c) for c in CLASSES if c in used
     ]
     handles += [Patch(fc=class_colour(u), label=u) for u in sorted(used - set(CLASSES))]
     if any(b.position is not None for r in scene.rooms for b in r.blind):
         handles.append(Line2D([], [], marker="*", ls="none", mfc=BLIND_COLOUR, mec="black", ms=10, label="blind node"))
-    fig.legend(handles=handles, loc="lower center", ncol=min(9, len(handles)), fontsize=6, frameon=False)
-    fig.suptitle(title or scene.id, fontsize=9)
-    fig.tight_layout(rect=(0, 0.03 + 0.012 * math.ceil(len(handles) / 9), 1, 0.97))
-    try:
-        atomic_save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    entry = max((text_size(str(h.get_label()), _LEGEND_PT)[0] for h in handles), default=0.0) + 4.8 * _LEGEND_PT / 72
+    ncol = max(1, min(len(handles), int((width - 0.2) / entry)))
+    legend_h = math.ceil(len(handles) / ncol) * 1.7 * _LEGEND_PT / 72 + 0.15 if handles else 0.0
+    height = _TOP_IN + plan_h + legend_h
+    fig.set_size_inches(width, height)
+    x, y = (width - plan_w - _RIGHT_IN) / 2, height - _TOP_IN
+    for (ax, w, h), cw, ch in zip(axes, cell_w, cell_h, strict=True):
+        ax.set_position(((x + _PANEL_LEFT_IN) / width, (y - top - h) / height, w / width, h / height))
+        if side:
+            x += cw
+        else:
+            y -= ch
+    if handles:
+        fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.04 / height), ncol=ncol,
+                   fontsize=_LEGEND_PT, frameon=False)  # fmt: skip
+    fig.text(0.5, 1 - 0.08 / height, title or scene.id, ha="center", va="top", fontsize=9)
+    return fig

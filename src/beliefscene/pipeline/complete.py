@@ -135,8 +135,8 @@ def complete_dsg(
 
 
 FIGURES_LIMIT = 50
-"""Most rooms ``write_figures`` draws a composition figure for (2-4 s a room); a larger building gets
-its floor plan and 3D view only (``predict --figures-limit`` raises it)."""
+"""Most rooms ``write_figures`` draws a composition figure for (about 0.3 s a room); a larger building
+gets its floor plan and 3D view only (``predict --figures-limit`` raises it)."""
 
 _NAME_CHARS = 80
 """Characters of a room id kept in its figure's file name."""
@@ -168,8 +168,9 @@ def write_figures(
     completion: Completion, folder: str | Path, threshold: float | None = None, limit: int = FIGURES_LIMIT
 ) -> list[Path]:
     """Per-room composition PNGs (``figure_names``), the completed floor plan PNG and the 3D scene graph
-    HTML, each written atomically (a progress bar over the rooms: about a second per room). Above
-    ``limit`` rooms, the per-room figures are left out with one warning."""
+    HTML, each written atomically (a progress bar over the rooms: about 0.3 s a room,
+    ``benchmarks/bench_figures.py``). Above ``limit`` rooms, the per-room figures are left out with one
+    warning."""
     from tqdm import tqdm
 
     from beliefscene.figures.layout import plot_completed_floorplan, plot_room_composition
@@ -180,7 +181,7 @@ def write_figures(
     rooms = completion.completed.rooms
     if len(rooms) > limit:
         message = (f"{folder}: {len(rooms)} rooms, more than the figure limit {limit}: only the floor plan and "
-                   f"the 3D view are drawn (--figures-limit {len(rooms)} draws every room, 2-4 s a room)")  # fmt: skip
+                   f"the 3D view are drawn (--figures-limit {len(rooms)} draws every room, 0.3 s a room)")  # fmt: skip
         warnings.warn(message, BeliefSceneWarning, stacklevel=2)
         rooms = ()
     names = figure_names([room.id for room in rooms])
