@@ -325,16 +325,6 @@ def test_room_composition_png_with_truth(tmp_path: Path) -> None:
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_figure_labels_that_would_pile_up_are_left_out() -> None:
-    """Issue 21: object and blind-node labels piled up on the figures; a label within the gap of one already
-    drawn is left out, in order."""
-    from beliefscene.figures.text import spaced
-
-    points = [(0.0, 0.0), (0.1, 0.0), (1.0, 0.0), (1.05, 0.3), (0.0, 0.5)]
-    assert spaced(points, 0.4) == [0, 2, 4]
-    assert spaced(points, 0.0) == [0, 1, 2, 3, 4] and spaced([], 1.0) == []
-
-
 def test_a_blind_node_whose_best_cell_is_inside_the_sofa_goes_beside_it() -> None:
     """Issue 21: the example's lamp was placed inside the sofa. Its best cell is the sofa's, far better than
     any free one, so it goes to the best free cell within BESIDE_M (1 m) instead."""

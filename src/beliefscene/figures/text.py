@@ -6,7 +6,6 @@ measuring a text's extent makes matplotlib lay the figure out, which cost more t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 
 from matplotlib import patheffects
@@ -85,16 +84,6 @@ def beside(x: float, y: float, w: float, h: float, half: float, gap: float) -> l
             (x - e - w, y - e - h, x - e, y - e),
         ]
     return boxes
-
-
-def spaced(points: Sequence[tuple[float, float]], min_gap: float) -> list[int]:
-    """The indices of ``points`` (metres) to label, in order: each at least ``min_gap`` metres from every one
-    labelled before it (the others would pile up on it)."""
-    kept: list[int] = []
-    for i, (x, y) in enumerate(points):
-        if all(math.hypot(x - points[j][0], y - points[j][1]) >= min_gap for j in kept):
-            kept.append(i)
-    return kept
 
 
 def move_inside(box: Box, bounds: Box) -> Box:
