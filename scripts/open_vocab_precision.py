@@ -269,6 +269,22 @@ def with_numbers(vocabulary: OpenVocabulary, numbers: Mapping[str, float]) -> Op
     return other
 
 
+def embedded(
+    vocabulary: OpenVocabulary, rows: Sequence[Row]
+) -> tuple[dict[str, ParsedLabel], Mapping[str, Sequence[float]]]:
+    """Every category's parsed label and the similarities of all their texts (one embedding pass), for
+    ``OpenVocabulary.decide`` under any numbers."""
+    parsed = {label: vocabulary.parse(label) for label, _, _ in rows}
+    return parsed, vocabulary.similarities(t for p in parsed.values() for t in p.texts)
+
+
+def targets_of(
+    rule: OpenVocabulary, rows: Sequence[Row], parsed: Mapping[str, ParsedLabel], sims: Mapping[str, Sequence[float]]
+) -> dict[str, str]:
+    """Raw category -> the class (or ``other``) ``rule`` maps it to."""
+    return {label: rule.decide(parsed[label], sims).target for label, _, _ in rows}
+
+
 def _relevant(parsed: ParsedLabel) -> tuple[str, ...]:
     """The numbers one label's decision reads."""
     if parsed.head is not None:
@@ -404,21 +420,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("the embedding extra is not installed", file=sys.stderr)
         return 1
     rows = read_categories(args.tsv)
-    matches = vocabulary.match_many(label for label, _, _ in rows)
-    targets = {label: matches[label].target for label, _, _ in rows}
+    parsed, sims = embedded(vocabulary, rows)
+    matches = {label: vocabulary.decide(parsed[label], sims) for label, _, _ in rows}
+    targets = {label: match.target for label, match in matches.items()}
     shipped = by_half(rows, targets)
     parts = by_half(read_categories(args.tsv, parts_as_other=True), targets)
     unknown = by_half([r for r in rows if lookup_label(r[0]) is None], targets)
-    parsed = {label: vocabulary.parse(label) for label, _, _ in rows}
-    sims = vocabulary.similarities(t for p in parsed.values() for t in p.texts)
     both_ways: dict[str, Any] = {}
     for name in "AB":
         numbers = choose(vocabulary, parsed, sims, [r for r in rows if half(r[0]) == name])
         if numbers is None:
             both_ways[f"chosen_on_{name}"] = None
             continue
-        chosen = with_numbers(vocabulary, numbers)
-        chosen_targets = {label: chosen.decide(parsed[label], sims).target for label, _, _ in rows}
+        chosen_targets = targets_of(with_numbers(vocabulary, numbers), rows, parsed, sims)
         both_ways[f"chosen_on_{name}"] = {"numbers": numbers, **by_half(rows, chosen_targets)}
     numbers = {n: getattr(vocabulary, n) for n in GRID}
     wrong = sorted(((count, label, targets[label], sorted(right), half(label)) for label, count, right in rows

@@ -26,10 +26,12 @@ from open_vocab_precision import (
     TSV,
     by_half,
     choose,
+    embedded,
     free_form_scores,
     half,
     read_categories,
     read_phrases,
+    targets_of,
     with_numbers,
 )
 
@@ -49,8 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("the embedding extra is not installed", file=sys.stderr)
         return 1
     rows = read_categories(args.tsv)
-    parsed = {label: vocabulary.parse(label) for label, _, _ in rows}
-    sims = vocabulary.similarities(t for p in parsed.values() for t in p.texts)
+    parsed, sims = embedded(vocabulary, rows)
     phrases = read_phrases() if PHRASES.is_file() else []
     shipped = {n: getattr(vocabulary, n) for n in GRID}
     for name in (args.on, "B" if args.on == "A" else "A"):
@@ -59,7 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"chosen on {name}: no numbers reach the precision")
             continue
         rule = with_numbers(vocabulary, numbers)
-        scores = by_half(rows, {label: rule.decide(parsed[label], sims).target for label, _, _ in rows})
+        scores = by_half(rows, targets_of(rule, rows, parsed, sims))
         same = " (the module's numbers)" if numbers == shipped else ""
         print(f"chosen on {name}: {numbers}{same}")
         for part in "AB":

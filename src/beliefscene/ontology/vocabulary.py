@@ -58,7 +58,7 @@ import re
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -239,17 +239,23 @@ def parse_label(label: str, classes: Sequence[str] = CLASSES, lexicon: frozenset
                 rest = word[len(stem) :]
                 if len(stem) > 2 and word.startswith(stem) and len(rest) >= 2 and rest not in _PLURAL_ENDINGS:
                     refused.add(index)
-        head = _compound_head(word, classes, lexicon)
+        head = _compound_head(word, tuple(classes), lexicon)
     alternatives = tuple(p for p in _ALTERNATIVE.split(label.strip().lower()) if p.strip())
     return ParsedLabel(label, phrase, head, frozenset(refused), alternatives if len(alternatives) > 1 else ())
 
 
-def _compound_head(word: str, classes: Sequence[str], lexicon: frozenset[str]) -> str | None:
+@lru_cache(maxsize=8)
+def _known_words(classes: tuple[str, ...]) -> frozenset[str]:
+    """The words of the classes' names and phrases and of ``OTHER_PROTOTYPES`` (built once per class list)."""
+    phrases = (*(_class_words(c) for c in classes), *(c.replace("_", " ") for c in classes), *OTHER_PROTOTYPES)
+    return frozenset(w for p in phrases for w in p.lower().split())
+
+
+def _compound_head(word: str, classes: tuple[str, ...], lexicon: frozenset[str]) -> str | None:
     """The second part of a one-word compound (``doorframe`` -> ``frame``), or None."""
     if not lexicon or word in lexicon or not word.isalpha():
         return None
-    phrases = (*(_class_words(c) for c in classes), *(c.replace("_", " ") for c in classes), *OTHER_PROTOTYPES)
-    known = {w for p in phrases for w in p.lower().split()}
+    known = _known_words(classes)
     for cut in range(_MIN_PART, len(word) - _MIN_PART + 1):
         first, second = word[:cut], word[cut:]
         if first in lexicon and second in lexicon and (first in known or second in known):
@@ -399,10 +405,10 @@ class OpenVocabulary:
             return [i for i in order if i not in parsed.refused] + [i for i in order if i in parsed.refused]
 
         whole = sims[parsed.phrase]
+        order = ranked(parsed.phrase if parsed.head is None else parsed.head)
+        best = order[0]
+        similarity = float(whole[best]) if best not in parsed.refused else -1.0
         if parsed.head is None:
-            order = ranked(parsed.phrase)
-            best = order[0]
-            similarity = float(whole[best]) if best not in parsed.refused else -1.0
             checks = [
                 (similarity >= self.threshold, f"below {self.threshold:.2f}"),
                 (similarity >= whole[n], "nearer a thing that is no class"),
@@ -410,9 +416,6 @@ class OpenVocabulary:
             ]
         else:
             head = sims[parsed.head]
-            order = ranked(parsed.head)
-            best = order[0]
-            similarity = float(whole[best]) if best not in parsed.refused else -1.0
             head_similarity, kind = float(head[best]), _class_words(self.classes[best])
             checks = [
                 (similarity >= self.compound_threshold, f"below {self.compound_threshold:.2f}"),
