@@ -1,5 +1,6 @@
 """Benchmark: CECI inference latency (a 50-room building, one core, after warm-up; float32 and
-bfloat16 autocast; both outputs, occupancy and search), the search plan of one blind node,
+bfloat16 autocast; both outputs, occupancy and search; and the shipped model's
+``Predictor.predict_outputs``, its prior share included), the search plan of one blind node,
 training throughput and peak memory of training on ~50 000 room samples.
 
     python benchmarks/bench_model.py [--model search|conv|res|base] [--hidden H] [--batches 40]
@@ -14,6 +15,7 @@ import json
 import resource
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,7 @@ import torch
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.data.dataset import build_procedural
 from beliefscene.learning.batch import GraphBatch, scene_to_batch
-from beliefscene.learning.inference import keep_freed_memory
+from beliefscene.learning.inference import keep_freed_memory, load_run
 from beliefscene.learning.models import CECI, build_model
 
 
@@ -45,13 +47,18 @@ def fifty_room_building() -> SceneGraph:
 def inference_ms(model: torch.nn.Module, batch: GraphBatch, bfloat16: bool, repeats: int = 60) -> list[float]:
     """Wall times of ``repeats`` forward passes after 5 warm-up passes (milliseconds)."""
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
-        for _ in range(5):
-            model(batch, with_search=True)
-        times = []
-        for _ in range(repeats):
-            started = time.perf_counter()
-            model(batch, with_search=True)
-            times.append(1000 * (time.perf_counter() - started))
+        return wall_ms(lambda: model(batch, with_search=True), repeats)
+
+
+def wall_ms(call: Callable[[], object], repeats: int = 60) -> list[float]:
+    """Wall times of ``repeats`` calls after 5 warm-up calls (milliseconds)."""
+    for _ in range(5):
+        call()
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        call()
+        times.append(1000 * (time.perf_counter() - started))
     return times
 
 
@@ -93,6 +100,14 @@ def main() -> None:
             f"inference, 50-room building, 1 thread, {precision}: median {median:.1f} ms, 90th percentile "
             f"{p90:.1f} ms ({results['parameters'] / 1e6:.1f} M parameters)"
         )
+
+    if args.model == "search" and args.hidden is None:  # what ships: the packaged weights, prior share included
+        shipped = load_run(None)
+        times = wall_ms(lambda: shipped.predict_outputs(batch))
+        results["shipped_predict_outputs_50_rooms_ms_median"] = float(np.median(times))
+        results["shipped_search_prior_share"] = shipped.search_prior_share
+        print(f"the shipped model's predict_outputs (prior share {shipped.search_prior_share:g}), 50 rooms, 1 thread: "
+              f"median {np.median(times):.1f} ms")  # fmt: skip
 
     results["plan_one_blind_node_ms_median"] = median_plan_ms()
     print(f"search plan of one blind node: median {results['plan_one_blind_node_ms_median']:.1f} ms")

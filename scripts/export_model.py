@@ -8,7 +8,11 @@ architecture, about 8 minutes on 2 cores):
 
     beliefscene generate procedural --buildings 3000 --samples-per-building 1 --seed 1 --out D
     beliefscene train --data D --out R --epochs 8 --seed 0
+    python scripts/choose_prior_share.py R --data D --shares 0 0.05 0.1 0.15 0.2 0.3 --write
     python scripts/export_model.py R
+
+``choose_prior_share.py`` picks the share of the class prior in the search distributions on D's
+validation split (0.1 for the shipped model: ``benchmarks/results/prior_share.json``).
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ import torch
 
 from beliefscene.cli.main import main
 from beliefscene.core.errors import BeliefSceneError
+from beliefscene.io.scene_json import load_scene
+from beliefscene.learning.batch import scene_to_batch
 from beliefscene.learning.inference import load_run
 from beliefscene.learning.models import build_model
 from beliefscene.learning.run import shipped_model_dir
@@ -62,8 +64,26 @@ def test_crafted_best_pt_runs_no_code(run: Path, tmp_path: Path, via: str, name:
         ('{"model": "cnn", "grid": 16, "classes": []}', r"unknown model 'cnn'"),
         ('{"model": "conv", "model_params": {"colour": 1}, "grid": 16, "classes": []}', r"cannot build model 'conv'"),
         ("[" * 100_000, r"not valid JSON \(nested too deeply\)"),
+        ('{"model": "conv", "grid": 16, "classes": [], "search_prior_share": 1.5}', r"'search_prior_share' must be"),
+        ('{"model": "conv", "grid": 16, "classes": [], "search_prior_share": "0.1"}', r"'search_prior_share' must be"),
+        ('{"model": "conv", "grid": 16, "classes": [], "search_prior_share": true}', r"'search_prior_share' must be"),
     ],
-    ids=["empty", "cut", "list", "str", "no-model", "params", "grid", "classes", "model-name", "bad-params", "deep"],
+    ids=[
+        "empty",
+        "cut",
+        "list",
+        "str",
+        "no-model",
+        "params",
+        "grid",
+        "classes",
+        "model-name",
+        "bad-params",
+        "deep",
+        "share-large",
+        "share-text",
+        "share-bool",
+    ],
 )
 def test_damaged_config(run: Path, text: str | None, problem: str):
     config = run / "config.json"
@@ -136,3 +156,50 @@ def test_cli_names_the_damaged_file_in_one_line(run: Path, tmp_path: Path, capsy
     errors = [line for line in err.splitlines() if line.startswith("error:")]
     assert errors == [f"error: {run / 'config.json'}: not a run config: a JSON list, not an object"]
     assert "Traceback" not in err and not out.exists()
+
+
+def test_search_prior_share_mixes_the_class_prior(run: Path):
+    """``search_prior_share`` a: search = (1 - a) q + a prior_c / sum(prior_c); still a distribution per class."""
+    config = _config(run)
+    config["search_prior_share"] = 0.0
+    (run / "config.json").write_text(json.dumps(config))
+    plain = load_run(run)
+    batch = scene_to_batch(load_scene(EXAMPLE), plain.grid)
+    q = plain.predict_outputs(batch).search.numpy()
+    config["search_prior_share"] = 0.3
+    (run / "config.json").write_text(json.dumps(config))
+    mixed = load_run(run)
+    got = mixed.predict_outputs(batch).search.numpy()
+    prior = mixed.prior / mixed.prior.sum(axis=(1, 2), keepdims=True)
+    assert np.allclose(got, 0.7 * q + 0.3 * prior[None], atol=1e-6)
+    assert np.allclose(got.sum(axis=(2, 3)), 1.0, atol=1e-5)
+    assert not np.allclose(got, q, atol=1e-3)
+
+
+def test_search_prior_of_a_class_never_seen_is_even(run: Path):
+    predictor = load_run(run)
+    predictor.prior[0] = 0.0
+    even = predictor.search_prior()[0]
+    assert np.allclose(even, 1.0 / even.size)
+
+
+def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path: Path, monkeypatch):
+    import sys
+    from dataclasses import replace
+
+    from beliefscene.data.dataset import build_from_scenes
+    from scenes import house
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import choose_prior_share
+
+    data = tmp_path / "data"
+    build_from_scenes(iter([replace(house(f"h{i}")) for i in range(4)]), data, "test", workers=1)
+    result = choose_prior_share.measure(run, data, "all", (0.0, 0.5))
+    costs = {share: row["search_cost"] for share, row in result["by_share"].items()}
+    assert set(costs) == {"0", "0.5"} and result["hidden_objects"] > 0
+    assert costs[f"{result['chosen']:g}"] == min(costs.values())
+    monkeypatch.setattr(sys, "argv", ["choose", str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5",
+                                      "--write"])  # fmt: skip
+    assert choose_prior_share.main() == 0
+    assert load_run(run).search_prior_share == result["chosen"]

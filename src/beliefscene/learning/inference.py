@@ -11,7 +11,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import platform
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,15 @@ from beliefscene.io.scene_json import check_cells
 from beliefscene.learning.batch import GraphBatch, scene_to_batch
 from beliefscene.learning.checkpoints import load_checkpoint
 from beliefscene.learning.models import PARAMS_ADDED_LATER, ModelOutput, build_model
-from beliefscene.learning.run import CONFIG, SHIPPED_WEIGHTS, RunFolder, read_config, read_prior, shipped_model_dir
+from beliefscene.learning.run import (
+    CONFIG,
+    SEARCH_PRIOR_SHARE,
+    SHIPPED_WEIGHTS,
+    RunFolder,
+    read_config,
+    read_prior,
+    shipped_model_dir,
+)
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
 
@@ -53,6 +61,7 @@ class Predictor:
     uniform: NDArray[np.float32]  # [C] constant level of the uniform baseline
     source: str
     bfloat16: bool = False  # CPU autocast to bfloat16: about 2x faster where the CPU has AMX / AVX-512 BF16
+    _search_prior: NDArray[np.float32] | None = field(default=None, init=False, repr=False)
 
     @property
     def grid(self) -> int:
@@ -69,13 +78,35 @@ class Predictor:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
             return self.model(batch).float()
 
+    @property
+    def search_prior_share(self) -> float:
+        """Share of the class prior map in the search distributions (the run config's, default 0)."""
+        return float(self.config.get(SEARCH_PRIOR_SHARE, 0.0))
+
     @torch.inference_mode()
     def predict_outputs(self, batch: GraphBatch) -> ModelOutput:
-        """Occupancy ``L_hat`` and the search distributions, each ``[rooms, C, S, S]``, for a batch."""
+        """Occupancy ``L_hat`` and the search distributions, each ``[rooms, C, S, S]``, for a batch.
+
+        The search distributions are the model's mixed with the class prior map,
+        ``(1 - a) q + a prior_c / sum(prior_c)`` with ``a = search_prior_share``: the training data's
+        usual places (pictures on walls) under the network's room-specific guess."""
         self.model.eval()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
             occupancy, search = self.model(batch, with_search=True)
-        return ModelOutput(occupancy.float(), search.float())
+        search = search.float()
+        share = self.search_prior_share
+        if share > 0.0:
+            search = torch.lerp(search, torch.from_numpy(self.search_prior()), share)
+        return ModelOutput(occupancy.float(), search)
+
+    def search_prior(self) -> NDArray[np.float32]:
+        """``[C, S, S]``: the class prior map normalised per class (a class the training data never
+        showed: even over the cells)."""
+        if self._search_prior is None:
+            total = self.prior.sum(axis=(1, 2), keepdims=True)
+            even = np.full_like(self.prior, 1.0 / self.prior[0].size)
+            self._search_prior = np.where(total > 0, self.prior / np.maximum(total, 1e-12), even).astype(np.float32)
+        return self._search_prior
 
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.float32]:
         """``L_hat`` ``[rooms, C, S, S]`` for a (Belief) Scene Graph, rooms in scene order."""

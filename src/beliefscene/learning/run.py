@@ -80,6 +80,12 @@ def shipped_model_dir() -> Path:
     return Path(str(resources.files("beliefscene").joinpath(SHIPPED_MODEL)))
 
 
+SEARCH_PRIOR_SHARE = "search_prior_share"
+"""Config key: the share of the class prior map mixed into the search distributions at prediction
+(``Predictor.predict_outputs``; chosen on procedural validation data by ``scripts/choose_prior_share.py``;
+absent: 0)."""
+
+
 def read_config(path: Path) -> dict[str, Any]:
     """A run's ``config.json``, checked for what loading needs (a model name, the grid, the classes)."""
     try:
@@ -104,6 +110,10 @@ def read_config(path: Path) -> dict[str, Any]:
     classes = config.get("classes")
     if not isinstance(classes, list) or not all(isinstance(name, str) for name in classes):
         raise BeliefSceneError("not a run config: 'classes' is not a list of class names", path)
+    share = config.get(SEARCH_PRIOR_SHARE, 0.0)
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0.0 <= share < 1.0:
+        problem = f"{SEARCH_PRIOR_SHARE!r} must be a number in [0, 1), got {share!r}"
+        raise BeliefSceneError(f"not a run config: {problem}", path)
     return config
 
 
