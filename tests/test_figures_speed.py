@@ -17,6 +17,7 @@ from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
 from beliefscene.composition.placement import compose_scene
+from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.labels import CLASS_INDEX, CLASSES
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.figures import layout
@@ -153,3 +154,27 @@ def test_panels_are_to_scale_until_too_thin() -> None:
     assert layout.panel_size(4.0, 2.0) == (layout.PANEL_IN, layout.PANEL_IN / 2)
     assert layout.panel_size(2.0, 4.0) == (layout.PANEL_IN / 2, layout.PANEL_IN)
     assert layout.panel_size(20.0, 1.0) == (layout.PANEL_IN, layout.MIN_PANEL_IN)  # a corridor, stretched
+
+
+def test_search_plan_figure_is_readable() -> None:
+    """Two levels, rooms numbered and named: no two texts overlap, one colour bar serves both panels."""
+    from beliefscene.figures.plan import plan_figure
+    from beliefscene.navigation.search import plan_search
+
+    scene, _ = _crowded_scene()
+    upstairs = tuple(
+        Room(f"up{i}", Bounds((3.5 * i, 0.0, 3.0), (3.5 * i + 3.5, 3.0, 5.5)), type="bedroom", level=1)
+        for i in range(3)
+    )
+    building = SceneGraph(
+        "two levels", scene.rooms + upstairs, edges=(*scene.edges, ("h", "up0"), ("up0", "up1"), ("up1", "up2"))
+    )
+    with pytest.warns(BeliefSceneWarning, match="doors guessed"):
+        result = plan_search(building, "towel", start=building.rooms[0].id)
+    fig = plan_figure(building, result)
+    assert _overlapping(fig) == []
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("level")]
+    assert [ax.get_title() for ax in panels] == ["level 0", "level 1"]
+    assert len(fig.axes) == 3  # the two panels and the one colour bar
+    numbers = {t.get_text() for ax in panels for t in ax.texts if t.get_text().isdigit()}
+    assert "1" in numbers

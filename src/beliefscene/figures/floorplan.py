@@ -68,7 +68,7 @@ def object_corners(obj: ObjectNode) -> list[tuple[float, float]]:
 
 
 @dataclass(frozen=True)
-class _Level:
+class LevelPanel:
     """A level's rooms and the metres its panel shows: ``(x0, y0, x1, y1)``."""
 
     level: int
@@ -80,17 +80,18 @@ class _Level:
         return self.extent[2] - self.extent[0], self.extent[3] - self.extent[1]
 
 
-def _levels(scene: SceneGraph) -> list[_Level]:
+def level_panels(scene: SceneGraph) -> list[LevelPanel]:
+    """One panel per level of the scene, lowest first, with MARGIN_M of floor around its rooms."""
     out = []
     for level in sorted({room.level for room in scene.rooms}):
         rooms = tuple(r for r in scene.rooms if r.level == level)
         x0, y0 = min(r.bounds.min[0] for r in rooms) - MARGIN_M, min(r.bounds.min[1] for r in rooms) - MARGIN_M
         x1, y1 = max(r.bounds.max[0] for r in rooms) + MARGIN_M, max(r.bounds.max[1] for r in rooms) + MARGIN_M
-        out.append(_Level(level, rooms, (x0, y0, x1, y1)))
+        out.append(LevelPanel(level, rooms, (x0, y0, x1, y1)))
     return out
 
 
-def _arrangement(sizes: Sequence[tuple[float, float]], titled: bool) -> tuple[bool, float]:
+def arrangement(sizes: Sequence[tuple[float, float]], titled: bool) -> tuple[bool, float]:
     """Whether the level panels go side by side (else stacked), and the scale in inches per metre: the larger
     that keeps the figure within MAX_WIDTH_IN x MAX_HEIGHT_IN (less the legend's room)."""
     top = _PANEL_TOP_IN if titled else 0.0
@@ -103,7 +104,7 @@ def _arrangement(sizes: Sequence[tuple[float, float]], titled: bool) -> tuple[bo
     return side >= stacked, max(0.05, min(MAX_SCALE_IN_PER_M, max(side, stacked)))
 
 
-class _Labels:
+class PanelLabels:
     """The label boxes (metres) taken on one panel, and the stars' boxes labels keep clear of where they can."""
 
     def __init__(self, ax: Axes, scale: float, bounds: Box, stars: Sequence[Box]) -> None:
@@ -127,13 +128,13 @@ class _Labels:
         return box
 
 
-def _draw_level(ax: Axes, scene: SceneGraph, level: _Level, scale: float, labels: bool, edges: bool) -> set[str]:
+def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, labels: bool, edges: bool) -> set[str]:
     used: set[str] = set()
     star = _STAR_PT / 72 / scale / 2
     placed = [b for room in level.rooms for b in room.blind if b.position is not None]
     stars = [(b.position[0], b.position[1]) for b in placed if b.position is not None]
     star_boxes = [(x - star, y - star, x + star, y + star) for x, y in stars]
-    text = _Labels(ax, scale, level.extent, star_boxes)
+    text = PanelLabels(ax, scale, level.extent, star_boxes)
     outlines, centres = [], {}
     floor: list[tuple[list[tuple[float, float]], tuple[float, float, float, float]]] = []
     thin: list[tuple[list[tuple[float, float]], tuple[float, float, float, float]]] = []
@@ -190,7 +191,7 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: _Level, scale: float, labels
     return used
 
 
-def _object_labels(text: _Labels, level: _Level) -> None:
+def _object_labels(text: PanelLabels, level: LevelPanel) -> None:
     """Class names on the floor furniture whose footprint holds them (and no other label)."""
     for room in level.rooms:
         for obj in room.objects:
@@ -218,9 +219,9 @@ def plot_floorplan(
 def floorplan_figure(scene: SceneGraph, title: str | None = None, edges: bool = True, labels: bool = True) -> Figure:
     """The top-down figure of the scene: one panel per level, the legend of the classes drawn under them;
     ``edges``: the room connections as dashed lines, ``labels``: class names on the larger objects."""
-    levels = _levels(scene) or [_Level(0, (), (0.0, 0.0, 1.0, 1.0))]
+    levels = level_panels(scene) or [LevelPanel(0, (), (0.0, 0.0, 1.0, 1.0))]
     titled = len(levels) > 1
-    side, scale = _arrangement([lv.size for lv in levels], titled)
+    side, scale = arrangement([lv.size for lv in levels], titled)
     top = _PANEL_TOP_IN if titled else 0.0
     boxes = [(w * scale, h * scale) for w, h in (lv.size for lv in levels)]
     cell_w = [w + _PANEL_LEFT_IN for w, _ in boxes]

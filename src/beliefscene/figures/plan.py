@@ -1,25 +1,38 @@
-"""The building search on the floor plan: rooms shaded by P(target in room), doors, the path and its waypoints."""
+"""The building search on the floor plan: rooms shaded by P(target in room), doors, the path and its waypoints.
+
+Laid out like the floor plan (``figures.floorplan``): one panel per level at one scale in inches per metre,
+side by side or stacked, so that labels are placed where their estimated boxes overlap no other label (room
+names first, then the waypoints' numbers), or left out. One colour bar serves every panel.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.scene import SceneGraph, Vec3
+from beliefscene.figures.floorplan import DPI, PNG, LevelPanel, PanelLabels, arrangement, level_panels
+from beliefscene.figures.text import OUTLINE, beside
 from beliefscene.navigation.search import SearchPlan
 from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
 
 NUMBERED = 12
 """The first waypoints carry their visiting number."""
+
+_PANEL_LEFT_IN, _PANEL_BOTTOM_IN, _PANEL_TOP_IN, _GAP_IN = 0.55, 0.42, 0.25, 0.15
+_TOP_IN, _BAR_IN, _LEGEND_IN = 0.35, 1.0, 0.35
+_ROOM_PT, _NUMBER_PT, _MARKER_PT = 6.5, 6.5, 5.0
 
 
 def _level_of(z: float, floors: dict[int, float]) -> int:
@@ -48,67 +61,134 @@ def _route(scene: SceneGraph, travel: TravelModel, result: SearchPlan) -> list[t
 
 
 def plot_plan(scene: SceneGraph, result: SearchPlan, path: str | Path) -> Path:
-    """Write the plan figure (PNG): one panel per level; the colour bar reads P(target in room)."""
+    """Write the plan figure (PNG, atomically): one panel per level; the colour bar reads P(target in room)."""
+    fig = plan_figure(scene, result)
+    return atomic_save_figure(fig, path, dpi=DPI, pil_kwargs=PNG)
+
+
+def plan_figure(scene: SceneGraph, result: SearchPlan) -> Figure:
+    """The plan figure: rooms shaded by P(target in room) with their names, the doors and stairs, the walked
+    path coloured by visiting order, the first ``NUMBERED`` waypoints numbered, the start as a star."""
     travel = TravelModel(scene, result.connectivity)
-    levels = sorted({room.level for room in scene.rooms})
-    fig, axes = plt.subplots(1, len(levels), figsize=(7.5 * len(levels), 7.0), squeeze=False)
-    shades = plt.get_cmap("Blues")
-    top = max(max(result.room_probabilities.values(), default=0.0), 1e-9)
-    norm = Normalize(0.0, top)
-    order = plt.get_cmap("plasma")
-    count = max(len(result.plan.waypoints), 1)
+    panels = level_panels(scene)
+    titled = len(panels) > 1
+    side, scale = arrangement([panel.size for panel in panels], titled)
+    top = _PANEL_TOP_IN if titled else 0.0
+    boxes = [(w * scale, h * scale) for w, h in (panel.size for panel in panels)]
+    cell_w = [w + _PANEL_LEFT_IN + _GAP_IN for w, _ in boxes]
+    cell_h = [h + _PANEL_BOTTOM_IN + top for _, h in boxes]
+    plan_w = sum(cell_w) if side else max(cell_w)
+    plan_h = max(cell_h) if side else sum(cell_h)
+    width, height = plan_w + _BAR_IN, _TOP_IN + plan_h + _LEGEND_IN
+
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    norm = Normalize(0.0, max(max(result.room_probabilities.values(), default=0.0), 1e-9))
     legs = _route(scene, travel, result)
-    for ax, level in zip(axes[0], levels, strict=True):
-        rooms = [room for room in scene.rooms if room.level == level]
-        for room in rooms:
-            (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
-            p = result.room_probabilities.get(room.id, 0.0)
-            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=shades(norm(p) * 0.85), ec="black", lw=1.2, zorder=1))
-            ax.text(x0 + 0.08, y1 - 0.08, f"{room.id} {room.type or ''}\n{p:.2f}", ha="left", va="top", fontsize=7,
-                    zorder=5, bbox={"fc": "white", "ec": "none", "alpha": 0.7, "pad": 1})  # fmt: skip
-        ids = {room.id for room in rooms}
-        for portal in result.connectivity.portals:
-            for end, room_id in zip(portal.ends, portal.rooms, strict=True):
-                if room_id in ids:
-                    marker = "^" if portal.kind == "stairs" else "s"
-                    ax.plot(end[0], end[1], marker, ms=5, mfc="#8c564b", mec="white", mew=0.5, zorder=3)
-        for leg_level, points, i in legs:
-            if leg_level == level:
-                xs, ys = [p[0] for p in points], [p[1] for p in points]
-                ax.plot(xs, ys, "-", color=order(i / count), lw=1.6, alpha=0.9, zorder=4)
-        for i, waypoint in enumerate(result.plan.waypoints):
-            if scene.room(waypoint.room).level != level:
-                continue
-            x, y = waypoint.position[0], waypoint.position[1]
-            ax.plot(x, y, "o", ms=6, mfc=order(i / count), mec="black", mew=0.5, zorder=6)
-            if i < NUMBERED:
-                ax.annotate(str(i + 1), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=8, zorder=7,
-                            fontweight="bold")  # fmt: skip
-        if scene.room(result.start_room).level == level:
-            ax.plot(result.start[0], result.start[1], "*", ms=16, mfc="#2ca02c", mec="black", zorder=8)
-        xs = [v for room in rooms for v in (room.bounds.min[0], room.bounds.max[0])]
-        ys = [v for room in rooms for v in (room.bounds.min[1], room.bounds.max[1])]
-        ax.set_xlim(min(xs) - 0.5, max(xs) + 0.5)
-        ax.set_ylim(min(ys) - 0.5, max(ys) + 0.5)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(f"level {level}", fontsize=10)
-        bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=shades), ax=ax, shrink=0.7, pad=0.02)
-        bar.set_label(f"P({result.target} in room)")
+    x, y = 0.0, height - _TOP_IN
+    for panel, (w, h), cw, ch in zip(panels, boxes, cell_w, cell_h, strict=True):
+        ax = fig.add_axes(((x + _PANEL_LEFT_IN) / width, (y - top - h) / height, w / width, h / height))
+        _draw_level(ax, scene, result, panel, scale, legs, norm)
+        if titled:
+            ax.set_title(f"level {panel.level}", fontsize=8, pad=4)
+        if side:
+            x += cw
+        else:
+            y -= ch
+    bar_ax = fig.add_axes(((plan_w + 0.1) / width, (height - _TOP_IN - plan_h * 0.8) / height, 0.12 / width,
+                           plan_h * 0.6 / height))  # fmt: skip
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colormaps["Blues"]), cax=bar_ax)
+    bar.set_label(f"P({result.target} in room)", fontsize=7)
+    bar.ax.tick_params(labelsize=6)
+    order = colormaps["plasma"]
     handles = [
-        Line2D([], [], marker="*", ls="", ms=12, mfc="#2ca02c", mec="black", label="start"),
-        Line2D([], [], marker="o", ls="-", color=order(0.1), mec="black", label="waypoints (colour: visiting order)"),
-        Line2D([], [], marker="s", ls="", mfc="#8c564b", mec="white", label="doors / passages"),
+        Line2D([], [], marker="*", ls="", ms=10, mfc="#2ca02c", mec="black", label="start"),
+        Line2D(
+            [], [], marker="o", ls="-", color=order(0.1), mec="black", ms=4, label="waypoints (colour: visiting order)"
+        ),
+        Line2D([], [], marker="s", ls="", ms=5, mfc="#8c564b", mec="white", label="door / passage"),
+        Line2D([], [], marker="^", ls="", ms=5, mfc="#8c564b", mec="white", label="stairs"),
     ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False, fontsize=9)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.02 / height), ncol=4, frameon=False,
+               fontsize=7)  # fmt: skip
     found = (
         "observed in the graph"
         if result.observed
         else f"expected distance until found {result.plan.expected_distance:.1f} m"
     )
-    fig.suptitle(f"search for {result.target!r} ({result.target_class}) in {scene.id}: {found}", fontsize=11)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.95))
-    out = atomic_save_figure(fig, path)
-    plt.close(fig)
-    return out
+    title = f"search for {result.target!r} ({result.target_class}) in {scene.id}: {found}"
+    fig.text(0.5, 1 - 0.08 / height, title, ha="center", va="top", fontsize=9)
+    return fig
+
+
+def _draw_level(
+    ax: Axes,
+    scene: SceneGraph,
+    result: SearchPlan,
+    panel: LevelPanel,
+    scale: float,
+    legs: list[tuple[int, list[Vec3], int]],
+    norm: Normalize,
+) -> None:
+    shades, order = colormaps["Blues"], colormaps["plasma"]
+    count = max(len(result.plan.waypoints), 1)
+    ids = {room.id for room in panel.rooms}
+    marker = _MARKER_PT / 72 / scale / 2  # half a waypoint marker, metres
+    spots = [(i, w) for i, w in enumerate(result.plan.waypoints) if w.room in ids]
+    start_here = result.start_room in ids
+    reserved = [(w.position[0] - marker, w.position[1] - marker, w.position[0] + marker, w.position[1] + marker)
+                for _, w in spots]  # fmt: skip
+    if start_here:
+        star = 2.2 * marker
+        reserved.append(
+            (result.start[0] - star, result.start[1] - star, result.start[0] + star, result.start[1] + star)
+        )
+    text = PanelLabels(ax, scale, panel.extent, reserved)
+    for room in panel.rooms:
+        (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
+        p = result.room_probabilities.get(room.id, 0.0)
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=shades(norm(p) * 0.85), ec="black", lw=1.0, zorder=1))
+        pad = 0.04 / scale
+        for name in (f"{room.type or room.id} {p:.2f}", f"{p:.2f}"):
+            w, h = text.size(name, _ROOM_PT, bold=True)
+            w, h = w + 2 * pad, h + 2 * pad
+            corners = [(x0 + pad, y1 - pad - h), (x1 - pad - w, y1 - pad - h), (x0 + pad, y0 + pad),
+                       (x1 - pad - w, y0 + pad)]  # fmt: skip
+            box = text.place([(u, v, u + w, v + h) for u, v in corners], within=(x0, y0, x1, y1))
+            if box is not None:
+                ax.text(box[0] + pad, box[3] - pad, name, fontsize=_ROOM_PT, weight="bold", ha="left", va="top",
+                        zorder=7, path_effects=OUTLINE)  # fmt: skip
+                break
+    portals = [(end, portal.kind) for portal in result.connectivity.portals
+               for end, room_id in zip(portal.ends, portal.rooms, strict=True) if room_id in ids]  # fmt: skip
+    for kind, symbol in (("stairs", "^"), (None, "s")):
+        ends = [end for end, k in portals if (k == "stairs") == (kind == "stairs")]
+        if ends:
+            ax.plot([e[0] for e in ends], [e[1] for e in ends], symbol, ms=5, mfc="#8c564b", mec="white", mew=0.5,
+                    ls="none", zorder=3)  # fmt: skip
+    lines = [[(p[0], p[1]) for p in points] for level, points, _ in legs if level == panel.level]
+    colours = [order(i / count) for level, _, i in legs if level == panel.level]
+    if lines:
+        ax.add_collection(LineCollection(lines, colors=colours, linewidths=1.4, alpha=0.9, zorder=4))
+    if spots:
+        xs = [w.position[0] for _, w in spots]
+        ys = [w.position[1] for _, w in spots]
+        ax.scatter(xs, ys, s=_MARKER_PT**2, c=[order(i / count) for i, _ in spots], edgecolors="black",
+                   linewidths=0.5, zorder=6)  # fmt: skip
+    for i, waypoint in spots:
+        if i >= NUMBERED:
+            continue
+        x, y = waypoint.position[0], waypoint.position[1]
+        w, h = text.size(str(i + 1), _NUMBER_PT, bold=True)
+        own = (x - marker, y - marker, x + marker, y + marker)
+        box = text.place(beside(x, y, w, h, marker, 0.02 / scale), own=own)
+        if box is not None:
+            ax.text(box[0], box[1], str(i + 1), fontsize=_NUMBER_PT, weight="bold", ha="left", va="bottom", zorder=7,
+                    path_effects=OUTLINE)  # fmt: skip
+    if start_here:
+        ax.plot(result.start[0], result.start[1], "*", ms=12, mfc="#2ca02c", mec="black", zorder=8)
+    ax.set_xlim(panel.extent[0], panel.extent[2])
+    ax.set_ylim(panel.extent[1], panel.extent[3])
+    ax.set_xlabel("x (m)", fontsize=7, labelpad=2)
+    ax.set_ylabel("y (m)", fontsize=7, labelpad=2)
+    ax.tick_params(labelsize=6)
