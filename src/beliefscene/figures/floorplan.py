@@ -104,6 +104,69 @@ def arrangement(sizes: Sequence[tuple[float, float]], titled: bool) -> tuple[boo
     return side >= stacked, max(0.05, min(MAX_SCALE_IN_PER_M, max(side, stacked)))
 
 
+@dataclass(frozen=True)
+class PanelGrid:
+    """Where the level panels go, in inches: each panel's plot (``boxes``: width and height at ``scale`` inches
+    per metre) with the metres' ticks left of and under it, side by side or stacked, ``gap`` more to the right
+    of each."""
+
+    boxes: tuple[tuple[float, float], ...]
+    side: bool
+    scale: float
+    titled: bool
+    gap: float = 0.0
+
+    @property
+    def top(self) -> float:
+        """Room above each plot for its level's title."""
+        return _PANEL_TOP_IN if self.titled else 0.0
+
+    @property
+    def cells(self) -> list[tuple[float, float]]:
+        """Width and height of each panel with its ticks, title and gap."""
+        return [(w + _PANEL_LEFT_IN + self.gap, h + _PANEL_BOTTOM_IN + self.top) for w, h in self.boxes]
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """Width and height of all the panels together."""
+        widths, heights = zip(*self.cells, strict=True)
+        return (sum(widths), max(heights)) if self.side else (max(widths), sum(heights))
+
+    def rects(self, left: float, top: float, figure: tuple[float, float]) -> list[tuple[float, float, float, float]]:
+        """Each plot's axes rectangle, in fractions of a ``figure`` (width, height) inches, the grid's top left
+        corner at (``left``, ``top``) inches from the figure's bottom left."""
+        width, height = figure
+        out = []
+        x, y = left, top
+        for (w, h), (cw, ch) in zip(self.boxes, self.cells, strict=True):
+            out.append(((x + _PANEL_LEFT_IN) / width, (y - self.top - h) / height, w / width, h / height))
+            if self.side:
+                x += cw
+            else:
+                y -= ch
+        return out
+
+
+def panel_grid(panels: Sequence[LevelPanel], gap: float = 0.0) -> PanelGrid:
+    """The grid of ``panels`` at the largest scale that fits (``arrangement``); titled when there are several."""
+    titled = len(panels) > 1
+    side, scale = arrangement([panel.size for panel in panels], titled)
+    return PanelGrid(
+        tuple((w * scale, h * scale) for w, h in (panel.size for panel in panels)), side, scale, titled, gap
+    )
+
+
+def style_panel(ax: Axes, panel: LevelPanel, titled: bool) -> None:
+    """A panel's limits (its extent), metre ticks and, when ``titled``, its level as the title."""
+    ax.set_xlim(panel.extent[0], panel.extent[2])
+    ax.set_ylim(panel.extent[1], panel.extent[3])
+    ax.set_xlabel("x (m)", fontsize=7, labelpad=2)
+    ax.set_ylabel("y (m)", fontsize=7, labelpad=2)
+    ax.tick_params(labelsize=6)
+    if titled:
+        ax.set_title(f"level {panel.level}", fontsize=8, pad=4, y=1.0)
+
+
 class PanelLabels:
     """The label boxes (metres) taken on one panel, and the stars' boxes labels keep clear of where they can."""
 
@@ -127,6 +190,25 @@ class PanelLabels:
             self.taken.append(box)
         return box
 
+    def in_corner(self, names: Sequence[str], fontsize: float, room: Box, pad: float) -> tuple[Box, str] | None:
+        """The first of ``names`` (in bold, ``pad`` metres around it) that fits a corner of ``room`` (top left,
+        top right, bottom left, bottom right) overlapping no label and no star: its padded box (taken) and
+        the name; None when none fits."""
+        x0, y0, x1, y1 = room
+        for name in names:
+            w, h = self.size(name, fontsize, bold=True)
+            w, h = w + 2 * pad, h + 2 * pad
+            corners = [
+                (x0 + pad, y1 - pad - h),
+                (x1 - pad - w, y1 - pad - h),
+                (x0 + pad, y0 + pad),
+                (x1 - pad - w, y0 + pad),
+            ]
+            box = self.place([(u, v, u + w, v + h) for u, v in corners], within=room)
+            if box is not None:
+                return box, name
+        return None
+
 
 def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, labels: bool, edges: bool) -> set[str]:
     used: set[str] = set()
@@ -144,19 +226,10 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, la
         outlines.append([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)])
         centres[room.id] = ((x0 + x1) / 2, (y0 + y1) / 2)
         pad = 0.06 / scale
-        for name in (f"{room.type or 'room'} ({room.id})", room.id):
-            w, h = text.size(name, _ROOM_PT, bold=True)
-            w, h = w + 2 * pad, h + 2 * pad
-            corners = [
-                (x0 + pad, y1 - pad - h),
-                (x1 - pad - w, y1 - pad - h),
-                (x0 + pad, y0 + pad),
-                (x1 - pad - w, y0 + pad),
-            ]
-            box = text.place([(u, v, u + w, v + h) for u, v in corners], within=(x0, y0, x1, y1))
-            if box is not None:
-                names.append((box[0] + pad, box[3] - pad, name))
-                break
+        found = text.in_corner((f"{room.type or 'room'} ({room.id})", room.id), _ROOM_PT, (x0, y0, x1, y1), pad)
+        if found is not None:
+            corner, name = found
+            names.append((corner[0] + pad, corner[3] - pad, name))
         # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
         shown = [o for o in room.objects if lookup_label(o.label) != "-"]
         for obj in sorted(shown, key=lambda o: (map_label(o.label) in THIN, o.position[2])):
@@ -220,32 +293,20 @@ def floorplan_figure(scene: SceneGraph, title: str | None = None, edges: bool = 
     """The top-down figure of the scene: one panel per level, the legend of the classes drawn under them;
     ``edges``: the room connections as dashed lines, ``labels``: class names on the larger objects."""
     levels = level_panels(scene) or [LevelPanel(0, (), (0.0, 0.0, 1.0, 1.0))]
-    titled = len(levels) > 1
-    side, scale = arrangement([lv.size for lv in levels], titled)
-    top = _PANEL_TOP_IN if titled else 0.0
-    boxes = [(w * scale, h * scale) for w, h in (lv.size for lv in levels)]
-    cell_w = [w + _PANEL_LEFT_IN for w, _ in boxes]
-    cell_h = [h + _PANEL_BOTTOM_IN + top for _, h in boxes]
-    plan_w = sum(cell_w) if side else max(cell_w)
-    plan_h = max(cell_h) if side else sum(cell_h)
+    grid = panel_grid(levels)
+    plan_w, plan_h = grid.size
     width = max(MIN_WIDTH_IN, plan_w + _RIGHT_IN)
 
     fig = Figure(dpi=DPI)
     FigureCanvasAgg(fig)
     used: set[str] = set()
     axes = []
-    for lv, (w, h) in zip(levels, boxes, strict=True):
+    for lv in levels:
         ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-        axes.append((ax, w, h))
+        axes.append(ax)
         if lv.rooms:
-            used |= _draw_level(ax, scene, lv, scale, labels, edges)
-        ax.set_xlim(lv.extent[0], lv.extent[2])
-        ax.set_ylim(lv.extent[1], lv.extent[3])
-        ax.set_xlabel("x (m)", fontsize=7, labelpad=2)
-        ax.set_ylabel("y (m)", fontsize=7, labelpad=2)
-        ax.tick_params(labelsize=6)
-        if titled:
-            ax.set_title(f"level {lv.level}", fontsize=8, pad=4, y=1.0)
+            used |= _draw_level(ax, scene, lv, grid.scale, labels, edges)
+        style_panel(ax, lv, grid.titled)
     handles: list[Patch | Line2D] = [
         Patch(fc=class_colour(c), ec="black", lw=0.3, label=c) for c in CLASSES if c in used
     ]
@@ -257,13 +318,10 @@ def floorplan_figure(scene: SceneGraph, title: str | None = None, edges: bool = 
     legend_h = math.ceil(len(handles) / ncol) * 1.7 * _LEGEND_PT / 72 + 0.15 if handles else 0.0
     height = _TOP_IN + plan_h + legend_h
     fig.set_size_inches(width, height)
-    x, y = (width - plan_w - _RIGHT_IN) / 2, height - _TOP_IN
-    for (ax, w, h), cw, ch in zip(axes, cell_w, cell_h, strict=True):
-        ax.set_position(((x + _PANEL_LEFT_IN) / width, (y - top - h) / height, w / width, h / height))
-        if side:
-            x += cw
-        else:
-            y -= ch
+    for ax, rect in zip(
+        axes, grid.rects((width - plan_w - _RIGHT_IN) / 2, height - _TOP_IN, (width, height)), strict=True
+    ):
+        ax.set_position(rect)
     if handles:
         fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.04 / height), ncol=ncol,
                    fontsize=_LEGEND_PT, frameon=False)  # fmt: skip

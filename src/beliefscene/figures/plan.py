@@ -22,7 +22,7 @@ from matplotlib.patches import Rectangle
 
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.scene import SceneGraph, Vec3
-from beliefscene.figures.floorplan import DPI, PNG, LevelPanel, PanelLabels, arrangement, level_panels
+from beliefscene.figures.floorplan import DPI, PNG, LevelPanel, PanelLabels, level_panels, panel_grid, style_panel
 from beliefscene.figures.text import OUTLINE, beside
 from beliefscene.navigation.search import SearchPlan
 from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
@@ -30,8 +30,7 @@ from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
 NUMBERED = 12
 """The first waypoints carry their visiting number."""
 
-_PANEL_LEFT_IN, _PANEL_BOTTOM_IN, _PANEL_TOP_IN, _GAP_IN = 0.55, 0.42, 0.25, 0.15
-_TOP_IN, _BAR_IN, _LEGEND_IN = 0.35, 1.0, 0.35
+_GAP_IN, _TOP_IN, _BAR_IN, _LEGEND_IN = 0.15, 0.35, 1.0, 0.35
 _ROOM_PT, _NUMBER_PT, _MARKER_PT = 6.5, 6.5, 5.0
 
 
@@ -71,30 +70,18 @@ def plan_figure(scene: SceneGraph, result: SearchPlan) -> Figure:
     path coloured by visiting order, the first ``NUMBERED`` waypoints numbered, the start as a star."""
     travel = TravelModel(scene, result.connectivity)
     panels = level_panels(scene)
-    titled = len(panels) > 1
-    side, scale = arrangement([panel.size for panel in panels], titled)
-    top = _PANEL_TOP_IN if titled else 0.0
-    boxes = [(w * scale, h * scale) for w, h in (panel.size for panel in panels)]
-    cell_w = [w + _PANEL_LEFT_IN + _GAP_IN for w, _ in boxes]
-    cell_h = [h + _PANEL_BOTTOM_IN + top for _, h in boxes]
-    plan_w = sum(cell_w) if side else max(cell_w)
-    plan_h = max(cell_h) if side else sum(cell_h)
+    grid = panel_grid(panels, gap=_GAP_IN)
+    plan_w, plan_h = grid.size
     width, height = plan_w + _BAR_IN, _TOP_IN + plan_h + _LEGEND_IN
 
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     norm = Normalize(0.0, max(max(result.room_probabilities.values(), default=0.0), 1e-9))
     legs = _route(scene, travel, result)
-    x, y = 0.0, height - _TOP_IN
-    for panel, (w, h), cw, ch in zip(panels, boxes, cell_w, cell_h, strict=True):
-        ax = fig.add_axes(((x + _PANEL_LEFT_IN) / width, (y - top - h) / height, w / width, h / height))
-        _draw_level(ax, scene, result, panel, scale, legs, norm)
-        if titled:
-            ax.set_title(f"level {panel.level}", fontsize=8, pad=4)
-        if side:
-            x += cw
-        else:
-            y -= ch
+    for panel, rect in zip(panels, grid.rects(0.0, height - _TOP_IN, (width, height)), strict=True):
+        ax = fig.add_axes(rect)
+        _draw_level(ax, scene, result, panel, grid.scale, legs, norm)
+        style_panel(ax, panel, grid.titled)
     bar_ax = fig.add_axes(((plan_w + 0.1) / width, (height - _TOP_IN - plan_h * 0.8) / height, 0.12 / width,
                            plan_h * 0.6 / height))  # fmt: skip
     bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colormaps["Blues"]), cax=bar_ax)
@@ -149,20 +136,15 @@ def _draw_level(
         p = result.room_probabilities.get(room.id, 0.0)
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=shades(norm(p) * 0.85), ec="black", lw=1.0, zorder=1))
         pad = 0.04 / scale
-        for name in (f"{room.type or room.id} {p:.2f}", f"{p:.2f}"):
-            w, h = text.size(name, _ROOM_PT, bold=True)
-            w, h = w + 2 * pad, h + 2 * pad
-            corners = [(x0 + pad, y1 - pad - h), (x1 - pad - w, y1 - pad - h), (x0 + pad, y0 + pad),
-                       (x1 - pad - w, y0 + pad)]  # fmt: skip
-            box = text.place([(u, v, u + w, v + h) for u, v in corners], within=(x0, y0, x1, y1))
-            if box is not None:
-                ax.text(box[0] + pad, box[3] - pad, name, fontsize=_ROOM_PT, weight="bold", ha="left", va="top",
-                        zorder=7, path_effects=OUTLINE)  # fmt: skip
-                break
+        found = text.in_corner((f"{room.type or room.id} {p:.2f}", f"{p:.2f}"), _ROOM_PT, (x0, y0, x1, y1), pad)
+        if found is not None:
+            corner, name = found
+            ax.text(corner[0] + pad, corner[3] - pad, name, fontsize=_ROOM_PT, weight="bold", ha="left", va="top",
+                    zorder=7, path_effects=OUTLINE)  # fmt: skip
     portals = [(end, portal.kind) for portal in result.connectivity.portals
                for end, room_id in zip(portal.ends, portal.rooms, strict=True) if room_id in ids]  # fmt: skip
-    for kind, symbol in (("stairs", "^"), (None, "s")):
-        ends = [end for end, k in portals if (k == "stairs") == (kind == "stairs")]
+    for stairs, symbol in ((True, "^"), (False, "s")):
+        ends = [end for end, kind in portals if (kind == "stairs") == stairs]
         if ends:
             ax.plot([e[0] for e in ends], [e[1] for e in ends], symbol, ms=5, mfc="#8c564b", mec="white", mew=0.5,
                     ls="none", zorder=3)  # fmt: skip
@@ -187,8 +169,3 @@ def _draw_level(
                     path_effects=OUTLINE)  # fmt: skip
     if start_here:
         ax.plot(result.start[0], result.start[1], "*", ms=12, mfc="#2ca02c", mec="black", zorder=8)
-    ax.set_xlim(panel.extent[0], panel.extent[2])
-    ax.set_ylim(panel.extent[1], panel.extent[3])
-    ax.set_xlabel("x (m)", fontsize=7, labelpad=2)
-    ax.set_ylabel("y (m)", fontsize=7, labelpad=2)
-    ax.tick_params(labelsize=6)
