@@ -14,11 +14,13 @@ import torch
 
 from beliefscene.cli.main import main
 from beliefscene.core.errors import BeliefSceneError
+from beliefscene.data.dataset import build_from_scenes
 from beliefscene.io.scene_json import load_scene
 from beliefscene.learning.batch import scene_to_batch
 from beliefscene.learning.inference import load_run
 from beliefscene.learning.models import build_model
 from beliefscene.learning.run import shipped_model_dir
+from scenes import house
 from test_checkpoints import crafted_checkpoint
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
@@ -184,22 +186,16 @@ def test_search_prior_of_a_class_never_seen_is_even(run: Path):
 
 
 def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path: Path, monkeypatch):
-    import sys
-    from dataclasses import replace
-
-    from beliefscene.data.dataset import build_from_scenes
-    from scenes import house
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "scripts"))
     import choose_prior_share
 
     data = tmp_path / "data"
-    build_from_scenes(iter([replace(house(f"h{i}")) for i in range(4)]), data, "test", workers=1)
+    build_from_scenes(iter([house(f"h{i}") for i in range(4)]), data, "test", workers=1)
     result = choose_prior_share.measure(run, data, "all", (0.0, 0.5))
     costs = {share: row["search_cost"] for share, row in result["by_share"].items()}
     assert set(costs) == {"0", "0.5"} and result["hidden_objects"] > 0
     assert costs[f"{result['chosen']:g}"] == min(costs.values())
-    monkeypatch.setattr(sys, "argv", ["choose", str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5",
+    monkeypatch.setattr("sys.argv", ["choose", str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5",
                                       "--write"])  # fmt: skip
     assert choose_prior_share.main() == 0
     assert load_run(run).search_prior_share == result["chosen"]
