@@ -158,3 +158,20 @@ def test_predict_names_the_file_for_unknown_labels(shipped_model: None, tmp_path
     assert any(m.startswith(str(scene)) and "'warp core' is not a known class" in m for m in messages)
     completed = load_scene(tmp_path / "done.json")
     assert [b.position for b in completed.rooms[0].blind if b.label == "warp core"] == [None]
+
+
+def test_predict_says_why_nothing_is_placed(shipped_model: None, tmp_path: Path) -> None:
+    objects = [("microwave", (1.7, 2.5, 1.5), (0.5, 0.3, 0.4)), ("oven", (1.7, 2.4, 0.5), (0.8, 0.7, 1.0)),
+               ("sink", (3.0, 1.2, 0.8), (0.6, 0.8, 0.2)),
+               ("refrigerator", (0.5, 2.4, 0.9), (0.9, 0.8, 1.8))]  # fmt: skip
+    room = {"id": "r0", "type": "kitchen", "bounds": {"min": [0, 0, 0], "max": [3.5, 2.8, 2.4]},
+            "objects": [{"id": f"o{i}", "label": label, "position": list(p), "size": list(s)}
+                        for i, (label, p, s) in enumerate(objects)]}  # fmt: skip
+    scene = tmp_path / "kitchen.json"  # a COCO labeller's full kitchen: nothing is missing
+    scene.write_text(json.dumps({"format": "beliefscene.scene/1", "building": {"id": "k"}, "rooms": [room]}))
+    out = tmp_path / "done.json"
+    with pytest.warns(BeliefSceneWarning, match=r"no class is likely enough to propose \(P >= 0\.25\)"):
+        assert main(["predict", str(scene), "--out", str(out)]) == 0
+    assert out.is_file() and (tmp_path / "done.heatmaps.npz").is_file()  # the heatmaps are still written
+    with pytest.warns(BeliefSceneWarning, match="no blind nodes and --propose never"):
+        assert main(["predict", str(scene), "--out", str(out), "--propose", "never"]) == 0

@@ -139,7 +139,7 @@ def cli_evaluate(args: argparse.Namespace) -> int:
 
 def cli_predict(args: argparse.Namespace) -> int:
     """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
-    from beliefscene.composition.placement import count_placed
+    from beliefscene.composition.placement import PROPOSAL_PROBABILITY, count_placed
     from beliefscene.io.completion_file import write_completion, write_dsg_completion
     from beliefscene.io.dsg import from_dsg, load_graph
     from beliefscene.io.kinds import is_dsg_file, writes_dsg
@@ -163,7 +163,11 @@ def cli_predict(args: argparse.Namespace) -> int:
     if issues.unknown_labels and not completion.labels:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     if not has_blind_nodes(completion.input):
-        warnings.warn(f"{args.scene}: the scene has no blind nodes: nothing to place", BeliefSceneWarning, stacklevel=2)
+        why = "--propose never" if args.propose == "never" else (
+            f"no class is likely enough to propose (P >= {PROPOSAL_PROBABILITY})"
+        )  # fmt: skip
+        warnings.warn(f"{args.scene}: the scene has no blind nodes and {why}: nothing to place; the heatmaps are "
+                      "written", BeliefSceneWarning, stacklevel=2)  # fmt: skip
     if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
         out, npz = write_dsg_completion(completion, args.out, graph)
     else:
