@@ -163,11 +163,12 @@ def cli_predict(args: argparse.Namespace) -> int:
     if issues.unknown_labels and not completion.labels:
         warnings.warn(f"{args.scene}: {issues.unknown_labels_line()}", BeliefSceneWarning, stacklevel=2)
     if not has_blind_nodes(completion.input):
-        why = "--propose never" if args.propose == "never" else (
-            f"no class is likely enough to propose (P >= {PROPOSAL_PROBABILITY})"
-        )  # fmt: skip
-        warnings.warn(f"{args.scene}: the scene has no blind nodes and {why}: nothing to place; the heatmaps are "
-                      "written", BeliefSceneWarning, stacklevel=2)  # fmt: skip
+        if args.propose == "never":
+            why = "--propose never"
+        else:
+            why = f"no class is likely enough to propose (P >= {PROPOSAL_PROBABILITY})"
+        message = f"the scene has no blind nodes and {why}: nothing to place; the heatmaps are written"
+        warnings.warn(f"{args.scene}: {message}", BeliefSceneWarning, stacklevel=2)
     if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
         out, npz = write_dsg_completion(completion, args.out, graph)
     else:
