@@ -25,7 +25,7 @@ from beliefscene.core.scene import SceneGraph
 from beliefscene.io.scene_json import check_cells
 from beliefscene.learning.batch import GraphBatch, scene_to_batch
 from beliefscene.learning.checkpoints import load_checkpoint
-from beliefscene.learning.models import PARAMS_ADDED_LATER, ModelOutput, build_model
+from beliefscene.learning.models import PARAMS_ADDED_LATER, ModelOutput, build_model, normalised_maps
 from beliefscene.learning.run import (
     CONFIG,
     SEARCH_PRIOR_SHARE,
@@ -103,9 +103,7 @@ class Predictor:
         """``[C, S, S]``: the class prior map normalised per class (a class the training data never
         showed: even over the cells)."""
         if self._search_prior is None:
-            total = self.prior.sum(axis=(1, 2), keepdims=True)
-            even = np.full_like(self.prior, 1.0 / self.prior[0].size)
-            self._search_prior = np.where(total > 0, self.prior / np.maximum(total, 1e-12), even).astype(np.float32)
+            self._search_prior = normalised_maps(torch.from_numpy(self.prior)[None])[0].numpy()
         return self._search_prior
 
     def predict_scene(self, scene: SceneGraph) -> NDArray[np.float32]:
