@@ -15,7 +15,6 @@ chosen share in ``RUN/config.json`` (``scripts/export_model.py`` carries it into
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -27,7 +26,7 @@ from beliefscene.core.files import atomic_write_json
 from beliefscene.data.dataset import load_dataset
 from beliefscene.learning.evaluate import evaluate_methods, model_outputs, planned
 from beliefscene.learning.inference import Predictor, load_run
-from beliefscene.learning.run import SEARCH_PRIOR_SHARE
+from beliefscene.learning.run import SEARCH_PRIOR_SHARE, RunFolder, read_config
 
 SHARES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
 
@@ -80,10 +79,9 @@ def main() -> int:
     if args.out:
         atomic_write_json(args.out, result)
     if args.write:
-        config_path = args.run / "config.json"
-        config = json.loads(config_path.read_text("utf-8"))
-        atomic_write_json(config_path, {**config, SEARCH_PRIOR_SHARE: result["chosen"]})
-        print(f"wrote {SEARCH_PRIOR_SHARE} = {result['chosen']:g} into {config_path}")
+        folder = RunFolder(args.run)
+        folder.write_config({**read_config(folder.config), SEARCH_PRIOR_SHARE: result["chosen"]})
+        print(f"wrote {SEARCH_PRIOR_SHARE} = {result['chosen']:g} into {folder.config}")
     return 0
 
 
