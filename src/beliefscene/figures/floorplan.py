@@ -23,7 +23,7 @@ from matplotlib.patches import Patch, Polygon
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
 from beliefscene.core.scene import ObjectNode, Room, SceneGraph
-from beliefscene.figures.text import OUTLINE, Box, beside, first_free, inside, text_size
+from beliefscene.figures.text import OUTLINE, Box, beside, first_free, inside, square, text_size
 
 BLIND_COLOUR = "#d62728"
 THIN = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock"})
@@ -215,7 +215,7 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, la
     star = _STAR_PT / 72 / scale / 2
     placed = [b for room in level.rooms for b in room.blind if b.position is not None]
     stars = [(b.position[0], b.position[1]) for b in placed if b.position is not None]
-    star_boxes = [(x - star, y - star, x + star, y + star) for x, y in stars]
+    star_boxes = [square(x, y, star) for x, y in stars]
     text = PanelLabels(ax, scale, level.extent, star_boxes)
     outlines, centres = [], {}
     floor: list[tuple[list[tuple[float, float]], tuple[float, float, float, float]]] = []

@@ -23,7 +23,7 @@ from matplotlib.patches import Rectangle
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.figures.floorplan import DPI, PNG, LevelPanel, PanelLabels, level_panels, panel_grid, style_panel
-from beliefscene.figures.text import OUTLINE, beside
+from beliefscene.figures.text import OUTLINE, beside, square
 from beliefscene.navigation.search import SearchPlan
 from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
 
@@ -123,13 +123,9 @@ def _draw_level(
     marker = _MARKER_PT / 72 / scale / 2  # half a waypoint marker, metres
     spots = [(i, w) for i, w in enumerate(result.plan.waypoints) if w.room in ids]
     start_here = result.start_room in ids
-    reserved = [(w.position[0] - marker, w.position[1] - marker, w.position[0] + marker, w.position[1] + marker)
-                for _, w in spots]  # fmt: skip
+    reserved = [square(w.position[0], w.position[1], marker) for _, w in spots]
     if start_here:
-        star = 2.2 * marker
-        reserved.append(
-            (result.start[0] - star, result.start[1] - star, result.start[0] + star, result.start[1] + star)
-        )
+        reserved.append(square(result.start[0], result.start[1], 2.2 * marker))
     text = PanelLabels(ax, scale, panel.extent, reserved)
     for room in panel.rooms:
         (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
@@ -162,8 +158,7 @@ def _draw_level(
             continue
         x, y = waypoint.position[0], waypoint.position[1]
         w, h = text.size(str(i + 1), _NUMBER_PT, bold=True)
-        own = (x - marker, y - marker, x + marker, y + marker)
-        box = text.place(beside(x, y, w, h, marker, 0.02 / scale), own=own)
+        box = text.place(beside(x, y, w, h, marker, 0.02 / scale), own=square(x, y, marker))
         if box is not None:
             ax.text(box[0], box[1], str(i + 1), fontsize=_NUMBER_PT, weight="bold", ha="left", va="bottom", zorder=7,
                     path_effects=OUTLINE)  # fmt: skip

@@ -67,6 +67,11 @@ def first_free(candidates: Iterable[Box], taken: Sequence[Box], bounds: Box | No
     return None
 
 
+def square(x: float, y: float, half: float) -> Box:
+    """The box of a marker at ``(x, y)`` that reaches ``half`` from it on every side."""
+    return (x - half, y - half, x + half, y + half)
+
+
 def beside(x: float, y: float, w: float, h: float, half: float, gap: float) -> list[Box]:
     """Candidate boxes of a ``w`` x ``h`` label beside a marker at ``(x, y)`` whose box reaches ``half`` from it,
     ``gap`` away from that box: right, left, above, below, the four diagonals; then the same one marker farther."""
