@@ -15,7 +15,7 @@ equal-width bins, weighted by count), the largest |mean claim - observed rate| o
 claims, the Brier score over all claims, the number of claims, and ``ece_floor``: the mean ECE of
 a perfectly calibrated forecaster making the same (calibrated) claims, outcomes drawn independently
 (200 draws): a lower bound on the ECE that so few claims can show. Writes the JSON and a
-reliability diagram (the settings without the room type). Without ``../shared/data`` it says so
+reliability diagram (every setting). Without ``../shared/data`` it says so
 and exits 0.
 """
 
@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from calibrate_presence import CLAIMED, FITTED_ON, SETTINGS, Claims, claims, joined, procedural_claims, scores
+from calibrate_presence import CLAIMED, SETTINGS, Claims, claims, joined, procedural_claims, scores
 from ontology_auc import BUILDINGS, DATA, load_building
 
 from beliefscene.composition.calibration import (
@@ -65,10 +65,11 @@ def ece_floor(p: NDArray[np.float64], draws: int = 200, seed: int = 0) -> float:
     return float(np.mean([expected_calibration_error(rng.random(len(p)) < p, p) for _ in range(draws)]))
 
 
-def measure(y: NDArray[np.float64], p: NDArray[np.float64]) -> dict[str, Any]:
-    """Raw and calibrated scores of one source and setting, with their reliability tables."""
+def measure(y: NDArray[np.float64], p: NDArray[np.float64], typed: bool) -> dict[str, Any]:
+    """Raw and calibrated scores of one source and setting (room type given: ``typed``), with their
+    reliability tables."""
     out: dict[str, Any] = {}
-    for name, claimed in (("raw", p), ("calibrated", calibrate(p))):
+    for name, claimed in (("raw", p), ("calibrated", calibrate(p, typed))):
         counts, mean_p, rate = reliability(y, claimed)
         out[name] = {
             **scores(y, claimed),
@@ -103,10 +104,12 @@ def plot(results: dict[str, dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     sources = list(results)
-    fig = plt.figure(figsize=(3.1 * len(sources), 8.4))
-    grid = fig.add_gridspec(4, len(sources), height_ratios=[3, 1, 3, 1], hspace=0.12, wspace=0.28)
+    fig = plt.figure(figsize=(3.1 * len(sources), 4.2 * len(SETTINGS)))
+    grid = fig.add_gridspec(
+        2 * len(SETTINGS), len(sources), height_ratios=[3, 1] * len(SETTINGS), hspace=0.12, wspace=0.28
+    )  # fmt: skip
     centres = (np.arange(BINS) + 0.5) / BINS
-    for row, setting in enumerate(FITTED_ON):
+    for row, setting in enumerate(SETTINGS):
         for col, source in enumerate(sources):
             top = fig.add_subplot(grid[2 * row, col])
             bottom = fig.add_subplot(grid[2 * row + 1, col], sharex=top)
@@ -122,7 +125,7 @@ def plot(results: dict[str, dict[str, Any]], path: Path) -> None:
                 top.plot(mean_p[shown], rate[shown], marker=marker, color=colour, lw=1.6, ms=5, label=label)
                 offset = -0.022 if kind == "raw" else 0.022
                 bottom.bar(centres + offset, np.where(counts > 0, counts, np.nan), width=0.044, color=colour)
-            top.set_xlim(0, 0.7)
+            top.set_xlim(0, 1.0)
             top.set_ylim(0, 1.0)
             top.set_aspect("auto")
             top.grid(alpha=0.3)
@@ -131,20 +134,20 @@ def plot(results: dict[str, dict[str, Any]], path: Path) -> None:
             if row == 0:
                 top.set_title(source, fontsize=10)
             if col == 0:
-                top.set_ylabel(f"{setting}\nobserved rate", fontsize=9)
+                top.set_ylabel(f"{setting.replace(', ', chr(10))}\nobserved rate", fontsize=9)
                 bottom.set_ylabel("claims", fontsize=8)
             bottom.set_yscale("log")
             bottom.set_ylim(1, None)
             bottom.grid(alpha=0.3, axis="y")
             bottom.tick_params(labelsize=7)
-            if row == len(FITTED_ON) - 1:
+            if row == len(SETTINGS) - 1:
                 bottom.set_xlabel("stated probability", fontsize=9)
     fig.suptitle(
-        "P(an unseen instance of the class is in the room): reliability, room type not given "
+        "P(an unseen instance of the class is in the room): reliability per setting "
         f"(bins of >= {PLOTTED_FROM} claims; bars: claims per bin, raw | calibrated)",
         fontsize=11,
     )
-    fig.subplots_adjust(left=0.06, right=0.99, top=0.93, bottom=0.06)
+    fig.subplots_adjust(left=0.06, right=0.99, top=0.96, bottom=0.04)
     atomic_save_figure(fig, path, dpi=110)
     plt.close(fig)
 
@@ -163,7 +166,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     sources: dict[str, Claims] = {PROCEDURAL: procedural_claims("test", default_ontology())}
     sources.update(real_claims(args.seeds))
     sources[POOLED] = {setting: joined([sources[b][setting] for b in BUILDINGS]) for setting in SETTINGS}
-    results = {source: {s: measure(y, p) for s, (y, p, _) in data.items()} for source, data in sources.items()}
+    results = {
+        source: {s: measure(y, p, SETTINGS[s][1]) for s, (y, p, _) in data.items()} for source, data in sources.items()
+    }
     table = shipped_table()
     report = {
         "protocol": (

@@ -25,14 +25,15 @@ from beliefscene.core.files import atomic_write_json
 GRID = np.linspace(0.0, 1.0, 10_001)
 
 
-def test_shipped_map_is_strictly_increasing_into_the_unit_interval_and_fixes_zero() -> None:
-    values = calibrate(GRID)
+@pytest.mark.parametrize("typed", [False, True])
+def test_shipped_map_is_strictly_increasing_into_the_unit_interval_and_fixes_zero(typed: bool) -> None:
+    values = calibrate(GRID, typed)
     assert values.shape == GRID.shape and values.dtype == np.float64
     assert np.isfinite(values).all()
     assert (np.diff(values) > 0).all()  # strictly: a threshold mapped alike keeps the same proposals
     assert values.min() >= 0.0 and values.max() <= 1.0
-    assert calibrate(np.array([0.0]))[0] == 0.0
-    check_knots(*shipped_knots())
+    assert calibrate(np.array([0.0]), typed)[0] == 0.0
+    check_knots(*shipped_knots(typed))
 
 
 def test_calibrate_clips_keeps_shape_and_does_not_change_its_input() -> None:

@@ -1,1 +1,2 @@
-"""Placing blind nodes (``placement``), proposing them, and search plans inside a room (``plans``)."""
+"""Placing blind nodes (``placement``), proposing them, search plans inside a room (``plans``), and the
+presence claims: their calibration maps (``calibration``), rooms of known type (``completeness``)."""

@@ -1,28 +1,30 @@
 """Calibration of the presence probabilities of ``placement.unseen_presence``, and the metrics that measure it.
 
-``calibrate(p)`` maps the raw P(an unseen instance of the class is in the room | what the room shows)
-through a strictly increasing piecewise-linear function whose knots are stored in
-``resources/presence_calibration.json`` (``x`` raw, ``y`` calibrated; ``x`` runs from 0 to 1,
-``y`` from 0 up). Strictly increasing, so a threshold mapped through the same function selects the
-same claims and the order of the claims is kept.
+``calibrate(p, typed)`` maps the raw P(an unseen instance of the class is in the room | what the room
+shows) through a strictly increasing piecewise-linear function whose knots are stored in
+``resources/presence_calibration.json`` (room type not given) or
+``resources/presence_calibration_typed.json`` (given: the claims of ``completeness.typed_presence``)
+(``x`` raw, ``y`` calibrated; ``x`` runs from 0 to 1, ``y`` from 0 up). Strictly increasing, so a
+threshold mapped through the same function selects the same claims and the order of the claims is kept.
 
-How the table was fitted (``python scripts/calibrate_presence.py``; never on real data): the
+How the tables were fitted (``python scripts/calibrate_presence.py [--typed]``; never on real data): the
 validation split (the 80/10/10 rule of ``data.dataset.assign_splits``) of the shipped model's
 procedural dataset (3 000 buildings, seed 1, domain-randomised as the training data); in every
 building, for 3 seeds, a third of the objects whose label maps to a class is hidden
 (``scripts/proposals_real.py``'s protocol), and every room, holding only its visible objects and
-with its type not given, claims ``unseen_presence`` for every class but doors and windows; the
-outcome is whether a hidden object of the class is in the room. Claims of both settings (the
+with its type not given (or given), claims ``unseen_presence`` for every class but doors and windows;
+the outcome is whether a hidden object of the class is in the room. Claims of both settings (the
 labeller's vocabulary judged from the whole building and from the room alone) are pooled, grouped
-by raw probability into runs of ``MIN_GROUP`` claims, and fitted by isotonic regression
-(``pool_adjacent_violators``, weighted by count): each block of the fit maps its range of raw
-claims to its observed rate, the gaps between blocks are linear, (0, 0) and (1, 1) close the map,
-and 0.1 % of the identity is mixed in so that it increases strictly (``fit_isotonic``). Platt
-scaling (a logistic map of the logit) was tried too and lost in two-fold cross-validation over the
-validation buildings (ECE 0.028 against 0.007, Brier 0.0308 against 0.0306): the raw numbers are
-too high below 0.2 and too low above 0.35, which no logistic map of the logit fits. The table
-records its fit (``fitted_on``, ``held_out_2_fold``); ``scripts/calibration_report.py`` measures it
-on the procedural test split and the real buildings (``benchmarks/results/calibration.json``).
+by raw probability into runs of ``MIN_GROUP`` claims (typed: 500, chosen by cross-validation), and
+fitted by isotonic regression (``pool_adjacent_violators``, weighted by count): each block of the fit
+maps its range of raw claims to its observed rate, the gaps between blocks are linear, (0, 0) and
+(1, 1) close the map, and 0.1 % of the identity is mixed in so that it increases strictly
+(``fit_isotonic``). Platt scaling (a logistic map of the logit) was tried too and lost in two-fold
+cross-validation over the validation buildings (untyped: ECE 0.028 against 0.007, Brier 0.0308
+against 0.0306): the raw numbers are too high below 0.2 and too low above 0.35, which no logistic
+map of the logit fits. Each table records its fit (``fitted_on``, ``held_out_2_fold``);
+``scripts/calibration_report.py`` measures them on the procedural test split and the real buildings
+(``benchmarks/results/calibration.json``).
 
 Metrics are ``f(y_true, y_pred)``: ``expected_calibration_error``, ``max_bin_error``,
 ``brier_score`` and the ``reliability`` table behind them.
@@ -43,7 +45,8 @@ from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.files import read_json
 
 FORMAT = "beliefscene.presence_calibration/1"
-RESOURCE = "resources/presence_calibration.json"
+RESOURCES = {False: "resources/presence_calibration.json", True: "resources/presence_calibration_typed.json"}
+"""Room type given (``True``: claims of ``completeness.typed_presence``) -> the shipped table."""
 
 BINS = 10
 """Equal-width bins over [0, 1] of the calibration metrics."""
@@ -98,22 +101,24 @@ def read_table(path: str | Path) -> dict[str, Any]:
     return _checked(read_json(path, "calibration table"), str(path))
 
 
-@lru_cache(maxsize=1)
-def shipped_table() -> dict[str, Any]:
-    """The shipped table (``resources/presence_calibration.json``), read once."""
-    resource = resources.files("beliefscene").joinpath(RESOURCE)
-    return _checked(json.loads(resource.read_text("utf-8")), f"beliefscene/{RESOURCE}")
+@lru_cache(maxsize=2)
+def shipped_table(typed: bool = False) -> dict[str, Any]:
+    """The shipped table of claims without (``resources/presence_calibration.json``) or with the room type
+    (``resources/presence_calibration_typed.json``), read once."""
+    resource = resources.files("beliefscene").joinpath(RESOURCES[typed])
+    return _checked(json.loads(resource.read_text("utf-8")), f"beliefscene/{RESOURCES[typed]}")
 
 
-def shipped_knots() -> Knots:
-    """The knots of the shipped table (copies: the cached table is not exposed)."""
-    table = shipped_table()
+def shipped_knots(typed: bool = False) -> Knots:
+    """The knots of a shipped table (copies: the cached table is not exposed)."""
+    table = shipped_table(typed)
     return np.array(table["x"], np.float64), np.array(table["y"], np.float64)
 
 
-def calibrate(p: ArrayLike) -> NDArray[np.float64]:
-    """Calibrated presence probabilities: the shipped map at ``p`` (any shape, float64, the input is not changed)."""
-    table = shipped_table()
+def calibrate(p: ArrayLike, typed: bool = False) -> NDArray[np.float64]:
+    """Calibrated presence probabilities: the shipped map of claims without or with (``typed``) the room
+    type at ``p`` (any shape, float64, the input is not changed)."""
+    table = shipped_table(typed)
     return apply_knots(p, (np.asarray(table["x"], np.float64), np.asarray(table["y"], np.float64)))
 
 

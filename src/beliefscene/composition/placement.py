@@ -20,6 +20,7 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
 from beliefscene.composition.calibration import calibrate
+from beliefscene.composition.completeness import miss_probability, room_frequencies, typed_presence
 from beliefscene.composition.plans import half_size_prior, plan_scores
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, object_footprints
@@ -629,19 +630,23 @@ def unseen_presence(
     seen_share: float = SEEN_SHARE,
     calibrated: bool = True,
     nameable_only: bool = True,
+    judge_completeness: bool = True,
 ) -> NDArray[np.float64]:
     """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
 
-    A class not seen: the room-type posterior (``room_type_posterior``) times the chance that the
-    class is there and nameable by the scene's labeller, given that it was not seen (``seen_share``
-    of the objects taken as seen). A seen class: ``another_probability`` of its ``REPEATS`` share.
-    ``omega`` and ``coco_probability`` as for ``propose_room``. ``nameable_only``: count only instances
-    the scene's labeller can name (a blind node it would report: the proposals), else every instance,
-    named or not (where a robot should look: the building search; an object no label names was never
-    going to be seen in the graph, so its absence says nothing). ``calibrated``: for ``nameable_only``
-    claims of a room whose type is inferred (not given, or unknown to the ontology), the values go
-    through ``calibration.calibrate``, the monotone map fitted on procedural validation data for that
-    setting (``docs/composition.md``).
+    A class not seen, in a room whose type is inferred (not given, or unknown to the ontology): the
+    room-type posterior (``room_type_posterior``) times the chance that the class is there and nameable
+    by the scene's labeller, given that it was not seen (``seen_share`` of the objects taken as seen).
+    In a room of known type, for ``nameable_only`` claims with ``judge_completeness``:
+    ``typed_room_presence`` (the type's frequencies and the labeller's completeness judged from the
+    room); without it, the one-hot posterior as above (the labeller taken as complete). A seen class:
+    ``another_probability`` of its ``REPEATS`` share. ``omega`` and ``coco_probability`` as for
+    ``propose_room``. ``nameable_only``: count only instances the scene's labeller can name (a blind
+    node it would report: the proposals), else every instance, named or not (where a robot should
+    look: the building search; an object no label names was never going to be seen in the graph, so
+    its absence says nothing). ``calibrated``: ``nameable_only`` claims go through
+    ``calibration.calibrate``, the monotone map fitted on procedural validation data for their setting
+    (room type inferred or known; ``docs/composition.md``).
     """
     if not 0.0 <= seen_share < 1.0:
         raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
@@ -651,20 +656,43 @@ def unseen_presence(
     omega = aligned_matrix(ontology, classes) if omega is None else omega
     nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
     room_type = room.type if use_room_type else None
-    post = room_type_posterior(
-        list(seen), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
-        nameable=nameable,
-    )  # fmt: skip
-    reach = nameable * omega  # [R, C] P(present and nameable | type)
-    # P(there and not seen): a nameable one missed, or (every instance) one the labeller cannot name
-    unseen = reach * (1.0 - seen_share) if nameable_only else omega * (1.0 - seen_share * nameable)
-    presence = post @ (unseen / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
+    typed = known_type(room_type, ontology)
+    if nameable_only and judge_completeness and typed is not None:
+        presence = typed_room_presence(seen, ontology, typed, classes, omega, nameable, seen_share)
+    else:
+        post = room_type_posterior(
+            list(seen), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
+            nameable=nameable,
+        )  # fmt: skip
+        reach = nameable * omega  # [R, C] P(present and nameable | type)
+        # P(there and not seen): a nameable one missed, or (every instance) one the labeller cannot name
+        unseen = reach * (1.0 - seen_share) if nameable_only else omega * (1.0 - seen_share * nameable)
+        presence = post @ (unseen / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
     for j, name in enumerate(classes):
         if name in seen:
             presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    if calibrated and nameable_only and known_type(room.type if use_room_type else None, ontology) is None:
-        return calibrate(presence)
+    if calibrated and nameable_only and (judge_completeness or typed is None):
+        return calibrate(presence, typed=typed is not None)
     return np.asarray(presence, np.float64)
+
+
+def typed_room_presence(
+    seen: set[str],
+    ontology: OntologyLike,
+    room_type: str,
+    classes: Sequence[str],
+    omega: NDArray[np.float64],
+    nameable: NDArray[np.float64],
+    seen_share: float,
+) -> NDArray[np.float64]:
+    """Raw P(a nameable instance is in the room, unseen | not seen) ``[C]`` for a room of the ontology's type
+    ``room_type``: the type's frequencies (``completeness.room_frequencies``, Omega's row where they lack
+    one) and the labeller's completeness judged from what the room shows (``completeness.typed_presence``)."""
+    row = list(ontology.rooms).index(room_type)
+    frequency = room_frequencies([room_type], classes, omega[row : row + 1])[0]
+    repeats = np.array([REPEATS.get(name, 0.0) for name in classes])
+    shown = np.array([name in seen for name in classes])
+    return typed_presence(shown, nameable * frequency, miss_probability(repeats, seen_share))
 
 
 def presence_table(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:
@@ -704,22 +732,23 @@ def propose_room(
     for b in room.blind:
         if (c := map_label(b.label)) is not None:
             blinded[c] += b.count
-    presence = unseen_presence(room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
-    probability = {name: float(presence[j]) for j, name in enumerate(classes)}
-    if known_type(room.type if use_room_type else None, ontology) is None:  # the threshold, calibrated too
-        min_probability = float(calibrate(np.array([min_probability]))[0])
+    common = (room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
+    expected = unseen_presence(*common, calibrated=False, judge_completeness=False)  # chooses and ranks
+    stated = unseen_presence(*common)  # the calibrated probability each proposal states
+    expectation = {name: float(expected[j]) for j, name in enumerate(classes)}
     missing: dict[str, int] = {}
     for name in classes:
-        wanted = name not in NOT_PROPOSED and not blinded.get(name) and probability[name] >= min_probability
+        wanted = name not in NOT_PROPOSED and not blinded.get(name) and expectation[name] >= min_probability
         if wanted and (name not in counts or name in REPEATS):
             missing[name] = 1
     for (anchor, companion), per_anchor in COMPANIONS.items():
         if counts.get(anchor) and companion in classes and companion not in NOT_PROPOSED:
             short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
-            if short > 0 and (companion in counts or probability[companion] >= min_probability):
+            if short > 0 and (companion in counts or expectation[companion] >= min_probability):
                 missing[companion] = max(missing.get(companion, 0), short)
-    ranked = sorted(missing, key=lambda name: (-probability[name], name))[:max_per_room]
-    return tuple(BlindNode(label=name, count=missing[name], probability=probability[name]) for name in ranked)
+    ranked = sorted(missing, key=lambda name: (-expectation[name], name))[:max_per_room]
+    index = {name: j for j, name in enumerate(classes)}
+    return tuple(BlindNode(label=n, count=missing[n], probability=float(stated[index[n]])) for n in ranked)
 
 
 def another_probability(repeat_share: float, seen_share: float = SEEN_SHARE) -> float:
@@ -748,9 +777,12 @@ def propose_blind_nodes(
     a COCO one (``labels.coco_labelled_probability`` of every object label of the scene). Proposed:
     every such class with ``p_c >= min_probability`` (count 1), one more of a seen class that comes
     in sets (``another_probability`` of its ``REPEATS`` share), and companions seen fewer times than
-    ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable, each with its
-    ``probability``. Classes the room already has as blind nodes are not proposed; doors and windows
-    never are.
+    ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable. The rule reads
+    ``p_c`` raw, the labeller taken as complete (what the room's type leads one to expect); each
+    proposal states as ``probability`` the calibrated ``unseen_presence`` (in a room of known type, with
+    the labeller's completeness judged from the room: possibly below ``min_probability`` where the room
+    shows little of what its type holds). Classes the room already has as blind nodes are not
+    proposed; doors and windows never are.
     """
     omega = aligned_matrix(ontology, classes)  # once for all rooms
     coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)

@@ -1,0 +1,91 @@
+"""Typed presence claims: the labeller's completeness and the room frequencies (``composition.completeness``)."""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from beliefscene.composition.calibration import calibrate
+from beliefscene.composition.completeness import (
+    GRID,
+    completeness_posterior,
+    miss_probability,
+    room_frequencies,
+    shipped_frequencies,
+    typed_presence,
+)
+from beliefscene.composition.placement import aligned_matrix, propose_blind_nodes, unseen_presence
+from beliefscene.core.labels import CLASSES
+from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.ontology import default_ontology
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "derive_room_frequencies.py"
+ONTOLOGY = default_ontology()
+BEDROOM = room_frequencies(["bedroom"], CLASSES, np.zeros((1, len(CLASSES))))[0]
+MISS = miss_probability(np.zeros(len(CLASSES)), 2 / 3)
+
+
+def _bedroom(*labels: str, type: str | None = "bedroom") -> Room:
+    objects = tuple(ObjectNode(f"o{i}", label, (1.0 + 0.3 * i, 1.0, 0.5)) for i, label in enumerate(labels))
+    return Room("r", Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.6)), type, objects=objects)
+
+
+def test_the_shipped_frequencies_are_the_generators_current_rules() -> None:
+    """The file is derived from the procedural rules: a changed generator must be derived again."""
+    spec = importlib.util.spec_from_file_location("derive_room_frequencies", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.frequency_table() == shipped_frequencies(), "run python scripts/derive_room_frequencies.py"
+
+
+def test_frequencies_are_sharper_than_the_blended_ontology_where_rooms_always_hold_a_class() -> None:
+    omega = aligned_matrix(ONTOLOGY, CLASSES)
+    rows = room_frequencies(list(ONTOLOGY.rooms), CLASSES, omega)
+    for room, name in (("bedroom", "bed"), ("bathroom", "toilet"), ("kitchen", "refrigerator")):
+        i, j = list(ONTOLOGY.rooms).index(room), CLASSES.index(name)
+        assert rows[i, j] >= 0.95 > omega[i, j]
+    porch = list(ONTOLOGY.rooms).index("porch")  # the generator makes no porches: Omega's row stands
+    np.testing.assert_array_equal(rows[porch], omega[porch])
+
+
+def test_a_room_showing_all_its_type_holds_is_judged_completely_annotated() -> None:
+    expected = BEDROOM.copy()
+    likely = expected >= 0.5
+    full = completeness_posterior(likely, expected, MISS)
+    bare = completeness_posterior(np.zeros(len(CLASSES), bool), expected, MISS)
+    assert full.sum() == pytest.approx(1.0) and bare.sum() == pytest.approx(1.0)
+    assert GRID @ full > 0.7 > 0.3 > GRID @ bare
+
+
+def test_an_anchor_missing_from_a_well_annotated_room_is_probably_hidden() -> None:
+    bed = CLASSES.index("bed")
+    many = np.array([name in {"nightstand", "lamp", "curtain", "picture", "window", "door"} for name in CLASSES])
+    few = np.array([name == "lamp" for name in CLASSES])
+    rich, sparse = typed_presence(many, BEDROOM, MISS), typed_presence(few, BEDROOM, MISS)
+    assert rich[bed] > sparse[bed] > 0.0
+    never = np.flatnonzero(BEDROOM == 0.0)  # a class the type never holds is never claimed
+    assert len(never) and np.all(rich[never] == 0.0)
+
+
+def test_unseen_presence_of_a_typed_room_uses_the_typed_map_and_the_untyped_stays() -> None:
+    room = _bedroom("nightstand", "lamp", "curtain")
+    raw = unseen_presence(room, ONTOLOGY, calibrated=False)
+    np.testing.assert_allclose(unseen_presence(room, ONTOLOGY), calibrate(raw, typed=True))
+    untyped = replace(room, type=None)
+    raw_untyped = unseen_presence(untyped, ONTOLOGY, calibrated=False)
+    np.testing.assert_allclose(unseen_presence(untyped, ONTOLOGY), calibrate(raw_untyped))
+    assert not np.allclose(raw, raw_untyped)
+
+
+def test_a_typed_bedroom_without_its_bed_proposes_the_bed_with_its_calibrated_probability() -> None:
+    room = _bedroom("nightstand", "nightstand", "lamp", "curtain", "picture", "mirror")
+    blind = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (room,)), ONTOLOGY).rooms[0].blind}
+    assert "bed" in blind
+    presence = unseen_presence(room, ONTOLOGY)
+    assert blind["bed"].probability == pytest.approx(float(presence[CLASSES.index("bed")]))
+    assert "toilet" not in blind and "stove" not in blind
