@@ -89,3 +89,15 @@ def test_a_typed_bedroom_without_its_bed_proposes_the_bed_with_its_calibrated_pr
     presence = unseen_presence(room, ONTOLOGY)
     assert blind["bed"].probability == pytest.approx(float(presence[CLASSES.index("bed")]))
     assert "toilet" not in blind and "stove" not in blind
+
+
+def test_a_sparse_typed_room_is_proposed_what_its_type_expects_stating_the_calibrated_chance() -> None:
+    objects = (ObjectNode("o0", "refrigerator", (0.4, 2.6, 0.9)), ObjectNode("o1", "counter", (2.2, 2.7, 0.45)))
+    kitchen = Room("k", Bounds((0.0, 0.0, 0.0), (4.0, 3.0, 2.5)), "kitchen", objects=objects)
+    blind = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (kitchen,)), ONTOLOGY).rooms[0].blind}
+    expected = unseen_presence(kitchen, ONTOLOGY, calibrated=False, judge_completeness=False)
+    stated = unseen_presence(kitchen, ONTOLOGY)
+    stove = CLASSES.index("stove")
+    assert "stove" in blind and expected[stove] >= 0.25  # the type expects one
+    assert blind["stove"].probability == pytest.approx(float(stated[stove]))
+    assert stated[stove] < expected[stove]  # two objects shown: a sparsely labelled room
