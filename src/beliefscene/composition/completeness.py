@@ -32,8 +32,9 @@ from beliefscene.core.errors import BeliefSceneError
 FORMAT = "beliefscene.room_frequencies/1"
 RESOURCE = "resources/room_frequencies.json"
 
-GRID = (np.arange(100) + 0.5) / 100
+GRID = (np.arange(40) + 0.5) / 40
 """Completeness values the posterior is computed on ``[G]``."""
+LOG_GRID = np.log(GRID)
 
 FREQUENCY_FLOOR = 0.01
 """Classes a room's type holds less often than this say nothing about the labeller's completeness."""
@@ -51,8 +52,10 @@ def completeness_posterior(
     """Posterior over ``GRID`` ``[G]`` (sums to 1) of the labeller's completeness, from the classes the
     room shows (``seen`` ``[C]``) and P(present and nameable) ``expected`` ``[C]`` of its type."""
     used = expected >= FREQUENCY_FLOOR
-    shown = np.clip(GRID[:, None] * (expected * (1.0 - miss))[None, used], 1e-9, 1.0 - 1e-9)  # [G, used]
-    log_likelihood = np.where(seen[used][None], np.log(shown), np.log1p(-shown)).sum(axis=1)
+    rate = expected[used] * (1.0 - miss[used])  # P(seen | completeness 1) [used], at least 1e-4
+    shown = seen[used]
+    # seen classes: log(k rate) summed; the others: log(1 - k rate), k < 1 and rate <= 1 keep it finite
+    log_likelihood = shown.sum() * LOG_GRID + np.log1p(-GRID[:, None] * rate[None, ~shown]).sum(axis=1)
     posterior = np.exp(log_likelihood - log_likelihood.max())
     return np.asarray(posterior / posterior.sum(), np.float64)
 
@@ -96,14 +99,21 @@ def room_frequencies(
     """``F`` ``[R, C]``: per room type (``room_types``, e.g. an ontology's), the share of rooms of the type
     that hold each class of ``classes``, from the shipped table; a type or class the table lacks takes
     its value from ``fallback`` ``[R, C]`` (the ontology's Omega)."""
+    values, known = _table_rows(tuple(room_types), tuple(classes))
+    return np.where(known, values, np.asarray(fallback, np.float64))
+
+
+@lru_cache(maxsize=64)
+def _table_rows(room_types: tuple[str, ...], classes: tuple[str, ...]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The shipped table's values ``[R, C]`` for these types and classes, and where it has them ``[R, C]``."""
     table = shipped_frequencies()
     column = {name: j for j, name in enumerate(table["classes"])}
-    out = np.array(fallback, np.float64, copy=True)
+    values = np.zeros((len(room_types), len(classes)), np.float64)
+    known = np.zeros_like(values, dtype=bool)
     for i, room in enumerate(room_types):
         row = table["rooms"].get(room)
-        if row is None:
-            continue
         for j, name in enumerate(classes):
-            if name in column:
-                out[i, j] = row[column[name]]
-    return out
+            if row is not None and name in column:
+                values[i, j], known[i, j] = row[column[name]], True
+    values.flags.writeable = known.flags.writeable = False  # cached: shared by every caller
+    return values, known
