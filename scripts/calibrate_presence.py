@@ -11,11 +11,12 @@ class it shows: that another one is there); the outcome is 1 when a hidden objec
 in the room. Settings: the labeller's vocabulary (``coco_probability``) judged from the whole
 building's visible labels or from the room's own, and the room type given or not.
 
-The map is fitted on the claims of the two settings without the room type (a plain scene graph),
-pooled. Isotonic regression and Platt scaling are compared by two-fold cross-validation over the
-validation buildings (Brier score, then calibration error); the better one, refitted on all of
-them, is written as the table of ``composition.calibration``. Before/after numbers are printed.
-``scripts/calibration_report.py`` measures it on the test split and the real buildings.
+The map is fitted on the claims of the two settings without the room type (a plain scene graph), or
+with ``--typed`` of the two with it, pooled. Isotonic regression (groups of ``MIN_GROUPS`` claims) and
+Platt scaling are compared by two-fold cross-validation over the validation buildings (Brier score,
+then calibration error); the best, refitted on all of them, is written as the table of
+``composition.calibration``. Before/after numbers are printed. ``scripts/calibration_report.py``
+measures both maps on the test split and the real buildings.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ FITTED_ON = ("whole building", "single room")
 """The settings whose validation claims the map is fitted on (a plain scene graph: no room types)."""
 
 FITTED_ON_TYPED = ("whole building, type given", "single room, type given")
-"""The settings of the typed map (``--typed``: the room type given, ``completeness.typed_presence``)."""
+"""The settings of the typed map (``--typed``: the room type given)."""
 
 
 # ----------------------------------------------------------------------------------------- claims
@@ -197,20 +198,14 @@ def _logit(p: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.log(q / (1.0 - q)), np.float64)
 
 
-MIN_GROUPS = {False: (MIN_GROUP,), True: (500, 1000, MIN_GROUP)}
-"""Group sizes of the isotonic fits compared, without and with the room type. Typed claims reach 1, with
-thousands of them above 0.5, where groups of 2 000 would merge 0.5-0.9 into one step; finer groups
-follow them (chosen by the cross-validation). The untyped claims rarely pass 0.5: with groups of 500
-their top step rests on a few hundred claims (refitted so, the procedural test split's largest bin
-error rose from 0.011 to 0.092), so their map keeps groups of 2 000."""
+MIN_GROUPS = (500, 1000, MIN_GROUP)
+"""Group sizes of the isotonic fits compared: the claims reach 1, with thousands of them above 0.5,
+where groups of 2 000 would merge 0.5-0.9 into one step; the cross-validation picks."""
 
 
-def fitters(typed: bool) -> dict[str, Callable[[NDArray[np.float64], NDArray[np.float64]], Knots]]:
+def fitters() -> dict[str, Callable[[NDArray[np.float64], NDArray[np.float64]], Knots]]:
     """The fits compared: isotonic regression with each group size of ``MIN_GROUPS``, and Platt scaling."""
-    groups = MIN_GROUPS[typed]
-    isotonic = {
-        f"isotonic-{n}" if len(groups) > 1 else "isotonic": (lambda y, p, n=n: fit_isotonic(y, p, n)) for n in groups
-    }
+    isotonic = {f"isotonic-{n}": (lambda y, p, n=n: fit_isotonic(y, p, n)) for n in MIN_GROUPS}
     return {**isotonic, "platt": fit_platt}
 
 
@@ -260,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     data = procedural_claims("val", ontology, settings, args.hide_seeds)
     y, p, building = pooled(data, settings)
     print(f"{len(np.unique(building))} validation buildings, {len(p)} claims ({time.perf_counter() - started:.0f} s)")
-    fits = fitters(args.typed)
+    fits = fitters()
     held_out = cross_validate(y, p, building, fits)
     for name, row in held_out.items():
         print(f"  2-fold held out, {name:9s} {_line(row)}")
@@ -276,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "hide_seeds": args.hide_seeds,
             "settings": list(settings),
             "claims": len(p),
-            **({"min_group": int(group or MIN_GROUP)} if method == "isotonic" else {}),
+            **({"min_group": int(group)} if group else {}),
         },
         "held_out_2_fold": held_out,
         "command": "python scripts/calibrate_presence.py" + (" --typed" if args.typed else ""),

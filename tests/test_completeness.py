@@ -12,11 +12,11 @@ import pytest
 from beliefscene.composition.calibration import calibrate
 from beliefscene.composition.completeness import (
     GRID,
-    completeness_posterior,
+    hidden_presence,
+    joint_posterior,
     miss_probability,
     room_frequencies,
     shipped_frequencies,
-    typed_presence,
 )
 from beliefscene.composition.placement import aligned_matrix, propose_blind_nodes, unseen_presence
 from beliefscene.core.labels import CLASSES
@@ -54,10 +54,10 @@ def test_frequencies_are_sharper_than_the_blended_ontology_where_rooms_always_ho
 
 
 def test_a_room_showing_all_its_type_holds_is_judged_completely_annotated() -> None:
-    expected = BEDROOM.copy()
-    likely = expected >= 0.5
-    full = completeness_posterior(likely, expected, MISS)
-    bare = completeness_posterior(np.zeros(len(CLASSES), bool), expected, MISS)
+    expected = BEDROOM[None]
+    likely = BEDROOM >= 0.5
+    full = joint_posterior(likely, expected, MISS, np.zeros(1))[:, 0]
+    bare = joint_posterior(np.zeros(len(CLASSES), bool), expected, MISS, np.zeros(1))[:, 0]
     assert full.sum() == pytest.approx(1.0) and bare.sum() == pytest.approx(1.0)
     assert GRID @ full > 0.7 > 0.3 > GRID @ bare
 
@@ -66,10 +66,22 @@ def test_an_anchor_missing_from_a_well_annotated_room_is_probably_hidden() -> No
     bed = CLASSES.index("bed")
     many = np.array([name in {"nightstand", "lamp", "curtain", "picture", "window", "door"} for name in CLASSES])
     few = np.array([name == "lamp" for name in CLASSES])
-    rich, sparse = typed_presence(many, BEDROOM, MISS), typed_presence(few, BEDROOM, MISS)
+    rich = hidden_presence(many, BEDROOM[None], MISS, np.zeros(1))
+    sparse = hidden_presence(few, BEDROOM[None], MISS, np.zeros(1))
     assert rich[bed] > sparse[bed] > 0.0
     never = np.flatnonzero(BEDROOM == 0.0)  # a class the type never holds is never claimed
     assert len(never) and np.all(rich[never] == 0.0)
+
+
+def test_an_untyped_room_is_judged_its_type_and_its_completeness_together() -> None:
+    rooms = list(ONTOLOGY.rooms)
+    frequency = room_frequencies(rooms, CLASSES, aligned_matrix(ONTOLOGY, CLASSES))
+    shows = np.array([name in {"toilet", "sink", "towel", "mirror", "shower"} for name in CLASSES])
+    posterior = joint_posterior(shows, frequency, MISS, np.zeros(len(rooms)))  # [G, T]
+    by_type = posterior.sum(axis=0)
+    assert by_type.sum() == pytest.approx(1.0)
+    assert by_type[rooms.index("bathroom")] + by_type[rooms.index("toilet")] > 0.8
+    assert GRID @ posterior.sum(axis=1) > 0.5  # five of a bathroom's classes shown: labelled thoroughly
 
 
 def test_unseen_presence_of_a_typed_room_uses_the_typed_map_and_the_untyped_stays() -> None:

@@ -21,6 +21,7 @@ from beliefscene.composition.placement import (
     propose_blind_nodes,
     resolve_threshold,
     room_type_posterior,
+    unseen_presence,
 )
 from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, expected_occupancy, room_footprints
@@ -260,11 +261,13 @@ def test_bathroom_like_room_gets_toilet_and_sink() -> None:
     assert {"toilet", "sink"} <= labels
     assert "door" not in labels and not labels & {"bathtub", "mirror", "stove", "bed"}
     by_label = {b.label: b for b in out.rooms[0].blind}  # a seen towel comes back only as one more of a set
-    # the type is inferred here, so the probabilities and the threshold are on the calibrated scale
+    # the type is inferred here: each states the calibrated value of the untyped map
     towel = float(calibrate(np.array([another_probability(REPEATS["towel"])]))[0])
     assert "towel" not in by_label or by_label["towel"].probability == pytest.approx(towel)
-    threshold = float(calibrate(np.array([PROPOSAL_PROBABILITY]))[0])
-    assert all(b.probability is not None and threshold <= b.probability <= 1 for b in by_label.values())
+    stated = unseen_presence(room, ONTOLOGY)
+    for b in by_label.values():
+        assert b.probability is not None and 0 < b.probability <= 1
+        assert b.probability == pytest.approx(float(stated[CLASSES.index(b.label)]))
     assert scene.rooms[0].blind == ()  # input unchanged
 
 

@@ -3,7 +3,7 @@
 ``calibrate(p, typed)`` maps the raw P(an unseen instance of the class is in the room | what the room
 shows) through a strictly increasing piecewise-linear function whose knots are stored in
 ``resources/presence_calibration.json`` (room type not given) or
-``resources/presence_calibration_typed.json`` (given: the claims of ``completeness.typed_presence``)
+``resources/presence_calibration_typed.json`` (given), both of ``completeness.hidden_presence`` claims
 (``x`` raw, ``y`` calibrated; ``x`` runs from 0 to 1, ``y`` from 0 up). Strictly increasing, so a
 threshold mapped through the same function selects the same claims and the order of the claims is kept.
 
@@ -15,16 +15,15 @@ building, for 3 seeds, a third of the objects whose label maps to a class is hid
 with its type not given (or given), claims ``unseen_presence`` for every class but doors and windows;
 the outcome is whether a hidden object of the class is in the room. Claims of both settings (the
 labeller's vocabulary judged from the whole building and from the room alone) are pooled, grouped
-by raw probability into runs of ``MIN_GROUP`` claims (typed: 500, chosen by cross-validation), and
+by raw probability into runs of a group size chosen by cross-validation (500, 1 000 or 2 000), and
 fitted by isotonic regression (``pool_adjacent_violators``, weighted by count): each block of the fit
 maps its range of raw claims to its observed rate, the gaps between blocks are linear, (0, 0) and
 (1, 1) close the map, and 0.1 % of the identity is mixed in so that it increases strictly
-(``fit_isotonic``). Platt scaling (a logistic map of the logit) was tried too and lost in two-fold
-cross-validation over the validation buildings (untyped: ECE 0.028 against 0.007, Brier 0.0308
-against 0.0306): the raw numbers are too high below 0.2 and too low above 0.35, which no logistic
-map of the logit fits. Each table records its fit (``fitted_on``, ``held_out_2_fold``);
-``scripts/calibration_report.py`` measures them on the procedural test split and the real buildings
-(``benchmarks/results/calibration.json``).
+(``fit_isotonic``). Platt scaling (a logistic map of the logit) is compared too and loses in two-fold
+cross-validation over the procedural validation buildings (untyped: ECE 0.021 against 0.009, Brier 0.02922
+against 0.02897; typed: 0.026 against 0.002): no logistic map of the logit follows the raw claims.
+Each table records its fit (``fitted_on``, ``held_out_2_fold``); ``scripts/calibration_report.py``
+measures them on the procedural test split and the real buildings (``benchmarks/results/calibration.json``).
 
 Metrics are ``f(y_true, y_pred)``: ``expected_calibration_error``, ``max_bin_error``,
 ``brier_score`` and the ``reliability`` table behind them.
@@ -46,7 +45,7 @@ from beliefscene.core.files import read_json
 
 FORMAT = "beliefscene.presence_calibration/1"
 RESOURCES = {False: "resources/presence_calibration.json", True: "resources/presence_calibration_typed.json"}
-"""Room type given (``True``: claims of ``completeness.typed_presence``) -> the shipped table."""
+"""Room type given (``True``) or not -> the shipped table of ``completeness.hidden_presence`` claims."""
 
 BINS = 10
 """Equal-width bins over [0, 1] of the calibration metrics."""

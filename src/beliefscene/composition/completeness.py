@@ -1,15 +1,16 @@
-"""P(an unseen instance of a class is in a room of known type), with the labeller's completeness inferred.
+"""P(an unseen instance of a class is in a room), with the room's type and its labeller's completeness inferred.
 
-A room of known type t holds class c with frequency ``F[t, c]`` (``room_frequencies``). The scene's
-labeller annotated each class the room holds and can name with one unknown probability, its
-*completeness* k (a fully annotated Matterport room near 1, a detector's sparse graph far lower), and
-each annotated object is seen on its own with ``seen_share`` s. So a class is seen with probability
+A room of type t holds class c with frequency ``F[t, c]`` (``room_frequencies``). The scene's labeller
+annotated each class the room holds and can name with one unknown probability, its *completeness* k (a
+fully annotated Matterport room near 1, a detector's sparse graph far lower), and each annotated object
+is seen on its own with ``seen_share`` s. So a class is seen with probability
 ``k * nameable_c * F[t, c] * (1 - miss_c)``, where ``miss_c = (1 - s) (1 - r_c s)`` is the chance that
 none of its instances is seen (one instance, or two with the share ``r_c`` of ``REPEATS``).
 
-``completeness_posterior`` weighs a grid of k (uniform prior) by which classes the room shows and
-which it does not, over the classes its type holds (``F`` at least ``FREQUENCY_FLOOR``);
-``typed_presence`` averages, over that posterior, P(c annotated, none seen | c not seen)
+``joint_posterior`` weighs every (k on ``GRID``, uniform prior; room type, the caller's prior) by which
+classes the room shows (``k rate``; ``UNEXPECTED + k rate`` while the type is inferred, so that one odd
+object vetoes no type) and which it does not (``1 - k rate``); a room of known type has one type.
+``hidden_presence`` averages, over that posterior, P(c annotated, none seen | c not seen)
 ``a miss / (1 - a + a miss)`` with ``a = k nameable F``. A room that shows most of what its type holds
 is annotated completely, and an anchor it does not show is probably there, hidden; a room showing a
 handful says little about any one absent class. Judged on the room alone: one room is all a robot may
@@ -34,10 +35,17 @@ RESOURCE = "resources/room_frequencies.json"
 
 GRID = (np.arange(40) + 0.5) / 40
 """Completeness values the posterior is computed on ``[G]``."""
-LOG_GRID = np.log(GRID)
+
+UNEXPECTED = 0.05
+"""Added to the chance of seeing a class while the room's type is inferred (the room-type posterior's
+epsilon): a class a type rarely holds, seen, lowers that type's weight without ruling it out."""
+
+NEGLIGIBLE = 1e-3
+"""Room types of less posterior mass than this are left out of the claims (renormalised)."""
 
 FREQUENCY_FLOOR = 0.01
-"""Classes a room's type holds less often than this say nothing about the labeller's completeness."""
+"""With the room's type given, the classes it holds less often than this are left out of the likelihood
+(seen, they say nothing about the labeller's completeness)."""
 
 
 def miss_probability(repeat_shares: NDArray[np.float64], seen_share: float) -> NDArray[np.float64]:
@@ -46,30 +54,48 @@ def miss_probability(repeat_shares: NDArray[np.float64], seen_share: float) -> N
     return np.asarray((1.0 - seen_share) * (1.0 - repeat_shares * seen_share), np.float64)
 
 
-def completeness_posterior(
-    seen: NDArray[np.bool_], expected: NDArray[np.float64], miss: NDArray[np.float64]
+def joint_posterior(
+    seen: NDArray[np.bool_], expected: NDArray[np.float64], miss: NDArray[np.float64], log_prior: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Posterior over ``GRID`` ``[G]`` (sums to 1) of the labeller's completeness, from the classes the
-    room shows (``seen`` ``[C]``) and P(present and nameable) ``expected`` ``[C]`` of its type."""
-    used = expected >= FREQUENCY_FLOOR
-    rate = expected[used] * (1.0 - miss[used])  # P(seen | completeness 1) [used], at least 1e-4
-    shown = seen[used]
-    # seen classes: log(k rate) summed; the others: log(1 - k rate), k < 1 and rate <= 1 keep it finite
-    log_likelihood = shown.sum() * LOG_GRID + np.log1p(-GRID[:, None] * rate[None, ~shown]).sum(axis=1)
+    """Posterior ``[G, T]`` (sums to 1) over (completeness on ``GRID``, room type) from the classes the
+    room shows (``seen`` ``[C]``), P(present and nameable) ``expected`` ``[T, C]`` of each type (at most 1),
+    ``miss`` ``[C]`` and the types' log prior ``log_prior`` ``[T]``. One type (``T = 1``): the type is
+    given, and the classes it rarely holds (``FREQUENCY_FLOOR``) are left out; several: each seen class
+    counts ``UNEXPECTED + k rate``."""
+    rate = expected * (1.0 - miss)  # [T, C] P(seen | completeness 1), below 1 times GRID < 1
+    if len(expected) == 1:  # the type given: the classes it rarely holds say nothing
+        keep = expected[0] >= FREQUENCY_FLOOR
+        rate, seen, floor = rate[:, keep], seen[keep], 0.0
+    else:
+        floor = UNEXPECTED
+    on = GRID[:, None, None] * rate[:, seen][None]  # [G, T, seen]
+    # every class as not seen (the same for every room of a scene: cached), then the seen ones swapped in
+    log_likelihood = _all_unseen(rate.tobytes(), rate.shape) - np.log1p(-on).sum(axis=2)
+    log_likelihood += np.log(floor + on).sum(axis=2) + log_prior
     posterior = np.exp(log_likelihood - log_likelihood.max())
     return np.asarray(posterior / posterior.sum(), np.float64)
 
 
-def typed_presence(
-    seen: NDArray[np.bool_], expected: NDArray[np.float64], miss: NDArray[np.float64]
+@lru_cache(maxsize=32)
+def _all_unseen(rate: bytes, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``sum_c log(1 - k rate[t, c])`` ``[G, T]`` of a ``rate`` ``[T, C]`` (float64 bytes): no class seen."""
+    values = np.frombuffer(rate, np.float64).reshape(shape)
+    out = np.log1p(-GRID[:, None, None] * values[None]).sum(axis=2)
+    out.flags.writeable = False  # cached: shared by every caller
+    return out
+
+
+def hidden_presence(
+    seen: NDArray[np.bool_], expected: NDArray[np.float64], miss: NDArray[np.float64], log_prior: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """P(the class is annotated and none of it seen | none seen) ``[C]``, averaged over the completeness
-    posterior (``seen``, ``expected``, ``miss``: ``[C]`` as for ``completeness_posterior``). The value of a
-    seen class is meaningless here: the caller states its own."""
-    posterior = completeness_posterior(seen, expected, miss)
-    annotated = np.clip(GRID[:, None] * expected[None], 0.0, 1.0)  # [G, C]
-    hidden = annotated * miss / (1.0 - annotated + annotated * miss)
-    return np.asarray(posterior @ hidden, np.float64)
+    """P(the class is annotated and none of it seen | none seen) ``[C]``, averaged over ``joint_posterior``
+    (same arguments). The value of a seen class is meaningless here: the caller states its own."""
+    posterior = joint_posterior(seen, expected, miss, log_prior)
+    types = posterior.sum(axis=0) >= NEGLIGIBLE  # the others change no claim by more than about 1e-3
+    posterior, expected = posterior[:, types], expected[types]
+    annotated = GRID[:, None, None] * expected[None]  # [G, T, C]
+    hidden = annotated * miss / (1.0 - annotated * (1.0 - miss))
+    return np.asarray(np.tensordot(posterior, hidden, axes=([0, 1], [0, 1])) / posterior.sum(), np.float64)
 
 
 # -------------------------------------------------------------------------------------- frequencies

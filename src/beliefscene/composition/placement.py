@@ -20,7 +20,7 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
 from beliefscene.composition.calibration import calibrate
-from beliefscene.composition.completeness import miss_probability, room_frequencies, typed_presence
+from beliefscene.composition.completeness import hidden_presence, miss_probability, room_frequencies
 from beliefscene.composition.plans import half_size_prior, plan_scores
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, object_footprints
@@ -634,19 +634,19 @@ def unseen_presence(
 ) -> NDArray[np.float64]:
     """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
 
-    A class not seen, in a room whose type is inferred (not given, or unknown to the ontology): the
-    room-type posterior (``room_type_posterior``) times the chance that the class is there and nameable
-    by the scene's labeller, given that it was not seen (``seen_share`` of the objects taken as seen).
-    In a room of known type, for ``nameable_only`` claims with ``judge_completeness``:
-    ``typed_room_presence`` (the type's frequencies and the labeller's completeness judged from the
-    room); without it, the one-hot posterior as above (the labeller taken as complete). A seen class:
+    A class not seen, for ``nameable_only`` claims with ``judge_completeness``: ``completeness_presence``
+    (the types' frequencies and the labeller's completeness, judged from the room; the room's ``type``
+    when the ontology knows it and ``use_room_type``, else every type weighted by home frequency and the
+    room's box). Otherwise, the labeller taken as complete: the room-type posterior
+    (``room_type_posterior``) times the chance that the class is there (and nameable by the scene's
+    labeller), given that it was not seen (``seen_share`` of the objects taken as seen). A seen class:
     ``another_probability`` of its ``REPEATS`` share. ``omega`` and ``coco_probability`` as for
     ``propose_room``. ``nameable_only``: count only instances the scene's labeller can name (a blind
     node it would report: the proposals), else every instance, named or not (where a robot should
     look: the building search; an object no label names was never going to be seen in the graph, so
-    its absence says nothing). ``calibrated``: ``nameable_only`` claims go through
+    its absence says nothing). ``calibrated``: claims judging completeness go through
     ``calibration.calibrate``, the monotone map fitted on procedural validation data for their setting
-    (room type inferred or known; ``docs/composition.md``).
+    (room type inferred or known; ``docs/composition.md``); the others are raw.
     """
     if not 0.0 <= seen_share < 1.0:
         raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
@@ -657,8 +657,8 @@ def unseen_presence(
     nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
     room_type = room.type if use_room_type else None
     typed = known_type(room_type, ontology)
-    if nameable_only and judge_completeness and typed is not None:
-        presence = typed_room_presence(seen, ontology, typed, classes, omega, nameable, seen_share)
+    if nameable_only and judge_completeness:
+        presence = completeness_presence(seen, room, ontology, typed, classes, omega, nameable, seen_share)
     else:
         post = room_type_posterior(
             list(seen), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
@@ -671,28 +671,33 @@ def unseen_presence(
     for j, name in enumerate(classes):
         if name in seen:
             presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    if calibrated and nameable_only and (judge_completeness or typed is None):
+    if calibrated and nameable_only and judge_completeness:
         return calibrate(presence, typed=typed is not None)
     return np.asarray(presence, np.float64)
 
 
-def typed_room_presence(
+def completeness_presence(
     seen: set[str],
+    room: Room,
     ontology: OntologyLike,
-    room_type: str,
+    room_type: str | None,
     classes: Sequence[str],
     omega: NDArray[np.float64],
     nameable: NDArray[np.float64],
     seen_share: float,
 ) -> NDArray[np.float64]:
-    """Raw P(a nameable instance is in the room, unseen | not seen) ``[C]`` for a room of the ontology's type
-    ``room_type``: the type's frequencies (``completeness.room_frequencies``, Omega's row where they lack
-    one) and the labeller's completeness judged from what the room shows (``completeness.typed_presence``)."""
-    row = list(ontology.rooms).index(room_type)
-    frequency = room_frequencies([room_type], classes, omega[row : row + 1])[0]
+    """Raw P(a nameable instance is in the room, unseen | not seen) ``[C]``: ``completeness.hidden_presence``
+    with the types' frequencies (``completeness.room_frequencies``, Omega's row where they lack one), for
+    the ontology's ``room_type`` alone, or (None) every type weighted by home frequency and the room's box."""
+    rooms = list(ontology.rooms)
+    frequency = room_frequencies(rooms, classes, omega)  # [R, C]
+    if room_type is not None:
+        frequency, log_prior = frequency[[rooms.index(room_type)]], np.zeros(1)
+    else:
+        log_prior = np.log(room_type_prior(rooms)) + geometry_log_likelihood(room.bounds, rooms)
     repeats = np.array([REPEATS.get(name, 0.0) for name in classes])
     shown = np.array([name in seen for name in classes])
-    return typed_presence(shown, nameable * frequency, miss_probability(repeats, seen_share))
+    return hidden_presence(shown, nameable * frequency, miss_probability(repeats, seen_share), log_prior)
 
 
 def presence_table(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:

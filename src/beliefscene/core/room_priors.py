@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,15 +79,24 @@ def geometry_log_likelihood(bounds: Bounds, room_types: Sequence[str]) -> NDArra
     dx, dy = abs(bounds.size[0]), abs(bounds.size[1])
     long, short = max(dx, dy, 0.1), max(min(dx, dy), 0.1)
     log_area, log_aspect = math.log(max(long * short, 0.25)), math.log(long / short)
-    out = np.empty(len(room_types), np.float64)
-    for i, t in enumerate(room_types):
-        p = ROOM_TYPE_PRIORS.get(t, _BROAD)
-        sigma_area = (math.log(p.area[2]) - math.log(p.area[0])) / (2 * _Z90)
-        sigma_aspect = max(math.log(p.aspect[1] / p.aspect[0]) / _Z90, 0.1)
-        out[i] = (
-            -0.5 * ((log_area - math.log(p.area[1])) / sigma_area) ** 2
-            - math.log(sigma_area)
-            - 0.5 * ((log_aspect - math.log(p.aspect[0])) / sigma_aspect) ** 2
-            - math.log(sigma_aspect)
-        )
-    return out
+    area_median, sigma_area, aspect_median, sigma_aspect = _log_normals(tuple(room_types))
+    return np.asarray(
+        -0.5 * ((log_area - area_median) / sigma_area) ** 2
+        - np.log(sigma_area)
+        - 0.5 * ((log_aspect - aspect_median) / sigma_aspect) ** 2
+        - np.log(sigma_aspect),
+        np.float64,
+    )
+
+
+@lru_cache(maxsize=8)
+def _log_normals(room_types: tuple[str, ...]) -> tuple[NDArray[np.float64], ...]:
+    """Per type ``[R]`` each: log median area, its sigma, log median aspect ratio, its sigma (at least 0.1)."""
+    priors = [ROOM_TYPE_PRIORS.get(t, _BROAD) for t in room_types]
+    area_median = np.array([math.log(p.area[1]) for p in priors])
+    sigma_area = np.array([(math.log(p.area[2]) - math.log(p.area[0])) / (2 * _Z90) for p in priors])
+    aspect_median = np.array([math.log(p.aspect[0]) for p in priors])
+    sigma_aspect = np.array([max(math.log(p.aspect[1] / p.aspect[0]) / _Z90, 0.1) for p in priors])
+    for values in (area_median, sigma_area, aspect_median, sigma_aspect):
+        values.flags.writeable = False  # cached: shared by every caller
+    return area_median, sigma_area, aspect_median, sigma_aspect
