@@ -784,10 +784,10 @@ def propose_blind_nodes(
     in sets (``another_probability`` of its ``REPEATS`` share), and companions seen fewer times than
     ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable. The rule reads
     ``p_c`` raw, the labeller taken as complete (what the room's type leads one to expect); each
-    proposal states as ``probability`` the calibrated ``unseen_presence`` (in a room of known type, with
-    the labeller's completeness judged from the room: possibly below ``min_probability`` where the room
-    shows little of what its type holds). Classes the room already has as blind nodes are not
-    proposed; doors and windows never are.
+    proposal states as ``probability`` the calibrated ``unseen_presence`` (with the labeller's
+    completeness judged from the room: possibly below ``min_probability`` where the room shows little of
+    what its type holds). Classes the room already has as blind nodes are not proposed; doors and
+    windows never are.
     """
     omega = aligned_matrix(ontology, classes)  # once for all rooms
     coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
