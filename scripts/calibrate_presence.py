@@ -73,11 +73,11 @@ SETTINGS: dict[str, tuple[bool, bool]] = {
 }
 """Setting -> (vocabulary judged from the whole building, room type given)."""
 
-FITTED_ON = ("whole building", "single room")
-"""The settings whose validation claims the map is fitted on (a plain scene graph: no room types)."""
 
-FITTED_ON_TYPED = ("whole building, type given", "single room, type given")
-"""The settings of the typed map (``--typed``: the room type given)."""
+def fitted_on(typed: bool) -> tuple[str, ...]:
+    """The settings whose validation claims a map is fitted on: the room type given (``--typed``) or not
+    (a plain scene graph)."""
+    return tuple(name for name, (_, given) in SETTINGS.items() if given == typed)
 
 
 # ----------------------------------------------------------------------------------------- claims
@@ -249,7 +249,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from beliefscene.ontology import default_ontology
 
     ontology = default_ontology()
-    settings = FITTED_ON_TYPED if args.typed else FITTED_ON
+    settings = fitted_on(args.typed)
     out = args.out or str(TABLE_TYPED if args.typed else TABLE)
     started = time.perf_counter()
     data = procedural_claims("val", ontology, settings, args.hide_seeds)
