@@ -1,4 +1,4 @@
-"""Fit the calibration map of ``composition.placement.unseen_presence`` on procedural validation buildings.
+"""Fit the calibration map of ``composition.presence.unseen_presence`` on procedural validation buildings.
 
     python scripts/calibrate_presence.py [--hide-seeds 3] [--out src/beliefscene/resources/presence_calibration.json]
 
@@ -46,12 +46,11 @@ from beliefscene.composition.calibration import (
     max_bin_error,
     table_json,
 )
-from beliefscene.composition.placement import OntologyLike, aligned_matrix, unseen_presence
+from beliefscene.composition.presence import CLAIMED, OntologyLike, PresenceSettings, aligned_matrix, unseen_presence
 from beliefscene.core.files import atomic_write_json
 from beliefscene.core.labels import CLASSES, coco_labelled_probability
 from beliefscene.core.scene import Room, SceneGraph
 from beliefscene.data.dataset import SPLITS, assign_splits, procedural_building
-from beliefscene.learning.presence import CLAIMED
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "src" / "beliefscene" / "resources" / "presence_calibration.json"
@@ -87,7 +86,8 @@ def raw_presence(
     room: Room, ontology: OntologyLike, omega: NDArray[np.float64], known_type: bool, coco: float | None
 ) -> NDArray[np.float64]:
     """``unseen_presence`` before calibration ``[C]``."""
-    return unseen_presence(room, ontology, CLASSES, known_type, omega, coco, calibrated=False)
+    settings = PresenceSettings(calibrated=False, use_room_type=known_type)
+    return unseen_presence(room, ontology, CLASSES, settings, omega, coco)
 
 
 def claims(

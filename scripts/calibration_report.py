@@ -43,7 +43,7 @@ from beliefscene.composition.calibration import (
     reliability,
     shipped_table,
 )
-from beliefscene.composition.placement import aligned_matrix
+from beliefscene.composition.presence import aligned_matrix
 from beliefscene.core.files import atomic_save_figure, atomic_write_json
 from beliefscene.core.labels import CLASSES
 from beliefscene.ontology import default_ontology

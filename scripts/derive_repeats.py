@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from beliefscene.composition.placement import NOT_PROPOSED
+from beliefscene.composition.proposals import NOT_PROPOSED
 from beliefscene.core.labels import CLASSES
 from beliefscene.data.dataset import procedural_building
 from beliefscene.ontology import scene_room_counts

@@ -17,7 +17,7 @@ from collections import Counter
 
 import numpy as np
 
-from beliefscene.composition.placement import PROPOSAL_PROBABILITY, propose_room
+from beliefscene.composition.proposals import PROPOSAL_PROBABILITY, propose_room
 from beliefscene.core.labels import CLASSES, coco_labelled_probability
 from beliefscene.core.scene import Bounds, ObjectNode, Room
 from beliefscene.data.dataset import HeatmapDataset, load_dataset

@@ -32,12 +32,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ontology_auc import BUILDINGS, DATA, load_building
 
-from beliefscene.composition.placement import (
-    MAX_SUPPORT_TOP_M,
-    NOT_PROPOSED,
-    SUPPORT_CLASSES,
-    TABLETOP_HALF_HEIGHT_M,
-)
+from beliefscene.composition.compose import MAX_SUPPORT_TOP_M
+from beliefscene.composition.proposals import NOT_PROPOSED
+from beliefscene.core.classes import SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph

@@ -21,12 +21,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from beliefscene.composition.plans import plan_scores
+from beliefscene.core.classes import FIXED_TO_WALL
 from beliefscene.data.dataset import build_from_scenes
 from beliefscene.learning.batch import BatchBuilder
 from beliefscene.learning.inference import load_run
 from beliefscene.learning.metrics import search_cost
 from beliefscene.procedural import generate_building
-from beliefscene.procedural.realism import WALL_MOUNTED, randomise
+from beliefscene.procedural.realism import randomise
 
 
 def main() -> int:
@@ -45,7 +46,7 @@ def main() -> int:
     search = predictor.predict_outputs(batch).search.numpy()
     sizes = batch.hidden_masks.reshape(len(batch.hidden_masks), -1).sum(1)
     seen = batch.inputs.numpy().reshape(batch.num_rooms, -1).sum(1)[batch.hidden_room]
-    wall = np.isin([predictor.classes[c] for c in batch.hidden_class], sorted(WALL_MOUNTED))
+    wall = np.isin([predictor.classes[c] for c in batch.hidden_class], sorted(FIXED_TO_WALL))
     # a floor object of a few cells in a room with something seen: the plan's spread shows
     pick = int(np.argmax(((sizes >= 3) & ~wall) + 0.001 * seen))
     room, cls = int(batch.hidden_room[pick]), int(batch.hidden_class[pick])

@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ontology_auc import BUILDINGS, load_building
 
-from beliefscene.composition.placement import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
+from beliefscene.composition.proposals import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
 from beliefscene.core.labels import coco_labelled_probability, map_label
 from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology import Ontology, default_ontology, load_ontology

@@ -18,13 +18,16 @@ from beliefscene.composition.completeness import (
     room_frequencies,
     shipped_frequencies,
 )
-from beliefscene.composition.placement import aligned_matrix, propose_blind_nodes, unseen_presence
+from beliefscene.composition.presence import EXPECTED, STATED, aligned_matrix, unseen_presence
+from beliefscene.composition.proposals import propose_blind_nodes
 from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.ontology import default_ontology
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "derive_room_frequencies.py"
 ONTOLOGY = default_ontology()
+RAW = replace(STATED, calibrated=False)
+"""The stated claims before the calibration map."""
 BEDROOM = room_frequencies(["bedroom"], CLASSES, np.zeros((1, len(CLASSES))))[0]
 MISS = miss_probability(np.zeros(len(CLASSES)), 2 / 3)
 
@@ -86,10 +89,10 @@ def test_an_untyped_room_is_judged_its_type_and_its_completeness_together() -> N
 
 def test_unseen_presence_of_a_typed_room_uses_the_typed_map_and_the_untyped_stays() -> None:
     room = _bedroom("nightstand", "lamp", "curtain")
-    raw = unseen_presence(room, ONTOLOGY, calibrated=False)
+    raw = unseen_presence(room, ONTOLOGY, settings=RAW)
     np.testing.assert_allclose(unseen_presence(room, ONTOLOGY), calibrate(raw, typed=True))
     untyped = replace(room, type=None)
-    raw_untyped = unseen_presence(untyped, ONTOLOGY, calibrated=False)
+    raw_untyped = unseen_presence(untyped, ONTOLOGY, settings=RAW)
     np.testing.assert_allclose(unseen_presence(untyped, ONTOLOGY), calibrate(raw_untyped))
     assert not np.allclose(raw, raw_untyped)
 
@@ -107,7 +110,7 @@ def test_a_sparse_typed_room_is_proposed_what_its_type_expects_stating_the_calib
     objects = (ObjectNode("o0", "refrigerator", (0.4, 2.6, 0.9)), ObjectNode("o1", "counter", (2.2, 2.7, 0.45)))
     kitchen = Room("k", Bounds((0.0, 0.0, 0.0), (4.0, 3.0, 2.5)), "kitchen", objects=objects)
     blind = {b.label: b for b in propose_blind_nodes(SceneGraph("b", (kitchen,)), ONTOLOGY).rooms[0].blind}
-    expected = unseen_presence(kitchen, ONTOLOGY, calibrated=False, judge_completeness=False)
+    expected = unseen_presence(kitchen, ONTOLOGY, settings=EXPECTED)
     stated = unseen_presence(kitchen, ONTOLOGY)
     stove = CLASSES.index("stove")
     assert "stove" in blind and expected[stove] >= 0.25  # the type expects one

@@ -10,19 +10,10 @@ import numpy as np
 import pytest
 
 from beliefscene.composition.calibration import calibrate
-from beliefscene.composition.placement import (
-    EMPTY,
-    PROPOSAL_PROBABILITY,
-    REPEATS,
-    another_probability,
-    compose_scene,
-    layout,
-    place_blind_nodes,
-    propose_blind_nodes,
-    resolve_threshold,
-    room_type_posterior,
-    unseen_presence,
-)
+from beliefscene.composition.compose import compose_scene, place_blind_nodes
+from beliefscene.composition.presence import REPEATS, another_probability, room_type_posterior, unseen_presence
+from beliefscene.composition.proposals import PROPOSAL_PROBABILITY, propose_blind_nodes
+from beliefscene.composition.room_layout import EMPTY, layout, resolve_threshold
 from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, expected_occupancy, room_footprints
 from beliefscene.core.labels import CLASS_INDEX, CLASSES

@@ -14,34 +14,28 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from beliefscene.composition.placement import (
+from beliefscene.composition.compose import (
     BESIDE_M,
     BESIDE_SHARE,
-    EMPTY,
     FOOTPRINT_TOLERANCE_M,
     MAX_SUPPORT_TOP_M,
     MIN_DISTANCE_M,
-    OTHER,
-    OTHER_CLASSES,
     SIMILAR_FRACTION,
-    SUPPORT_CLASSES,
-    TABLETOP_HALF_HEIGHT_M,
-    WALL_MOUNTED,
     _pick_cell,
-    aligned_matrix,
     candidates_at,
     compose_scene,
     inside_mask,
-    layout,
     object_masks,
     place_blind_nodes,
     placement_height,
-    propose_blind_nodes,
-    propose_room,
 )
 from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
+from beliefscene.composition.presence import aligned_matrix
+from beliefscene.composition.proposals import propose_blind_nodes, propose_room
+from beliefscene.composition.room_layout import EMPTY, layout
+from beliefscene.core.classes import OTHER_CLASSES, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M, WALL_MOUNTED
 from beliefscene.core.heatmaps import cell_centres
-from beliefscene.core.labels import CLASS_INDEX, CLASSES, coco_labelled_probability, map_label
+from beliefscene.core.labels import CLASS_INDEX, CLASSES, OTHER, coco_labelled_probability, map_label
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.ontology import Ontology, default_ontology
 from scenes import house

@@ -13,7 +13,8 @@ import pytest
 spark_dsg = pytest.importorskip("spark_dsg")
 
 from beliefscene.cli.main import main  # noqa: E402
-from beliefscene.core.labels import CLASS_SIZE_M, CLASSES, map_label  # noqa: E402
+from beliefscene.core.classes import CLASS_SIZE_M  # noqa: E402
+from beliefscene.core.labels import CLASSES, map_label  # noqa: E402
 from beliefscene.core.scene import BlindNode, Bounds, Candidate, Room, SceneGraph  # noqa: E402
 from beliefscene.io.dsg import from_dsg  # noqa: E402
 from beliefscene.io.dsg_writer import (  # noqa: E402
@@ -174,7 +175,7 @@ def test_complete_dsg_in_memory_leaves_the_input_alone(predictor: Any) -> None:
 def test_the_completed_graph_carries_every_rooms_presence_probabilities(predictor: Any, tmp_path: Path) -> None:
     """A robot-side planner reads P(an unseen one of each class is in the room) from the graph's metadata
     and from the heatmap file (issue 19): the same numbers as the completion, for every room."""
-    from beliefscene.composition.placement import REPEATS, another_probability
+    from beliefscene.composition.presence import REPEATS, another_probability
     from beliefscene.io.completion_file import write_dsg_completion
 
     graph = hydra_graph(2)

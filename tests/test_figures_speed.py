@@ -16,7 +16,7 @@ from matplotlib.image import imread
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
-from beliefscene.composition.placement import compose_scene
+from beliefscene.composition.compose import compose_scene
 from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.labels import CLASS_INDEX, CLASSES
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph

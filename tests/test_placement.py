@@ -12,15 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beliefscene.composition.placement import (
+from beliefscene.composition.compose import (
     FOOTPRINT_TOLERANCE_M,
-    TABLETOP_HALF_HEIGHT_M,
     blocking,
     centre_footprints,
     compose_scene,
     count_placed,
     place_blind_nodes,
 )
+from beliefscene.core.classes import TABLETOP_HALF_HEIGHT_M
 from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.labels import CLASS_INDEX, CLASSES
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
@@ -174,7 +174,7 @@ def test_no_node_inside_another_object_on_the_validation_buildings(shared_data: 
     from ontology_auc import BUILDINGS, load_building
     from placement_real import _inside_any, _on_top, hidden_scene
 
-    from beliefscene.composition.placement import _supports
+    from beliefscene.composition.compose import _supports
     from beliefscene.learning.inference import load_run
     from beliefscene.pipeline.complete import complete_scene
 

@@ -1,4 +1,4 @@
-"""The calibration check of ``beliefscene evaluate`` (``learning.presence``) on a hand-made dataset."""
+"""The calibration check of ``beliefscene evaluate`` (``composition.presence``) on a hand-made dataset."""
 
 from __future__ import annotations
 
@@ -7,10 +7,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from beliefscene.composition.placement import REPEATS, another_probability
+from beliefscene.composition.presence import (
+    CLAIMED,
+    HIDINGS,
+    REPEATS,
+    another_probability,
+    calibration_report,
+    presence_claims,
+)
 from beliefscene.core.labels import CLASSES
 from beliefscene.data.dataset import build_from_scenes
-from beliefscene.learning.presence import CLAIMED, HIDINGS, calibration_report, presence_claims
 from beliefscene.ontology import default_ontology
 from scenes import house
 

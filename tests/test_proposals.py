@@ -6,13 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beliefscene.composition.placement import (
-    REPEATS,
-    another_probability,
-    propose_blind_nodes,
-    propose_room,
-    room_type_posterior,
-)
+from beliefscene.composition.presence import REPEATS, another_probability, room_type_posterior
+from beliefscene.composition.proposals import propose_blind_nodes, propose_room
 from beliefscene.core.labels import COCO_CLASSES, coco_labelled_probability
 from beliefscene.core.room_priors import geometry_log_likelihood, room_type_prior
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from beliefscene.composition.placement import CANDIDATES, place_blind_nodes
+from beliefscene.composition.compose import CANDIDATES, place_blind_nodes
 from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
 from beliefscene.core.scene import BlindNode, Bounds, Room
 from beliefscene.data.dataset import build_from_scenes

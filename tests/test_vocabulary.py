@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from beliefscene.cli.main import main
-from beliefscene.composition.placement import OTHER_CLASSES, place_blind_nodes
+from beliefscene.composition.compose import place_blind_nodes
+from beliefscene.core.classes import OTHER_CLASSES
 from beliefscene.core.labels import CLASSES, lookup_label, map_label
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.io.scene_json import load_scene, save_scene, scene_from_dict, scene_to_dict

@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beliefscene.composition.placement import presence_table
+from beliefscene.composition.presence import presence_table
 from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import Bounds, Room, SceneGraph
-from beliefscene.navigation.beliefs import annotated_presence, pooled, presence_probabilities, room_presence
+from beliefscene.navigation.beliefs import presence_probabilities
 from beliefscene.ontology import default_ontology
 from beliefscene.ontology.annotations import placement_table
+from beliefscene.ontology.presence import annotated_presence, pooled, room_presence
 
 
 def _rooms(*types: str | None) -> SceneGraph:

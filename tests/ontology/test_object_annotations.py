@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
-from beliefscene.navigation.beliefs import outside_presence
 from beliefscene.ontology import default_ontology
 from beliefscene.ontology.annotations import (
     TABLE_ROOMS,
@@ -14,6 +13,7 @@ from beliefscene.ontology.annotations import (
     object_table,
     weight_to_presence,
 )
+from beliefscene.ontology.presence import outside_presence
 from beliefscene.ontology.vocabulary import OpenVocabulary
 
 
@@ -38,7 +38,7 @@ def test_a_label_no_type_fits_gets_none_and_a_near_one_its_neighbour() -> None:
 
 def test_weights_map_to_increasing_presence_read_off_the_ontology() -> None:
     ontology = default_ontology()
-    from beliefscene.composition.placement import aligned_matrix
+    from beliefscene.composition.presence import aligned_matrix
     from beliefscene.core.labels import CLASSES
 
     levels, probabilities = weight_to_presence(tuple(ontology.rooms), aligned_matrix(ontology, CLASSES))

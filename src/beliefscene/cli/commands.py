@@ -139,7 +139,8 @@ def cli_evaluate(args: argparse.Namespace) -> int:
 
 def cli_predict(args: argparse.Namespace) -> int:
     """``beliefscene predict [--run R] SCENE --out OUT.json [--figures DIR] [--threshold T] [--propose P] [--bf16]``."""
-    from beliefscene.composition.placement import PROPOSAL_PROBABILITY, count_placed
+    from beliefscene.composition.compose import count_placed
+    from beliefscene.composition.proposals import PROPOSAL_PROBABILITY
     from beliefscene.io.completion_file import write_completion, write_dsg_completion
     from beliefscene.io.dsg import from_dsg, load_graph
     from beliefscene.io.kinds import is_dsg_file, writes_dsg

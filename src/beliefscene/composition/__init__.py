@@ -1,2 +1,3 @@
-"""Placing blind nodes (``placement``), proposing them, search plans inside a room (``plans``), and the
-presence claims: their calibration maps (``calibration``), rooms of known type (``completeness``)."""
+"""Room layouts from heatmaps (``room_layout``), placing blind nodes (``compose``), proposing them
+(``proposals``), search plans inside a room (``plans``), and the presence claims (``presence``; their
+calibration maps ``calibration``, the labeller's completeness ``completeness``)."""

@@ -1,4 +1,4 @@
-"""Calibration of the presence probabilities of ``placement.unseen_presence``, and the metrics that measure it.
+"""Calibration of the presence probabilities of ``presence.unseen_presence``, and the metrics that measure it.
 
 ``calibrate(p, typed)`` maps the raw P(an unseen instance of the class is in the room | what the room
 shows) through a strictly increasing piecewise-linear function whose knots are stored in

@@ -15,7 +15,7 @@ or more cells that the plan misses then costs at most about half the room, like 
 however wrong the distribution was.
 
 The prior over the object's size (``half_size_prior``) puts half its weight on the class's typical
-size in the room's cells (``labels.CLASS_SIZE_M``: a vase covers one cell of a large room, a bed
+size in the room's cells (``classes.CLASS_SIZE_M``: a vase covers one cell of a large room, a bed
 many) and spreads the rest evenly: a small object is then sought cell by cell where ``q`` is high
 instead of on a coarse lattice.
 
@@ -33,7 +33,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.core.labels import CLASS_SIZE_M, DEFAULT_SIZE_M
+from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M
 
 HALF_SIZES = np.arange(6)
 """Object half-sizes in cells (a square of side 2h + 1: 1 to 11 cells)."""
@@ -78,7 +78,7 @@ def half_size_prior(
     class_names: Sequence[str], extents: NDArray[np.floating], grid: int, weight: float = SIZE_PRIOR_WEIGHT
 ) -> NDArray[np.float64]:
     """``[M, K]`` priors over ``HALF_SIZES`` for M objects: ``weight`` on the half-size (in cells) of
-    the class's typical footprint (``labels.CLASS_SIZE_M``, its area as a square) in a room of XY
+    the class's typical footprint (``classes.CLASS_SIZE_M``, its area as a square) in a room of XY
     ``extents`` ``[M, 2]`` (metres) on a ``grid`` x ``grid`` map, split between the two nearest
     half-sizes; ``1 - weight`` spread evenly. Rows sum to 1."""
     k = len(HALF_SIZES)

@@ -3,7 +3,7 @@
 ``Maps`` is the one (occupancy, search) pair of the package: ``[rooms, C, S, S]`` arrays in the
 scene's room order, ``occupancy`` the expected occupancy per cell and ``search`` (when the model has
 a search head) each class map's search distribution, summing to 1; ``presence`` ``[rooms, C]`` is
-P(at least one unseen instance of the class is in the room) (``navigation.beliefs.room_presence``).
+P(at least one unseen instance of the class is in the room) (``ontology.presence.room_presence``).
 """
 
 from __future__ import annotations

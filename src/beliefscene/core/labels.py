@@ -168,24 +168,6 @@ def map_room_type(raw: str | None) -> str | None:
     return _ROOM_SYNONYMS.get(first)
 
 
-DEFAULT_SIZE_M: tuple[float, float, float] = (0.5, 0.5, 0.5)
-CLASS_SIZE_M: dict[str, tuple[float, float, float]] = {
-    "bed": (2.0, 1.6, 0.6), "nightstand": (0.5, 0.45, 0.6), "chest_of_drawers": (1.0, 0.5, 1.0),
-    "cabinet": (0.8, 0.5, 1.0), "shelf": (0.9, 0.35, 1.8), "sofa": (2.0, 0.9, 0.8), "chair": (0.5, 0.5, 0.9),
-    "stool": (0.4, 0.4, 0.7), "bench": (1.2, 0.4, 0.5), "table": (1.0, 0.6, 0.75),
-    "dining_table": (1.6, 0.9, 0.75), "desk": (1.2, 0.6, 0.75), "counter": (2.0, 0.6, 0.9),
-    "tv": (1.1, 0.1, 0.6), "refrigerator": (0.7, 0.7, 1.8), "stove": (0.6, 0.6, 0.9), "oven": (0.6, 0.6, 0.9),
-    "microwave": (0.5, 0.4, 0.3), "sink": (0.6, 0.5, 0.2), "toilet": (0.4, 0.7, 0.8),
-    "bathtub": (1.7, 0.75, 0.6), "shower": (0.9, 0.9, 2.0), "towel": (0.5, 0.1, 0.8), "mirror": (0.6, 0.05, 0.9),
-    "lamp": (0.4, 0.4, 0.5), "plant": (0.4, 0.4, 0.4), "vase": (0.2, 0.2, 0.3), "book": (0.2, 0.15, 0.06),
-    "clock": (0.3, 0.05, 0.3), "picture": (0.8, 0.05, 0.6), "curtain": (1.5, 0.1, 2.2),
-    "cushion": (0.45, 0.45, 0.15), "fireplace": (1.5, 0.5, 1.0), "window": (1.2, 0.1, 1.2),
-    "door": (0.9, 0.1, 2.1),
-}  # fmt: skip
-"""Typical full size (dx, dy, dz, metres) of an object of each class (``DEFAULT_SIZE_M``: any other
-label): the bounding box of a predicted spark_dsg node, and the size prior of a search plan."""
-
-
 COCO_NAMES: frozenset[str] = frozenset({
     "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat", "traffic light",
     "fire hydrant", "stop sign", "parking meter", "bench", "bird", "cat", "dog", "horse", "sheep", "cow",

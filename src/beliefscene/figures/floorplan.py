@@ -20,14 +20,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
 
+from beliefscene.core.classes import WALL_MOUNTED
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
 from beliefscene.core.scene import ObjectNode, Room, SceneGraph
 from beliefscene.figures.text import OUTLINE, Box, beside, first_free, inside, square, text_size
 
 BLIND_COLOUR = "#d62728"
-THIN = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock"})
-"""Wall-mounted classes, drawn on top of the floor furniture."""
 FIXED_COLOURS = {"door": (0.55, 0.3, 0.1, 1.0), "window": (0.2, 0.75, 0.95, 1.0), "curtain": (0.95, 0.6, 0.8, 1.0)}
 DPI = 110
 PNG = {"compress_level": 3}
@@ -232,10 +231,10 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, la
             names.append((corner[0] + pad, corner[3] - pad, name))
         # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
         shown = [o for o in room.objects if lookup_label(o.label) != "-"]
-        for obj in sorted(shown, key=lambda o: (map_label(o.label) in THIN, o.position[2])):
+        for obj in sorted(shown, key=lambda o: (map_label(o.label) in WALL_MOUNTED, o.position[2])):
             label = map_label(obj.label) or "unknown"
             used.add(label)
-            (thin if label in THIN else floor).append((object_corners(obj), class_colour(label)))
+            (thin if label in WALL_MOUNTED else floor).append((object_corners(obj), class_colour(label)))
     ax.add_collection(LineCollection(outlines, colors="black", linewidths=1.6, zorder=2.5))
     for shapes, zorder, edge, width in ((floor, 2, None, 0.3), (thin, 3, "self", 1.2)):
         if shapes:
@@ -269,7 +268,7 @@ def _object_labels(text: PanelLabels, level: LevelPanel) -> None:
     for room in level.rooms:
         for obj in room.objects:
             label = map_label(obj.label)
-            if label is None or label in THIN or obj.size is None or lookup_label(obj.label) == "-":
+            if label is None or label in WALL_MOUNTED or obj.size is None or lookup_label(obj.label) == "-":
                 continue
             name = label.replace("_", " ")
             w, h = text.size(name, _OBJECT_PT)

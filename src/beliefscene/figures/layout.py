@@ -26,7 +26,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator, NullLocator
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import EMPTY, MIN_THRESHOLD, argmax_layout, layout, resolve_threshold
+from beliefscene.composition.room_layout import EMPTY, MIN_THRESHOLD, argmax_layout, layout, resolve_threshold
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.heatmaps import occupancy, room_footprints
 from beliefscene.core.labels import CLASSES, map_label

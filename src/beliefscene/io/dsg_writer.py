@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M
 from beliefscene.core.completion import Maps
 from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.files import atomic_write_bytes
-from beliefscene.core.labels import CLASS_SIZE_M, DEFAULT_SIZE_M, map_label
+from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, Bounds, Room, SceneGraph, Vec3
 from beliefscene.io.dsg import METADATA_KEY, labelspace_key, labelspace_names, spark
 from beliefscene.io.kinds import DSG_SUFFIX

@@ -10,7 +10,7 @@ mean search cost and hit@10 of the hidden objects of each class). ``prior`` is t
 class over the training split of the run's data (stored with the run); ``uniform`` spreads each
 class evenly over the room at the class's mean level. ``best_baseline`` names the lowest mean search
 cost among the four baselines. ``calibration``: how well the presence probabilities the tool states are
-calibrated on the split's buildings (``learning.presence``: ECE, largest bin error, Brier score).
+calibrated on the split's buildings (``composition.presence``: ECE, largest bin error, Brier score).
 """
 
 from __future__ import annotations
@@ -26,13 +26,13 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from beliefscene.composition.plans import SIZE_PRIOR_WEIGHT, plan_pairs
+from beliefscene.composition.presence import calibration_report
 from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.grid import check_same_grid
 from beliefscene.data.dataset import HeatmapDataset, load_dataset
 from beliefscene.learning.batch import BatchBuilder, GraphBatch
 from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.learning.metrics import METRIC_NAMES, object_metrics, room_metrics, summarise
-from beliefscene.learning.presence import calibration_report
 from beliefscene.ontology import default_ontology
 
 BatchMaps = tuple[NDArray[np.float32], NDArray[np.float32]]

@@ -1,11 +1,12 @@
 """Where the target is: P(target in room r) for every room and, inside each room, search spots with their mass.
 
-Room probabilities come from the proposal evidence (``composition.placement.unseen_presence``: the
-ontology, the room's type or the posterior of it from what the room shows and its box, what was not
-seen). A single target object is sought, so the presence probabilities q_r are normalised over the
-rooms: ``P(in r) = q_r / sum q``. Inside a room the spots' masses come from the model's search map of
-the target class, predicted with one blind node of the class added to every room (the BSG question
-"where would it be here?"); without a model, or for the uniform baselines, the mass is spread evenly.
+Room probabilities come from the presence evidence (``ontology.presence.room_presence``: the claims of
+``composition.presence`` from the ontology, the room's type or the posterior of it from what the room
+shows and its box, what was not seen, pooled with ProcTHOR's annotations). A single target object is
+sought, so the presence probabilities q_r are normalised over the rooms: ``P(in r) = q_r / sum q``.
+Inside a room the spots' masses come from the model's search map of the target class, predicted with one
+blind node of the class added to every room (the BSG question "where would it be here?"); without a
+model, or for the uniform baselines, the mass is spread evenly.
 A target outside the classes (``other``) takes the mean of ``OTHER_CLASSES``, as placement does.
 """
 
@@ -18,31 +19,14 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import (
-    OTHER_CLASSES,
-    OntologyLike,
-    aligned_matrix,
-    inside_mask,
-    presence_table,
-    room_type_posterior,
-)
-from beliefscene.core.labels import (
-    CLASS_SIZE_M,
-    CLASSES,
-    DEFAULT_SIZE_M,
-    OTHER,
-    map_label,
-    map_room_type,
-)
+from beliefscene.composition.compose import inside_mask
+from beliefscene.composition.presence import OntologyLike, aligned_matrix
+from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, OTHER_CLASSES
+from beliefscene.core.grid import DEFAULT_GRID
+from beliefscene.core.labels import CLASSES, OTHER, map_room_type
 from beliefscene.core.scene import BlindNode, SceneGraph
 from beliefscene.navigation.planner import RoomBelief, room_spots
-from beliefscene.ontology.annotations import (
-    match_object_type,
-    mixed_weights,
-    object_table,
-    placement_table,
-    weight_to_presence,
-)
+from beliefscene.ontology.presence import room_presence
 
 
 class SearchMapPredictor(Protocol):
@@ -67,81 +51,6 @@ def presence_probabilities(scene: SceneGraph, target: str, ontology: OntologyLik
     """q_r = P(at least one unseen ``target`` in room r | what the room shows) ``[rooms]``: its column of
     ``room_presence`` (the mean of ``OTHER_CLASSES``' for ``other``)."""
     return room_presence(scene, ontology, CLASSES)[:, _columns(target, CLASSES)].mean(axis=1)
-
-
-def room_presence(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:
-    """P(at least one unseen instance of each class is in the room | what it shows) ``[rooms, C]``: the proposal
-    evidence (``placement.presence_table``: every instance counted, named by the scene's labeller or not)
-    pooled with ProcTHOR's people-written room weights (``pooled``) for the classes they cover and the
-    room does not show (a class it shows keeps the evidence's "another one" of ``placement.REPEATS``)."""
-    evidence = presence_table(scene, ontology, classes)
-    names, weights = placement_table()
-    covered = [j for j, name in enumerate(classes) if name in names]
-    if not covered or not scene.rooms:
-        return evidence
-    rows = np.stack([weights[names.index(classes[j])] for j in covered])  # [k, 4]
-    annotated, hedge = annotated_presence(scene, rows, ontology)  # [rooms, k], [k]
-    out = evidence.copy()
-    out[:, covered] = pooled(evidence[:, covered], annotated, hedge)
-    for i, room in enumerate(scene.rooms):
-        shown = {map_label(o.label) for o in room.objects}
-        for j in covered:
-            if classes[j] in shown:
-                out[i, j] = evidence[i, j]
-    return out
-
-
-def pooled(
-    evidence: NDArray[np.float64], annotated: NDArray[np.float64], hedge: NDArray[np.float64] | float
-) -> NDArray[np.float64]:
-    """Two sources' probabilities (same shape) pooled as independent evidence on one prior (Bayes in odds:
-    ``odds = odds(evidence) * odds(annotated) / odds(hedge)``, ``hedge`` the annotations' room-blind value,
-    broadcast over the last axis). A room type the annotations say nothing about (its value is the hedge)
-    keeps the evidence; one they rate above or below the hedge moves it up or down (a microwave's kitchen
-    against a bathroom). Values are clipped to [1e-6, 1 - 1e-6] first."""
-    low, high = 1e-6, 1.0 - 1e-6
-
-    def odds(p: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        clipped = np.clip(np.asarray(p, np.float64), low, high)
-        return clipped / (1.0 - clipped)
-
-    combined = odds(evidence) * odds(annotated) / odds(hedge)
-    return np.asarray(combined / (1.0 + combined), np.float64)
-
-
-def annotated_presence(
-    scene: SceneGraph, weights: NDArray[np.float64], ontology: OntologyLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(P(present in room r) ``[rooms, ...]``, the room-blind hedge ``[...]``) from ProcTHOR room weights
-    ``[..., 4]`` (the order of ``annotations.TABLE_ROOMS``; one object type or several): a room's weight in the
-    four annotated room types (other types mixed by ``annotations.ROOM_MIX``; the rest take the hedge, the
-    mean over the four) becomes a probability by the weight -> Omega map of the shipped ontology; a room of
-    unknown type takes its room-type posterior from what it shows."""
-    omega = aligned_matrix(ontology, CLASSES)
-    levels, probabilities = weight_to_presence(tuple(ontology.rooms), omega)
-    hedge = np.mean(np.interp(weights, levels, probabilities), axis=-1)
-
-    def of_type(room_type: str) -> NDArray[np.float64]:
-        weight = mixed_weights(weights, room_type)
-        return hedge if weight is None else np.interp(weight, levels, probabilities)
-
-    by_type = np.stack([of_type(t) for t in ontology.rooms])  # [types, ...]
-    values = []
-    for room in scene.rooms:
-        seen = [c for o in room.objects if (c := map_label(o.label)) is not None]
-        post = room_type_posterior(seen, ontology, CLASSES, room.type, omega=omega, bounds=room.bounds)
-        values.append(np.tensordot(post, by_type, axes=1))
-    return np.asarray(values, np.float64), np.asarray(hedge, np.float64)
-
-
-def outside_presence(scene: SceneGraph, label: str, ontology: OntologyLike) -> NDArray[np.float64] | None:
-    """P(a ``label`` outside the classes is in room r) ``[rooms]`` from ProcTHOR's people-written placement
-    annotations (``ontology.annotations``: a mug, a laptop, a key chain; the annotated object type its words
-    name or the nearest by meaning; ``annotated_presence``), or None when no annotated type fits the label."""
-    kind = match_object_type(label)
-    if kind is None:
-        return None
-    return annotated_presence(scene, object_table()[kind], ontology)[0]
 
 
 def ontology_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:
@@ -172,7 +81,7 @@ def search_maps(scene: SceneGraph, target: str, predictor: SearchMapPredictor) -
 
 
 def half_size(target: str) -> float:
-    """Half the smaller side (metres) of the target class's typical footprint (``labels.CLASS_SIZE_M``)."""
+    """Half the smaller side (metres) of the target class's typical footprint (``classes.CLASS_SIZE_M``)."""
     size = CLASS_SIZE_M.get(target, DEFAULT_SIZE_M)
     return min(size[0], size[1]) / 2
 
@@ -188,7 +97,7 @@ def room_beliefs(
     room_probability: NDArray[np.floating],
     cell_maps: NDArray[np.floating] | None,
     sensing_radius: float,
-    grid: int = 16,
+    grid: int = DEFAULT_GRID,
     object_half_size: float = 0.0,
 ) -> list[RoomBelief]:
     """One ``RoomBelief`` per room: ``room_probability`` ``[rooms]`` normalised to sum 1 (all equal when

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from beliefscene.core.classes import OPENINGS
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.labels import CLASSES, OTHER, map_label
 from beliefscene.core.scene import SceneGraph, Vec3
@@ -25,7 +26,6 @@ from beliefscene.navigation.beliefs import (
     OntologyLike,
     SearchMapPredictor,
     half_size,
-    outside_presence,
     presence_probabilities,
     room_beliefs,
     search_maps,
@@ -34,12 +34,13 @@ from beliefscene.navigation.beliefs import (
 from beliefscene.navigation.connectivity import Connectivity, connectivity_for
 from beliefscene.navigation.planner import Plan, Waypoint, plan_independent
 from beliefscene.navigation.travel import TravelModel
+from beliefscene.ontology.presence import outside_presence
 
 PLAN_FORMAT = "beliefscene.plan/1"
 SENSING_RADIUS_M = 1.0
 """Default sensing radius: the robot sees an object when a waypoint is within this distance of its footprint."""
-NOT_TARGETS = ("door", "window")
-"""Structure, not objects a robot is sent to find."""
+NOT_TARGETS = OPENINGS
+"""Structure (``classes.OPENINGS``), not objects a robot is sent to find."""
 
 
 @dataclass(frozen=True)

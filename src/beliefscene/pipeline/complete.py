@@ -17,11 +17,13 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.placement import OntologyLike, compose_scene, propose_blind_nodes
+from beliefscene.composition.compose import compose_scene
+from beliefscene.composition.presence import OntologyLike
+from beliefscene.composition.proposals import propose_blind_nodes
 from beliefscene.core.completion import Completion, Maps
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.scene import SceneGraph
-from beliefscene.navigation.beliefs import room_presence
+from beliefscene.ontology.presence import room_presence
 
 PROPOSE_MODES: dict[str, str] = {
     "auto": "only when the scene has no blind nodes",

@@ -39,7 +39,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from beliefscene.composition.placement import count_placed
+from beliefscene.composition.compose import count_placed
 from beliefscene.core.errors import BeliefSceneError, escape
 from beliefscene.io.dsg import decode_error, spark
 from beliefscene.io.dsg_guard import bounded_memory, check_json_depth

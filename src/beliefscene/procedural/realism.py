@@ -9,7 +9,7 @@ looks like that, drawing everything from one generator (same seed, same result):
 
 1. clusters: objects of classes that come several to a room (ProcTHOR's ``multiplePerRoom`` flag:
    books, chairs, plants, ...) gain 1-3 neighbours of the same class in a row;
-2. free-standing furniture: floor objects (everything not on a wall: ProcTHOR's ``onWall`` flag) are
+2. free-standing furniture: floor objects (everything not fixed to a wall: ``core.classes.FIXED_TO_WALL``) are
    moved part of the way to a random point of the room's middle, with a random yaw;
 3. jitter of every position and size;
 4. annotation like a real scene graph: each building observes a random subset of the classes, each
@@ -30,10 +30,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from beliefscene.core.classes import FIXED_TO_WALL
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
-
-WALL_MOUNTED = frozenset({"window", "door", "picture", "curtain", "mirror", "towel", "clock", "shower"})
-"""Classes that stay on their wall (ProcTHOR ``onWall``; mirror, towel rail, clock and shower head added)."""
 
 CLUSTERED = frozenset({"book", "chair", "plant", "picture", "lamp", "stool", "cushion", "vase", "towel"})
 """Classes of which a room often holds several side by side (ProcTHOR ``multiplePerRoom``, small ones)."""
@@ -120,7 +118,7 @@ def _moved(room: Room, obj: ObjectNode, rng: np.random.Generator, realism: Reali
     x, y, z = obj.position
     yaw = obj.yaw
     lo, hi = room.bounds.min, room.bounds.max
-    if obj.label not in WALL_MOUNTED and rng.random() < realism.free_standing:
+    if obj.label not in FIXED_TO_WALL and rng.random() < realism.free_standing:
         tx = rng.uniform(lo[0] + 0.2 * (hi[0] - lo[0]), hi[0] - 0.2 * (hi[0] - lo[0]))
         ty = rng.uniform(lo[1] + 0.2 * (hi[1] - lo[1]), hi[1] - 0.2 * (hi[1] - lo[1]))
         t = rng.uniform(0.3, 1.0)

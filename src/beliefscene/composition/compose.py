@@ -1,7 +1,8 @@
-"""Scene composition: room layouts from heatmaps, blind-node placement, blind-node proposals.
+"""Blind-node placement: every blind node of a room gets a cell, a position and its ranked search list.
 
 Heatmaps of one room are ``[C, S, S]`` (of a scene ``[rooms, C, S, S]``), values in [0, 1]; the grid
-convention is the one of ``beliefscene.core.heatmaps`` (row = y, col = x, origin (x_min, y_min)).
+convention is the one of ``beliefscene.core.heatmaps`` (row = y, col = x, origin (x_min, y_min)). Where
+an object of a class stands (its height, what it stands on, what is on a wall) is ``core.classes``'.
 The rules and their thresholds are explained in ``docs/composition.md``.
 """
 
@@ -9,34 +10,29 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
-from beliefscene.composition.calibration import calibrate
-from beliefscene.composition.completeness import hidden_presence, miss_probability, room_frequencies
 from beliefscene.composition.plans import half_size_prior, plan_scores
+from beliefscene.composition.room_layout import EMPTY, layout
+from beliefscene.core.classes import (
+    CLASS_HEIGHT_M,
+    DEFAULT_HEIGHT_M,
+    OPENINGS,
+    OTHER_CLASSES,
+    SUPPORT_CLASSES,
+    TABLETOP_HALF_HEIGHT_M,
+    WALL_MOUNTED,
+)
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, object_footprints
-from beliefscene.core.labels import CLASSES, COCO_CLASSES, OTHER, coco_labelled_probability, map_label, map_room_type
-from beliefscene.core.room_priors import geometry_log_likelihood, room_type_prior
-from beliefscene.core.scene import BlindNode, Bounds, Candidate, Room, SceneGraph
-
-EMPTY = -1
-"""Layout value of an "empty" cell."""
-
-RELATIVE_THRESHOLD = 0.5
-"""Default layout threshold, relative to the room's peak: a cell is empty when no class reaches half
-of the largest value of the room's heatmaps (the map's own scale; see ``resolve_threshold``)."""
-
-MIN_THRESHOLD = 0.05
-"""Floor of the default threshold: a room whose heatmaps never reach 0.1 (peak) shows nothing."""
+from beliefscene.core.labels import CLASSES, OTHER, map_label
+from beliefscene.core.scene import BlindNode, Candidate, Room, SceneGraph
 
 SIMILAR_FRACTION = 0.10
 """A free cell is "similar" to the best cell when its probability is within 10 % of the best."""
@@ -47,36 +43,6 @@ CANDIDATES = 8
 MIN_DISTANCE_M = 0.6
 """Instances of one class are at least this far apart (cell centres, metres) while cells allow it."""
 
-DEFAULT_HEIGHT_M = 0.5
-CLASS_HEIGHT_M: dict[str, float] = {
-    "bed": 0.3, "nightstand": 0.3, "chest_of_drawers": 0.5, "cabinet": 0.5, "shelf": 0.9, "sofa": 0.4,
-    "chair": 0.45, "stool": 0.35, "bench": 0.25, "table": 0.38, "dining_table": 0.38, "desk": 0.38,
-    "counter": 0.45, "tv": 1.0, "refrigerator": 0.9, "stove": 0.45, "oven": 0.45, "microwave": 1.05,
-    "sink": 0.85, "toilet": 0.4, "bathtub": 0.3, "shower": 1.1, "towel": 1.0, "mirror": 1.5, "lamp": 0.8,
-    "plant": 0.45, "vase": 0.9, "book": 0.8, "clock": 1.8, "picture": 1.6, "curtain": 1.3, "cushion": 0.5,
-    "fireplace": 0.5, "window": 1.4, "door": 1.0,
-}  # fmt: skip
-"""Typical centre height above the floor (metres) of an object of each class standing where it usually
-stands (floor, counter, wall)."""
-
-"""Label of a blind node that maps to no class (``beliefscene.ontology.vocabulary``): placed by ``OTHER_CLASSES``."""
-
-OTHER_CLASSES = ("vase", "book", "plant", "lamp", "cushion", "towel")
-"""The small-object classes whose mean search map places an ``other`` blind node: a label that is no
-class (a bottle, a teddy bear, a fire extinguisher) is most often a small loose thing, found where
-small things stand (tables, counters, shelves, beds), not where the big furniture is."""
-
-TABLETOP_HALF_HEIGHT_M: dict[str, float] = {
-    "lamp": 0.25, "vase": 0.15, "book": 0.03, "microwave": 0.15, "tv": 0.3, "plant": 0.2, "clock": 0.1,
-}  # fmt: skip
-"""Classes that stand on furniture: placed on a support object's cell, their centre is the support's
-top plus this half height."""
-
-SUPPORT_CLASSES = frozenset(
-    {"table", "dining_table", "desk", "counter", "nightstand", "chest_of_drawers", "cabinet", "shelf"}
-)
-WALL_MOUNTED = frozenset({"window", "door", "curtain", "picture", "mirror", "clock", "towel"})
-"""Classes on the walls: their footprints do not push a blind node aside (``BESIDE_M``)."""
 BESIDE_M = 1.0
 BESIDE_SHARE = 0.1
 """A blind node whose best cell overlaps a piece of observed floor furniture that is no support (a sofa,
@@ -89,45 +55,6 @@ object is put on: no table-top blind node is placed inside its footprint (``bloc
 onto it."""
 FOOTPRINT_TOLERANCE_M = 1e-6
 """A cell centre this close to an observed object's footprint counts as inside it (``centre_footprints``)."""
-
-Layout = NDArray[np.int64]
-"""``[S, S]`` class index per cell, ``EMPTY`` (-1) where empty."""
-
-
-# --------------------------------------------------------------------------------------------- layout
-
-
-def resolve_threshold(heatmaps: NDArray[np.floating], threshold: float | None = None) -> float:
-    """The absolute threshold for one room's heatmaps ``[C, S, S]``.
-
-    An explicit ``threshold`` is used as given. ``None`` means ``max(MIN_THRESHOLD, RELATIVE_THRESHOLD *
-    peak)``: model outputs are occupancy probabilities whose scale varies with the room (a confident
-    small room peaks near 1, a large uncertain one near 0.3), so a fixed number would empty some rooms
-    and fill others; half the peak keeps each room's clear structure and drops its faint tails.
-    """
-    if threshold is not None:
-        return float(threshold)
-    peak = float(np.max(heatmaps)) if heatmaps.size else 0.0
-    return max(MIN_THRESHOLD, RELATIVE_THRESHOLD * peak)
-
-
-def argmax_layout(heatmaps: NDArray[np.floating]) -> Layout:
-    """Per-cell ArgMax over classes, ``[C, S, S]`` -> ``[S, S]`` (ties: lowest class index)."""
-    return np.asarray(np.argmax(heatmaps, axis=0), np.int64)
-
-
-def layout(heatmaps: NDArray[np.floating], threshold: float | None = None) -> Layout:
-    """The paper's room layout ``[S, S]``: ArgMax class per cell, ``EMPTY`` where the max < threshold.
-
-    ``threshold`` is absolute; ``None`` is relative to the room's peak (``resolve_threshold``).
-    """
-    level = resolve_threshold(heatmaps, threshold)
-    out = argmax_layout(heatmaps)
-    out[np.max(heatmaps, axis=0) < level] = EMPTY
-    return out
-
-
-# ------------------------------------------------------------------------------------------ placement
 
 
 def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
@@ -189,7 +116,7 @@ def blocking(room: Room, label: str | None, supports: NDArray[np.bool_] | None =
     """``[n]`` whether a blind node of class ``label`` may not be placed inside each observed object (its
     position in the object's footprint, ``centre_footprints``). Every object of a known class with a size
     blocks (another of the node's own class too: a hidden chair is not where a chair is seen), but doors and
-    windows (``NOT_PROPOSED``: openings one walks through) and, for a table-top class, a support it stands on
+    windows (``classes.OPENINGS``: openings one walks through) and, for a table-top class, a support it stands on
     (``SUPPORT_CLASSES`` no higher than ``MAX_SUPPORT_TOP_M``, ``_supports``: a lamp on the table, at its top).
     Objects of no class (walls, floors, rugs, a bottle) block nothing. ``supports``: ``_supports(room)``,
     when at hand."""
@@ -197,7 +124,7 @@ def blocking(room: Room, label: str | None, supports: NDArray[np.bool_] | None =
     tabletop = label in TABLETOP_HALF_HEIGHT_M
     classes = [map_label(o.label) for o in room.objects]
     out = [
-        o.size is not None and c is not None and c not in NOT_PROPOSED and not (tabletop and support)
+        o.size is not None and c is not None and c not in OPENINGS and not (tabletop and support)
         for o, c, support in zip(room.objects, classes, supports, strict=True)
     ]  # fmt: skip
     return np.array(out, bool).reshape(len(room.objects))
@@ -299,7 +226,7 @@ def ranking_maps(
 
 
 def size_priors(room: Room, ranked: Sequence[int], classes: Sequence[str], grid: int) -> NDArray[np.float64]:
-    """``[M, K]``: ``search.half_size_prior`` of the ranking classes ``ranked`` (``ranking_class``;
+    """``[M, K]``: ``plans.half_size_prior`` of the ranking classes ``ranked`` (``ranking_class``;
     ``EMPTY``: an ``other`` object, of the default size) in ``room``."""
     low, high = room.bounds.min, room.bounds.max
     extents = np.tile([high[0] - low[0], high[1] - low[1]], (len(ranked), 1))
@@ -312,8 +239,8 @@ def plan_cells(
     k: int = CANDIDATES,
     size_prior: NDArray[np.floating] | None = None,
 ) -> Plan:
-    """The first ``k`` cells (flat indices) of the search plan (``search.plan_scores``, with the size
-    prior ``[K]`` of ``search.half_size_prior``; None: none) of one class's search distribution
+    """The first ``k`` cells (flat indices) of the search plan (``plans.plan_scores``, with the size
+    prior ``[K]`` of ``plans.half_size_prior``; None: none) of one class's search distribution
     ``[S, S]`` over the cells inside the room, and the distribution's probability of each
     (renormalised over the inside cells)."""
     prior = None if size_prior is None else np.asarray(size_prior)[None]
@@ -510,297 +437,6 @@ def compose_scene(
         )
         for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))
     )  # fmt: skip
-    return replace(scene, rooms=rooms)
-
-
-# ------------------------------------------------------------------------------------------ proposals
-
-
-class OntologyLike(Protocol):
-    """What proposals need of an ontology: room types, class names and the matrix ``[R, C]``."""
-
-    @property
-    def rooms(self) -> tuple[str, ...]: ...
-
-    @property
-    def classes(self) -> tuple[str, ...]: ...
-
-    @property
-    def matrix(self) -> NDArray[np.floating]: ...
-
-
-PROPOSAL_PROBABILITY = 0.25
-"""Propose a class when the probability that one is there, unseen, reaches this. Chosen as the
-threshold (0.05 steps) of the largest F1 on the procedural validation split of the 3 000-building
-dataset (``python scripts/eval_proposals.py DATA --split val --thresholds ...``), no real data."""
-
-PROPOSAL_EPSILON = 0.05
-"""Added to Omega before the room-type likelihood, so one unexpected class does not veto a type."""
-
-MAX_PROPOSALS = 4
-"""At most this many proposed classes per room (the most probable)."""
-
-COMPANIONS: dict[tuple[str, str], int] = {
-    ("dining_table", "chair"): 4, ("table", "chair"): 2, ("desk", "chair"): 1, ("bed", "nightstand"): 2,
-    ("sofa", "cushion"): 2,
-}  # fmt: skip
-"""Expected count of a class per observed anchor object (e.g. 4 chairs per dining table): a class
-seen fewer times than that is proposed for the missing instances."""
-
-REPEATS: dict[str, float] = {
-    "book": 0.45, "cabinet": 0.08, "chair": 0.56, "clock": 0.05, "counter": 0.26, "curtain": 0.34, "cushion": 0.57,
-    "desk": 0.19, "lamp": 0.42, "microwave": 0.08, "mirror": 0.03, "nightstand": 0.38, "picture": 0.46, "plant": 0.35,
-    "shelf": 0.17, "table": 0.23, "toilet": 0.06, "towel": 0.45, "tv": 0.08, "vase": 0.43,
-}  # fmt: skip
-"""Objects that come in sets: the share of rooms holding one object of the class that hold two or
-more, in the domain-randomised procedural world the model is trained on (``python
-scripts/derive_repeats.py``; no real data; curtains counted per window). A seen class is proposed
-once more when ``another_probability`` of its share reaches ``min_probability``."""
-
-SEEN_SHARE = 2 / 3
-"""Share of a room's objects a plain scene graph is taken to show, each object on its own: the
-proposal protocol's (a third hidden). An expected class that was not seen is then probably absent;
-0 would treat every unseen class as possibly there."""
-
-NOT_PROPOSED: tuple[str, ...] = ("door", "window")
-"""Structure, not objects a robot searches for: never proposed."""
-
-
-def aligned_matrix(ontology: OntologyLike, classes: Sequence[str]) -> NDArray[np.float64]:
-    """Omega ``[R, C]`` with columns in ``classes`` order (0 for classes the ontology lacks)."""
-    source = {name: j for j, name in enumerate(ontology.classes)}
-    matrix = np.asarray(ontology.matrix, np.float64)
-    out = np.zeros((len(ontology.rooms), len(classes)), np.float64)
-    known = [j for j, name in enumerate(classes) if name in source]
-    out[:, known] = matrix[:, [source[classes[j]] for j in known]]
-    return np.clip(out, 0.0, 1.0)
-
-
-def room_type_posterior(
-    observed: Sequence[str],
-    ontology: OntologyLike,
-    classes: Sequence[str] = CLASSES,
-    room_type: str | None = None,
-    epsilon: float = PROPOSAL_EPSILON,
-    omega: NDArray[np.float64] | None = None,
-    bounds: Bounds | None = None,
-    seen_share: float = 0.0,
-    nameable: NDArray[np.float64] | None = None,
-) -> NDArray[np.float64]:
-    """P(room type | observed classes, room box) ``[R]``.
-
-    A known ``room_type`` of the ontology gives a one-hot posterior. Otherwise the prior of how
-    common each type is in homes (``room_priors.room_type_prior``) times, per distinct observed
-    class c, the likelihood ``epsilon + Omega[t, c]``; with ``seen_share`` s > 0, times, per class
-    not observed, ``1 - s nameable_c Omega[t, c]`` (the chance it is absent or was missed;
-    ``nameable`` ``[C]``: the chance the scene's labeller can name the class, default 1); with
-    ``bounds``, times the likelihood of the box's area and aspect ratio
-    (``room_priors.geometry_log_likelihood``). ``omega``: ``aligned_matrix(ontology, classes)``
-    when the caller has it already.
-    """
-    rooms = list(ontology.rooms)
-    mapped = known_type(room_type, ontology)
-    if mapped is not None:
-        post = np.zeros(len(rooms), np.float64)
-        post[rooms.index(mapped)] = 1.0
-        return post
-    omega = aligned_matrix(ontology, classes) if omega is None else omega
-    index = {name: j for j, name in enumerate(classes)}
-    cols = sorted({index[c] for c in observed if c in index})
-    log_post = np.log(room_type_prior(rooms))
-    if cols:
-        log_post += np.log(epsilon + omega[:, cols]).sum(axis=1)
-    if seen_share > 0.0:
-        unseen = np.setdiff1d(np.arange(len(classes)), cols)
-        reach = seen_share * (np.ones(len(classes)) if nameable is None else nameable)[unseen]
-        log_post += np.log1p(-reach * omega[:, unseen]).sum(axis=1)
-    if bounds is not None:
-        log_post += geometry_log_likelihood(bounds, rooms)
-    post = np.exp(log_post - log_post.max())
-    return np.asarray(post / post.sum(), np.float64)
-
-
-def unseen_presence(
-    room: Room,
-    ontology: OntologyLike,
-    classes: Sequence[str] = CLASSES,
-    use_room_type: bool = True,
-    omega: NDArray[np.float64] | None = None,
-    coco_probability: float | None = None,
-    seen_share: float = SEEN_SHARE,
-    calibrated: bool = True,
-    nameable_only: bool = True,
-    judge_completeness: bool = True,
-) -> NDArray[np.float64]:
-    """P(at least one instance of each class is in the room, unseen | what the room shows) ``[C]``.
-
-    A class not seen, for ``nameable_only`` claims with ``judge_completeness``: ``completeness_presence``
-    (the types' frequencies and the labeller's completeness, judged from the room; the room's ``type``
-    when the ontology knows it and ``use_room_type``, else every type weighted by home frequency and the
-    room's box). Otherwise, the labeller taken as complete: the room-type posterior
-    (``room_type_posterior``) times the chance that the class is there (and nameable by the scene's
-    labeller), given that it was not seen (``seen_share`` of the objects taken as seen). A seen class:
-    ``another_probability`` of its ``REPEATS`` share. ``omega`` and ``coco_probability`` as for
-    ``propose_room``. ``nameable_only``: count only instances the scene's labeller can name (a blind
-    node it would report: the proposals), else every instance, named or not (where a robot should
-    look: the building search; an object no label names was never going to be seen in the graph, so
-    its absence says nothing). ``calibrated``: claims judging completeness go through
-    ``calibration.calibrate``, the monotone map fitted on procedural validation data for their setting
-    (room type inferred or known; ``docs/composition.md``); the others are raw.
-    """
-    if not 0.0 <= seen_share < 1.0:
-        raise ValueError(f"seen_share must be in [0, 1), got {seen_share}")
-    seen = {c for o in room.objects if (c := map_label(o.label)) is not None}
-    if coco_probability is None:
-        coco_probability = coco_labelled_probability(o.raw_label or o.label for o in room.objects)
-    omega = aligned_matrix(ontology, classes) if omega is None else omega
-    nameable = np.array([1.0 if name in COCO_CLASSES else 1.0 - coco_probability for name in classes])
-    room_type = room.type if use_room_type else None
-    typed = known_type(room_type, ontology)
-    if nameable_only and judge_completeness:
-        presence = completeness_presence(seen, room, ontology, typed, classes, omega, nameable, seen_share)
-    else:
-        post = room_type_posterior(
-            list(seen), ontology, classes, room_type, omega=omega, bounds=room.bounds, seen_share=seen_share,
-            nameable=nameable,
-        )  # fmt: skip
-        reach = nameable * omega  # [R, C] P(present and nameable | type)
-        # P(there and not seen): a nameable one missed, or (every instance) one the labeller cannot name
-        unseen = reach * (1.0 - seen_share) if nameable_only else omega * (1.0 - seen_share * nameable)
-        presence = post @ (unseen / (1.0 - seen_share * reach))  # [C] P(there, unseen | not seen)
-    for j, name in enumerate(classes):
-        if name in seen:
-            presence[j] = another_probability(REPEATS.get(name, 0.0), seen_share)
-    if calibrated and nameable_only and judge_completeness:
-        return calibrate(presence, typed=typed is not None)
-    return np.asarray(presence, np.float64)
-
-
-def completeness_presence(
-    seen: set[str],
-    room: Room,
-    ontology: OntologyLike,
-    room_type: str | None,
-    classes: Sequence[str],
-    omega: NDArray[np.float64],
-    nameable: NDArray[np.float64],
-    seen_share: float,
-) -> NDArray[np.float64]:
-    """Raw P(a nameable instance is in the room, unseen | not seen) ``[C]``: ``completeness.hidden_presence``
-    with the types' frequencies (``completeness.room_frequencies``, Omega's row where they lack one), for
-    the ontology's ``room_type`` alone, or (None) every type weighted by home frequency and the room's box."""
-    rooms = list(ontology.rooms)
-    frequency = room_frequencies(rooms, classes, omega)  # [R, C]
-    if room_type is not None:
-        frequency, log_prior = frequency[[rooms.index(room_type)]], np.zeros(1)
-    else:
-        log_prior = np.log(room_type_prior(rooms)) + geometry_log_likelihood(room.bounds, rooms)
-    repeats = np.array([REPEATS.get(name, 0.0) for name in classes])
-    shown = np.array([name in seen for name in classes])
-    return hidden_presence(shown, nameable * frequency, miss_probability(repeats, seen_share), log_prior)
-
-
-def presence_table(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:
-    """P(at least one unseen instance of each class is in the room | what the room shows) ``[rooms, C]``,
-    counting every instance, named by the scene's labeller or not (``unseen_presence`` with
-    ``nameable_only=False``: where a robot should look; the building search's room evidence). The labeller's
-    vocabulary is judged from the whole building's labels."""
-    omega = aligned_matrix(ontology, classes)
-    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
-    rows = [unseen_presence(room, ontology, classes, True, omega, coco, nameable_only=False) for room in scene.rooms]
-    return np.array(rows, np.float64).reshape(len(scene.rooms), len(classes))
-
-
-def known_type(room_type: str | None, ontology: OntologyLike) -> str | None:
-    """The ontology's room type for a given ``room_type`` (the posterior is then one-hot), or None when it
-    is not given or the ontology does not know it (the posterior is inferred)."""
-    mapped = map_room_type(room_type) if room_type else None
-    return mapped if mapped is not None and mapped in ontology.rooms else None
-
-
-def propose_room(
-    room: Room,
-    ontology: OntologyLike,
-    classes: Sequence[str] = CLASSES,
-    min_probability: float = PROPOSAL_PROBABILITY,
-    max_per_room: int = MAX_PROPOSALS,
-    use_room_type: bool = True,
-    omega: NDArray[np.float64] | None = None,
-    coco_probability: float | None = None,
-    seen_share: float = SEEN_SHARE,
-) -> tuple[BlindNode, ...]:
-    """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``
-    (``omega``: as for ``room_type_posterior``; ``coco_probability``: P(the scene is labelled with
-    COCO names), by default ``labels.coco_labelled_probability`` of the room's own labels)."""
-    counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
-    blinded: Counter[str] = Counter()
-    for b in room.blind:
-        if (c := map_label(b.label)) is not None:
-            blinded[c] += b.count
-    common = (room, ontology, classes, use_room_type, omega, coco_probability, seen_share)
-    expected = unseen_presence(*common, calibrated=False, judge_completeness=False)  # chooses and ranks
-    stated = unseen_presence(*common)  # the calibrated probability each proposal states
-    expectation = {name: float(expected[j]) for j, name in enumerate(classes)}
-    missing: dict[str, int] = {}
-    for name in classes:
-        wanted = name not in NOT_PROPOSED and not blinded.get(name) and expectation[name] >= min_probability
-        if wanted and (name not in counts or name in REPEATS):
-            missing[name] = 1
-    for (anchor, companion), per_anchor in COMPANIONS.items():
-        if counts.get(anchor) and companion in classes and companion not in NOT_PROPOSED:
-            short = per_anchor * counts[anchor] - counts.get(companion, 0) - blinded.get(companion, 0)
-            if short > 0 and (companion in counts or expectation[companion] >= min_probability):
-                missing[companion] = max(missing.get(companion, 0), short)
-    ranked = sorted(missing, key=lambda name: (-expectation[name], name))[:max_per_room]
-    index = {name: j for j, name in enumerate(classes)}
-    return tuple(BlindNode(label=n, count=missing[n], probability=float(stated[index[n]])) for n in ranked)
-
-
-def another_probability(repeat_share: float, seen_share: float = SEEN_SHARE) -> float:
-    """P(one more object of a class is there, unseen | one seen), for a class of which a room with one
-    holds two with probability ``repeat_share`` (``REPEATS``) and each is seen with ``seen_share``:
-    ``2 r (1 - s) / (2 r (1 - s) + 1 - r)``."""
-    more = 2.0 * repeat_share * (1.0 - seen_share)
-    return more / (more + 1.0 - repeat_share) if more > 0.0 else 0.0
-
-
-def propose_blind_nodes(
-    scene: SceneGraph,
-    ontology: OntologyLike,
-    classes: Sequence[str] = CLASSES,
-    min_probability: float = PROPOSAL_PROBABILITY,
-    max_per_room: int = MAX_PROPOSALS,
-    use_room_type: bool = True,
-) -> SceneGraph:
-    """A BSG from a plain 3D scene graph: every room gains proposed blind nodes (appended after any it has).
-
-    Rule per room (``docs/composition.md`` section 3): the room-type posterior
-    (``room_type_posterior``: the room's ``type`` when ``use_room_type`` and the ontology knows it,
-    else home frequencies, the room's box, the classes seen and those not seen) gives each class not
-    seen the probability ``p_c`` that one is there, missed (``SEEN_SHARE`` of the objects taken as
-    seen); classes no COCO name maps to are weighted by the chance that the scene's labeller is not
-    a COCO one (``labels.coco_labelled_probability`` of every object label of the scene). Proposed:
-    every such class with ``p_c >= min_probability`` (count 1), one more of a seen class that comes
-    in sets (``another_probability`` of its ``REPEATS`` share), and companions seen fewer times than
-    ``COMPANIONS`` expects (count = the shortfall); the ``max_per_room`` most probable. The rule reads
-    ``p_c`` raw, the labeller taken as complete (what the room's type leads one to expect); each
-    proposal states as ``probability`` the calibrated ``unseen_presence`` (with the labeller's
-    completeness judged from the room: possibly below ``min_probability`` where the room shows little of
-    what its type holds). Classes the room already has as blind nodes are not proposed; doors and
-    windows never are.
-    """
-    omega = aligned_matrix(ontology, classes)  # once for all rooms
-    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
-    rooms = tuple(
-        replace(
-            room,
-            blind=room.blind
-            + propose_room(
-                room, ontology, classes, min_probability, max_per_room, use_room_type, omega, coco_probability=coco
-            ),
-        )
-        for room in scene.rooms
-    )
     return replace(scene, rooms=rooms)
 
 
