@@ -33,7 +33,7 @@ from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size
 from beliefscene.composition.presence import aligned_matrix
 from beliefscene.composition.proposals import propose_blind_nodes, propose_room
 from beliefscene.composition.room_layout import EMPTY, layout
-from beliefscene.core.classes import OTHER_CLASSES, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M, WALL_MOUNTED
+from beliefscene.core.classes import OPENINGS, OTHER_CLASSES, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M, WALL_MOUNTED
 from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, OTHER, coco_labelled_probability, map_label
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
@@ -125,7 +125,7 @@ def _blocks_reference(obj: ObjectNode, label: str | None, floor: float) -> bool:
     """Whether a blind node of class ``label`` may not stand inside ``obj``: every object of a class but doors
     and windows, apart from a support low enough for a table-top node to stand on."""
     c = map_label(obj.label)
-    if obj.size is None or c is None or c in ("door", "window"):
+    if obj.size is None or c is None or c in OPENINGS:
         return False
     low = obj.position[2] + obj.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M
     return not (label in TABLETOP_HALF_HEIGHT_M and c in SUPPORT_CLASSES and low)

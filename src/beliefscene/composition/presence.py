@@ -54,7 +54,7 @@ class OntologyLike(Protocol):
     def matrix(self) -> NDArray[np.floating]: ...
 
 
-PROPOSAL_EPSILON = 0.05
+ROOM_TYPE_EPSILON = 0.05
 """Added to Omega before the room-type likelihood, so one unexpected class does not veto a type."""
 
 REPEATS: dict[str, float] = {
@@ -134,7 +134,7 @@ def room_type_posterior(
     ontology: OntologyLike,
     classes: Sequence[str] = CLASSES,
     room_type: str | None = None,
-    epsilon: float = PROPOSAL_EPSILON,
+    epsilon: float = ROOM_TYPE_EPSILON,
     omega: NDArray[np.float64] | None = None,
     bounds: Bounds | None = None,
     seen_share: float = 0.0,
