@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from beliefscene.cli.ros import add_ros
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, escape
 from beliefscene.core.grid import DEFAULT_GRID, MAX_GRID, MIN_GRID
 
@@ -32,6 +33,8 @@ HANDLERS = {
     "demo": "beliefscene.cli.commands:cli_demo",
     "search": "beliefscene.cli.commands:cli_search",
     "evaluate-search": "beliefscene.cli.commands:cli_evaluate_search",
+    "bag": "beliefscene.cli.ros:cli_bag",
+    "view": "beliefscene.cli.ros:cli_view",
 }
 
 
@@ -233,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_demo,
     ):
         add(sub)
+    add_ros(sub, positive_int, positive_float, unit_float)
     return parser
 
 
