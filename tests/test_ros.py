@@ -5,6 +5,7 @@ robot's graph grows; the shipped example scene without ../shared), completed, an
 from __future__ import annotations
 
 import base64
+import datetime
 import json
 import os
 import shutil
@@ -48,15 +49,35 @@ def _grown(scene: SceneGraph, rooms: int) -> SceneGraph:
     return replace(scene, rooms=scene.rooms[:rooms], edges=tuple(e for e in scene.edges if set(e) <= kept))
 
 
+def robot_at(scene: SceneGraph) -> tuple[float, float, float]:
+    """Where the robot is when it has seen ``scene``: the centre of the newest room, 0.5 m above its floor."""
+    (x0, y0, z0), (x1, y1, _) = scene.rooms[-1].bounds.min, scene.rooms[-1].bounds.max
+    return ((x0 + x1) / 2, (y0 + y1) / 2, z0 + 0.5)
+
+
+def _add_robot(graph: Any, position: tuple[float, float, float], time_ns: int) -> None:
+    """An agent node (Hydra's robot pose) at ``position``."""
+    import numpy as np
+    import spark_dsg
+
+    agent = spark_dsg.AgentNodeAttributes()
+    agent.position = np.array(position)
+    agent.timestamp = datetime.timedelta(microseconds=time_ns // 1000)
+    layer = graph.get_layer_key(spark_dsg.DsgLayers.AGENTS).layer
+    graph.add_node(layer, spark_dsg.NodeSymbol("a", 0), agent, ord("a"))
+
+
 def hydra_bag(path: Path, storage: str, extra: Sequence[tuple[str, str, int, Any]] = ()) -> list[SceneGraph]:
     """A bag as Hydra-ROS records one: three growing graph versions as full ``DsgUpdate`` messages on
-    ``GRAPH_TOPIC`` (frame ``map``), a chatter topic beside them, and ``extra`` messages."""
+    ``GRAPH_TOPIC`` (frame ``map``; the robot's pose in the agent layer), a chatter topic beside them, and
+    ``extra`` messages."""
     scene = _building()
     versions = [_grown(scene, k) for k in (max(1, len(scene.rooms) - 2), len(scene.rooms) - 1, len(scene.rooms))]
     with BagWriter(path, storage) as bag:
         bag.write("/chatter", STRING, TIMES_NS[0] - 1, string_message("hello"))
         for i, (version, time_ns) in enumerate(zip(versions, TIMES_NS, strict=True)):
             graph, _ = scene_to_dsg(version)
+            _add_robot(graph, robot_at(version), time_ns)
             bag.write(GRAPH_TOPIC, DSG_UPDATE, time_ns, dsg_update((time_ns // 10**9, 5), "map", graph.to_binary(), i))
         for topic, msgtype, time_ns, message in extra:
             bag.write(topic, msgtype, time_ns, message)
@@ -94,15 +115,15 @@ def predictor() -> Iterator[Any]:
 
 
 @pytest.fixture(scope="module")
-def mcap_run(tmp_path_factory: pytest.TempPathFactory, predictor: Any) -> tuple[Path, dict[str, Any]]:
+def mcap_run(tmp_path_factory: pytest.TempPathFactory, predictor: Any) -> tuple[Path, dict[str, Any], list[SceneGraph]]:
     folder = tmp_path_factory.mktemp("bag")
-    hydra_bag(folder / "in", "mcap")
+    versions = hydra_bag(folder / "in", "mcap")
     complete_bag(folder / "in", folder / "out", predictor, target="lamp", progress=False, echo=False)
-    return folder, read_back(folder / "out")
+    return folder, read_back(folder / "out"), versions
 
 
-def test_completed_bag_counts_types_times_and_frames(mcap_run: tuple[Path, dict[str, Any]]) -> None:
-    _folder, out = mcap_run
+def test_completed_bag_counts_types_times_and_frames(mcap_run: tuple[Path, dict[str, Any], list[SceneGraph]]) -> None:
+    _folder, out, _versions = mcap_run
     assert out["types"][0][1] == {DSG_TOPIC: DSG_UPDATE, MARKERS_TOPIC: "visualization_msgs/msg/MarkerArray",
                                   PLAN_TOPIC: STRING}  # fmt: skip
     for topic in (DSG_TOPIC, MARKERS_TOPIC, PLAN_TOPIC):
@@ -116,12 +137,13 @@ def test_completed_bag_counts_types_times_and_frames(mcap_run: tuple[Path, dict[
         assert {m.header.frame_id for m in array.markers} == {"map"}
 
 
-def test_markers_match_the_completed_graph(mcap_run: tuple[Path, dict[str, Any]]) -> None:
+def test_markers_match_the_completed_graph(mcap_run: tuple[Path, dict[str, Any], list[SceneGraph]]) -> None:
     import spark_dsg
 
-    _folder, out = mcap_run
-    for (_t, update), (_t2, array), (_t3, plan_message) in zip(out[DSG_TOPIC], out[MARKERS_TOPIC], out[PLAN_TOPIC],
-                                                                strict=True):  # fmt: skip
+    _folder, out, versions = mcap_run
+    for (_t, update), (_t2, array), (_t3, plan_message), version in zip(
+        out[DSG_TOPIC], out[MARKERS_TOPIC], out[PLAN_TOPIC], versions, strict=True
+    ):
         graph = spark_dsg.DynamicSceneGraph.from_binary(bytes(update.layer_contents))
         predicted = predicted_nodes(graph)
         assert predicted, "every version places blind nodes"
@@ -135,6 +157,7 @@ def test_markers_match_the_completed_graph(mcap_run: tuple[Path, dict[str, Any]]
         assert len([m for m in markers if m.ns == "rooms"]) == len(rooms)
         plan = json.loads(plan_message.data)
         assert plan["format"] == "beliefscene.plan/1" and plan["class"] == "lamp"
+        assert plan["start"] == pytest.approx(robot_at(version), abs=1e-3)  # from the robot's pose
         (line,) = [m for m in markers if m.ns == "plan"]
         expected = [plan["start"]] + [w["position"] for w in plan["waypoints"]]
         assert [c for p in line.points for c in p] == pytest.approx([c for p in expected for c in p], abs=1e-6)
@@ -298,7 +321,7 @@ def test_view_serves_foxglove_clients_and_records_mcap(tmp_path: Path, completio
     assert scenes and scenes[0].log_time == TIMES_NS[0]
     for namespace in ("rooms", "objects", "blind", "blind_labels", "heatmap/lamp", "plan"):
         assert namespace.encode() in scenes[0].data
-    assert [json.loads(m.data) for _s, c, m in messages if c.topic == VIEW_PLAN][0] == plan
+    assert next(json.loads(m.data) for _s, c, m in messages if c.topic == VIEW_PLAN) == plan
 
 
 def test_view_command_runs_for_a_while_and_stops(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

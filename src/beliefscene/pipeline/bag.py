@@ -10,7 +10,8 @@ and frame id:
 - ``/beliefscene/dsg``: the completed graph as a full ``DsgUpdate`` (same sequence number);
 - ``/beliefscene/markers``: ``visualization_msgs/msg/MarkerArray`` (``figures.markers``; a DELETEALL first, so
   RViz and Foxglove drop the previous version's markers);
-- ``/beliefscene/plan``: with ``--target``, the ``beliefscene.plan/1`` JSON as ``std_msgs/msg/String``.
+- ``/beliefscene/plan``: with ``--target``, the ``beliefscene.plan/1`` JSON as ``std_msgs/msg/String``, planned
+  from the robot's newest pose in the graph (its agent layer), else from the first room.
 
 See ``docs/ros2.md``.
 """
@@ -185,13 +186,39 @@ def marker_array(markers: Sequence[Marker], head: Any) -> Any:
     return types[MARKER_ARRAY](markers=[clear, *(ros_marker(m, head) for m in markers)])
 
 
-def _plan(completion: Any, target: str, predictor: Any, run: BagRun) -> dict[str, Any]:
+def robot_position(graph: Any) -> tuple[float, float, float] | None:
+    """The newest pose of the robot in a graph (the agent node with the latest timestamp, in any agent
+    layer), or None when the graph has no agent node."""
+    import spark_dsg
+
+    newest: tuple[Any, tuple[float, float, float]] | None = None
+    for part in graph.layer_partitions:
+        for node in part.nodes:
+            attrs = node.attributes
+            if isinstance(attrs, spark_dsg.AgentNodeAttributes):
+                stamp = attrs.timestamp  # a datetime.timedelta
+                if newest is None or stamp >= newest[0]:
+                    newest = (stamp, (float(attrs.position[0]), float(attrs.position[1]), float(attrs.position[2])))
+    return None if newest is None else newest[1]
+
+
+def _plan(completion: Any, graph: Any, target: str, predictor: Any, run: BagRun) -> dict[str, Any]:
+    """The plan from the robot's newest pose (from the first room when the graph has none, or the pose is
+    in no room: a warning)."""
     from beliefscene.navigation.search import plan_search, plan_to_dict
     from beliefscene.ontology import default_ontology
 
+    ontology = _ontology(default_ontology)
+    start = robot_position(graph)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = plan_search(completion.input, target, None, predictor=predictor, ontology=_ontology(default_ontology))
+        try:
+            result = plan_search(completion.input, target, start, predictor=predictor, ontology=ontology)
+        except BeliefSceneError as error:
+            if start is None:
+                raise
+            run.warn(f"{error}; the plan starts in the first room")
+            result = plan_search(completion.input, target, None, predictor=predictor, ontology=ontology)
     for warning in caught:
         run.warn(str(warning.message))
     return plan_to_dict(result)
@@ -262,7 +289,7 @@ def _complete_one(message: GraphMessage, graph: Any, bag: BagWriter, predictor: 
             completed, completion = complete_dsg(graph, predictor, threshold, propose, source=at)
         for warning in caught:
             run.warn(str(warning.message))
-        plan = _plan(completion, target, predictor, run) if target is not None else None
+        plan = _plan(completion, graph, target, predictor, run) if target is not None else None
     except BeliefSceneError as error:
         run.skipped += 1
         run.warn(f"{at}: not completed ({error}); skipped")
