@@ -190,8 +190,8 @@ def plot_markers(markers: Sequence[Marker], path: str | Path, title: str = "") -
     from matplotlib.transforms import Affine2D
 
     figure, axes = plt.subplots(figsize=(9, 7), dpi=110)
-    order = {"unreachable": 0, "rooms": 1}
-    for marker in sorted(markers, key=lambda m: order.get(m.ns, 2 if m.ns.startswith("heatmap/") else 3)):
+    order = {"unreachable": 0, "rooms": 1, "objects": 2, "blind": 4, "plan": 5}
+    for marker in sorted(markers, key=lambda m: order.get(m.ns, 3 if m.ns.startswith("heatmap/") else 6)):
         if marker.kind in ("cube", "cube_list"):
             centres = marker.points if marker.kind == "cube_list" else (marker.position,)
             colours = marker.colors or (marker.color,) * len(centres)
@@ -203,7 +203,7 @@ def plot_markers(markers: Sequence[Marker], path: str | Path, title: str = "") -
                 axes.add_patch(box)
         elif marker.kind == "line_strip":
             xs, ys = [p[0] for p in marker.points], [p[1] for p in marker.points]
-            axes.plot(xs, ys, color=marker.color, linewidth=2.5 if marker.ns == "plan" else 1.0,
+            axes.plot(xs, ys, color=marker.color, linewidth=1.5 if marker.ns == "plan" else 1.0,
                       marker="o" if marker.ns == "plan" else None, markersize=3)  # fmt: skip
         elif marker.kind == "text":
             axes.annotate(marker.text, marker.position[:2], fontsize=6 if marker.ns == "blind_labels" else 7,
