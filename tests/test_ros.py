@@ -203,6 +203,35 @@ def test_bad_messages_are_named_and_the_rest_goes_on(tmp_path: Path) -> None:
     assert np.all([g.num_nodes() > 0 for _m, g in versions])
 
 
+def test_partial_updates_apply_to_the_previous_version(tmp_path: Path) -> None:
+    import numpy as np
+    import spark_dsg
+
+    from beliefscene.io.ros_bag import header, typestore
+    from beliefscene.pipeline.bag import graph_versions
+
+    scene = _building()
+    first, _ = scene_to_dsg(_grown(scene, 2))
+    second, _ = scene_to_dsg(_grown(scene, 3))
+    gone = next(n for n in second.get_layer(spark_dsg.DsgLayers.OBJECTS).nodes)  # deleted by the update
+    partial = typestore().types[DSG_UPDATE](
+        header=header((11, 0), "map"), layer_contents=np.frombuffer(second.to_binary(), np.uint8),
+        deleted_nodes=np.array([gone.id.value], np.uint64), deleted_edges=np.zeros(0, np.uint64),
+        full_update=False, sequence_number=1,
+    )  # fmt: skip
+    with BagWriter(tmp_path / "in", "mcap") as bag:
+        bag.write(GRAPH_TOPIC, DSG_UPDATE, TIMES_NS[0], partial)  # no full graph before it: skipped
+        bag.write(GRAPH_TOPIC, DSG_UPDATE, TIMES_NS[1], dsg_update((10, 0), "map", first.to_binary(), 0))
+        bag.write(GRAPH_TOPIC, DSG_UPDATE, TIMES_NS[2], partial)
+    warned: list[str] = []
+    versions = list(graph_versions(read_graph_messages(tmp_path / "in"), "in", warned.append))
+    assert [m.time_ns for m, _g in versions] == list(TIMES_NS[1:])
+    assert len(warned) == 1 and "partial update before any full graph" in warned[0]
+    rooms = versions[1][1].get_layer(spark_dsg.DsgLayers.ROOMS).num_nodes()
+    assert rooms == second.get_layer(spark_dsg.DsgLayers.ROOMS).num_nodes() == 3
+    assert not versions[1][1].has_node(gone.id) and versions[1][1].num_nodes() == second.num_nodes() - 1
+
+
 def test_a_cut_off_mcap_bag_keeps_what_was_recorded(tmp_path: Path) -> None:
     hydra_bag(tmp_path / "in", "mcap")
     (file,) = (tmp_path / "in").glob("*.mcap")

@@ -85,7 +85,7 @@ def _room_markers(rooms: Sequence[Room]) -> list[Marker]:
 
 
 def _object_markers(rooms: Sequence[Room]) -> list[Marker]:
-    markers = []
+    markers: list[Marker] = []
     for room in rooms:
         for obj in room.objects:
             size = obj.size or (DEFAULT_OBJECT_SIZE_M,) * 3
@@ -94,7 +94,7 @@ def _object_markers(rooms: Sequence[Room]) -> list[Marker]:
 
 
 def _blind_markers(rooms: Sequence[Room]) -> list[Marker]:
-    markers = []
+    markers: list[Marker] = []
     for room in rooms:
         for blind in room.blind:
             if blind.position is None:

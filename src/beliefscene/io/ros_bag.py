@@ -203,11 +203,12 @@ class _Bytes:
         self.at += size
         return self.data[self.at - size : self.at]
 
-    def int(self, size: int) -> int:
+    def number(self, size: int) -> int:
+        """An unsigned little-endian integer of ``size`` bytes."""
         return int.from_bytes(self.take(size), "little")
 
     def text(self) -> str:
-        return self.take(self.int(4)).decode("utf-8", "replace")
+        return self.take(self.number(4)).decode("utf-8", "replace")
 
     @property
     def left(self) -> int:
@@ -218,7 +219,7 @@ def _unpack_chunk(body: _Bytes) -> bytes:
     """The records of a chunk, as many as its (maybe cut) data hold."""
     body.take(28)  # start and end time, uncompressed size and CRC
     compression = body.text()
-    size = body.int(8)
+    size = body.number(8)
     data = body.data[body.at : body.at + size]
     if compression == "":
         return data
@@ -240,13 +241,13 @@ def _mcap_records(data: bytes) -> Iterator[tuple[int, _Bytes]]:
     if stream.take(8) != MCAP_MAGIC:
         raise ValueError("not an MCAP file (no MCAP magic at its start)")
     while stream.left:
-        opcode, length = stream.int(1), stream.int(8)
+        opcode, length = stream.number(1), stream.number(8)
         cut = stream.left < length
         body = _Bytes(stream.take(min(length, stream.left)))
         if opcode == _CHUNK:
             inner = _Bytes(_unpack_chunk(body))
             while inner.left:
-                inner_opcode, inner_length = inner.int(1), inner.int(8)
+                inner_opcode, inner_length = inner.number(1), inner.number(8)
                 yield inner_opcode, _Bytes(inner.take(inner_length))
         elif not cut:
             yield opcode, body
@@ -267,16 +268,16 @@ def _stream_mcap(file: Path, topics: Sequence[str], warn: Warn) -> Iterator[RawM
     try:
         for opcode, body in _mcap_records(data):
             if opcode == _SCHEMA:
-                schema = body.int(2)
+                schema = body.number(2)
                 schemas[schema] = body.text()
             elif opcode == _CHANNEL:
-                channel, schema = body.int(2), body.int(2)
+                channel, schema = body.number(2), body.number(2)
                 topic = body.text()
                 channels[channel] = (topic, schemas.get(schema, ""))
-            elif opcode == _MESSAGE and (channel := body.int(2)) in channels:
+            elif opcode == _MESSAGE and (channel := body.number(2)) in channels:
                 topic, kind = channels[channel]
                 body.take(4)  # sequence
-                time_ns = body.int(8)
+                time_ns = body.number(8)
                 body.take(8)  # publish time
                 if kind == DSG_UPDATE and (not topics or topic in topics):
                     last = (topic, time_ns)
