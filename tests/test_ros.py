@@ -252,11 +252,14 @@ def test_bags_that_cannot_be_read_are_one_clear_error(tmp_path: Path, capsys: py
         list(read_graph_messages(tmp_path / "chatter"))
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
-    for source in ("broken", "missing"):
-        code = main(["bag", str(tmp_path / source), "--out", str(tmp_path / f"out-{source}"), "--no-progress"])
-        err = capsys.readouterr().err
-        assert code == 2 and err.startswith("error: ") and source in err and "Traceback" not in err
-        assert not (tmp_path / f"out-{source}").exists()
+    assert main(["bag", str(tmp_path / "chatter"), "--out", str(tmp_path / "chatter")]) == 2
+    assert "is the input bag" in capsys.readouterr().err and (tmp_path / "chatter" / "metadata.yaml").is_file()
+    with pytest.raises(BeliefSceneError, match=r"broken: not a readable rosbag2 bag \(ReaderError: "):
+        list(read_graph_messages(tmp_path / "broken"))
+    code = main(["bag", str(tmp_path / "missing"), "--out", str(tmp_path / "out"), "--target", "lamp"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: ") and "missing: not found" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
 
 
 # --- the Foxglove view --------------------------------------------------------------------------------------

@@ -47,8 +47,10 @@ def add_ros(
 
 def cli_bag(args: argparse.Namespace) -> int:
     """``beliefscene bag IN --out OUT [--target LABEL] [--every N | --period S] [--topic T] [--storage S]``."""
-    from beliefscene.learning.inference import load_run
-    from beliefscene.pipeline.bag import complete_bag
+    from beliefscene.pipeline.bag import check_bag_arguments, complete_bag
+
+    check_bag_arguments(args.bag_in, args.out, args.target)
+    from beliefscene.learning.inference import load_run  # torch: seconds to import, so after the checks
 
     predictor = load_run(args.run)
     run = complete_bag(args.bag_in, args.out, predictor, args.target, args.every, args.period, args.storage,

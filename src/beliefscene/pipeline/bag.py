@@ -249,11 +249,7 @@ def complete_bag(
     replaced; any other folder that is not empty is refused)."""
     from tqdm import tqdm
 
-    if target is not None:
-        from beliefscene.navigation.search import target_class
-
-        target_class(target)  # an unknown target fails before any work
-    out = _check_out(Path(out))
+    out = check_bag_arguments(source, out, target)
     run = BagRun(echo=echo)
     work = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
     try:
@@ -303,9 +299,23 @@ def _complete_one(message: GraphMessage, graph: Any, bag: BagWriter, predictor: 
     run.completed += 1
 
 
-def _check_out(out: Path) -> Path:
+def check_bag_arguments(source: str | Path, out: str | Path, target: str | None) -> Path:
+    """Fail before any work (and before the model loads): a missing input, an output that may not be
+    written (``_check_out``), an unknown target. Returns ``out``."""
+    if not Path(source).exists():
+        raise BeliefSceneError("not found", source)
+    if target is not None:
+        from beliefscene.navigation.search import target_class
+
+        target_class(target)
+    return _check_out(Path(out), Path(source))
+
+
+def _check_out(out: Path, source: Path) -> Path:
     """``out`` may be new, an empty folder or an earlier output bag (only ``metadata.yaml``, ``*.mcap``,
-    ``*.db3``); anything else is refused rather than deleted."""
+    ``*.db3``); anything else, and the input bag itself, is refused rather than deleted."""
+    if out.exists() and source.exists() and out.resolve() == source.resolve():
+        raise BeliefSceneError("is the input bag; write the completed bag to another folder", out)
     if out.exists():
         if not out.is_dir():
             raise BeliefSceneError("is a file; expected a bag folder to write", out)
