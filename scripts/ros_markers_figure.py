@@ -1,13 +1,14 @@
 """Draw ``docs/images/ros_markers.png``: what ``beliefscene bag`` puts on ``/beliefscene/markers``, drawn from
 the markers read back out of the bag it writes.
 
-    python scripts/ros_markers_figure.py [--seed 3] [--target microwave] [--cut r13] [--out docs/images/ros_markers.png]
+    python scripts/ros_markers_figure.py [--seed 3] [--target microwave] [--cut r13] [--out PNG]
 
 A procedural house (``generate_building``) is recorded as a Hydra-ROS run would be: three growing graph
 versions (``hydra_msgs/msg/DsgUpdate``, frame ``map``, the robot's pose in the agent layer at the newest
 room), with the room-room edges of room ``--cut`` left out (a room the robot has seen but found no way into,
-so the plan marks it unreachable); ``complete_bag`` completes them; the last ``MarkerArray`` is read back with rosbags, each marker turned
-back into a ``figures.markers.Marker`` and drawn from above. Prints the markers per namespace.
+so the plan marks it unreachable); ``complete_bag`` completes them; the last ``MarkerArray`` is read back
+with rosbags, each marker turned back into a ``figures.markers.Marker`` and drawn from above. Prints the
+markers per namespace.
 """
 
 from __future__ import annotations
