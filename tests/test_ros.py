@@ -364,3 +364,38 @@ def test_view_command_runs_for_a_while_and_stops(tmp_path: Path, capsys: pytest.
     assert (tmp_path / "v.mcap").stat().st_size > 0
     assert main(["view", str(tmp_path / "scene.json"), "--class", "unicorn", "--port", "0"]) == 2
     assert "unicorn" in capsys.readouterr().err
+
+
+def test_view_follows_a_hydra_zmq_stream(tmp_path: Path, predictor: Any) -> None:
+    import threading
+    import time
+
+    import zmq
+    from mcap.reader import make_reader
+
+    from beliefscene.pipeline.view import SCENE_TOPIC, Viewer, run_view_stream
+
+    graph, _ = scene_to_dsg(_grown(_building(), 2))
+    context = zmq.Context()
+    publisher = context.socket(zmq.PUB)
+    port = publisher.bind_to_random_port("tcp://127.0.0.1")
+    viewer = Viewer(port=0, mcap=tmp_path / "stream.mcap")
+    done = threading.Event()
+
+    def send() -> None:  # a Hydra publisher: the graph again and again (ZMQ drops what is sent before connecting)
+        while not done.wait(0.2):
+            publisher.send(graph.to_binary())
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    try:
+        run_view_stream(viewer, f"tcp://127.0.0.1:{port}", None, "lamp", predictor, duration_s=2.0)
+    finally:
+        done.set()
+        sender.join()
+        viewer.close()
+        publisher.close()
+        context.term()
+    with (tmp_path / "stream.mcap").open("rb") as stream:
+        scenes = [m for _s, c, m in make_reader(stream).iter_messages() if c.topic == SCENE_TOPIC]
+    assert scenes and all(b"heatmap/lamp" in m.data and b"rooms" in m.data for m in scenes)
