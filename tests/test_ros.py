@@ -8,7 +8,6 @@ import base64
 import datetime
 import json
 import os
-import shutil
 import socket
 import struct
 from collections.abc import Iterator, Sequence
@@ -28,7 +27,9 @@ from beliefscene.core.scene import SceneGraph
 from beliefscene.io.dsg_writer import predicted_nodes, scene_to_dsg
 from beliefscene.io.registry import load_any
 from beliefscene.io.ros_bag import DSG_UPDATE, STRING, BagWriter, dsg_update, read_graph_messages, string_message
+from beliefscene.io.scene_json import save_scene
 from beliefscene.pipeline.bag import DSG_TOPIC, MARKERS_TOPIC, PLAN_TOPIC, complete_bag, from_ros_marker
+from scenes import house
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
@@ -309,7 +310,8 @@ def _ws_send_text(sock: socket.socket, text: str) -> None:
 def completion(predictor: Any) -> Any:
     from beliefscene.pipeline.complete import complete_scene
 
-    return complete_scene(load_any(REPO / "examples" / "field_test.json", Issues()), predictor)
+    scene = load_any(REPO / "examples" / "field_test.json", Issues())
+    return complete_scene(scene, predictor, open_vocabulary=False)  # the labels' meaning is not under test
 
 
 def test_view_serves_foxglove_clients_and_records_mcap(tmp_path: Path, completion: Any, predictor: Any) -> None:
@@ -357,9 +359,9 @@ def test_view_serves_foxglove_clients_and_records_mcap(tmp_path: Path, completio
 
 
 def test_view_command_runs_for_a_while_and_stops(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    shutil.copy(REPO / "examples" / "field_test.json", tmp_path / "scene.json")
+    save_scene(house(), tmp_path / "scene.json")
     code = main(["view", str(tmp_path / "scene.json"), "--port", "0", "--duration", "0.2",
-                 "--mcap", str(tmp_path / "v.mcap"), "--class", "lamp"])  # fmt: skip
+                 "--mcap", str(tmp_path / "v.mcap"), "--class", "lamp", "--strict-labels"])  # fmt: skip
     assert code == 0, capsys.readouterr().err
     assert (tmp_path / "v.mcap").stat().st_size > 0
     assert main(["view", str(tmp_path / "scene.json"), "--class", "unicorn", "--port", "0"]) == 2
@@ -368,7 +370,6 @@ def test_view_command_runs_for_a_while_and_stops(tmp_path: Path, capsys: pytest.
 
 def test_view_follows_a_hydra_zmq_stream(tmp_path: Path, predictor: Any) -> None:
     import threading
-    import time
 
     import zmq
     from mcap.reader import make_reader

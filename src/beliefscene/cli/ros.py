@@ -41,6 +41,8 @@ def add_ros(
     view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
     view.add_argument("--port", type=int, default=8765, help="WebSocket port (default 8765; 0: any free port)")
     view.add_argument("--frame", default="map", help="frame id of the scene entities (default map)")
+    view.add_argument("--strict-labels", action="store_true",
+                      help="ignore labels outside the synonym table (do not map them by meaning)")  # fmt: skip
     view.add_argument("--duration", type=positive_float, default=None, metavar="S", help="stop after S seconds")
     view.add_argument("--run", default=None, help="run folder (default: the shipped model)")
 
@@ -78,7 +80,8 @@ def cli_view(args: argparse.Namespace) -> int:
         from beliefscene.io.registry import load_any
         from beliefscene.pipeline.complete import complete_scene
 
-        completion = complete_scene(load_any(args.scene, Issues()), predictor, source=args.scene)
+        scene = load_any(args.scene, Issues())
+        completion = complete_scene(scene, predictor, source=args.scene, open_vocabulary=not args.strict_labels)
     viewer = Viewer(args.host, args.port, args.mcap)
     try:
         if completion is not None:
