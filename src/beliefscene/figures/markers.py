@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M
 from beliefscene.core.completion import Completion
 from beliefscene.core.heatmaps import cell_centres
-from beliefscene.core.labels import CLASS_SIZE_M
 from beliefscene.core.scene import Room, Vec3
 from beliefscene.figures.floorplan import class_colour
 
@@ -100,7 +100,7 @@ def _blind_markers(rooms: Sequence[Room]) -> list[Marker]:
             if blind.position is None:
                 continue
             index = len(markers) // 2
-            size = CLASS_SIZE_M.get(blind.label, (DEFAULT_OBJECT_SIZE_M,) * 3)
+            size = CLASS_SIZE_M.get(blind.label, DEFAULT_SIZE_M)
             colour = _rgba(class_colour(blind.label), 0.8)
             markers.append(Marker("blind", index, "cube", blind.position, size, colour))
             text = blind.label if blind.probability is None else f"{blind.label} {blind.probability:.2f}"
