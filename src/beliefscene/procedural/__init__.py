@@ -2,10 +2,10 @@
 
 ``generate_building(seed)`` draws a building kind (mostly homes), its rooms (counts and areas from
 HM3D statistics, see ``stats.py``), a floor plan along a hallway spine (``layout.py``), one style
-shared by all rooms (``style.py``) and furnishes every room by commonsense rules (``furnish.py``).
-Everything is drawn from one ``np.random.default_rng(seed)``: the same seed gives the same scene.
-Coordinates are metres, z up; object size is (width, depth, height) in the object's frame, the
-front facing (-sin yaw, cos yaw) (see ``placement.py``).
+shared by all rooms (``style.py``) and furnishes every room by commonsense rules (``furnish.py``: one
+rule per room type, in ``rules/``). Everything is drawn from one ``np.random.default_rng(seed)``: the
+same seed gives the same scene. Coordinates are metres, z up; object size is (width, depth, height) in
+the object's frame, the front facing (-sin yaw, cos yaw) (see ``placement.py``).
 """
 
 from __future__ import annotations
