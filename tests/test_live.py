@@ -28,6 +28,8 @@ from dsg_graphs import L, hydra_graph, room_boxes  # noqa: E402
 
 START_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 20.0
+MAX_MESSAGE_BYTES = 1 << 20
+"""live's ``--max-message-bytes`` here: above every graph of this module (the Matterport house: 71 kB)."""
 
 
 def _free_port() -> int:
@@ -50,7 +52,8 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     log = tmp_path_factory.mktemp("live") / "stdout.txt"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--sub", f"tcp://127.0.0.1:{sub_port}",
-               "--pub", f"tcp://127.0.0.1:{pub_port}", "--threads", "1"]  # fmt: skip
+               "--pub", f"tcp://127.0.0.1:{pub_port}", "--threads", "1",
+               "--max-message-bytes", str(MAX_MESSAGE_BYTES)]  # fmt: skip
     with log.open("w") as out:
         process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True, env=env)
     deadline = time.monotonic() + START_TIMEOUT_S
@@ -172,3 +175,19 @@ def test_after_a_flood_the_last_message_sent_is_completed(live: Live) -> None:
     finally:
         sender._socket.close(linger=0)
     assert "dropped" in live.log.read_text()
+
+
+def test_an_oversized_message_then_a_good_graph_is_answered(live: Live) -> None:
+    """ZMQ drops a sender whose message is over ``--max-message-bytes`` and never connects to it again; live
+    subscribes again, warns once, and answers the sender's next graph (issue 32: it used to go deaf)."""
+    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    try:
+        _answer(live, lambda: sender.send(hydra_graph(2)), _rooms(2))  # connected both ways
+        sender._socket.send(b"\x00" * (2 * MAX_MESSAGE_BYTES))
+        answer = _answer(live, lambda: sender.send(hydra_graph(5)), _rooms(5))
+    finally:
+        sender._socket.close(linger=0)
+    _check_inside(answer, 5)
+    text = live.log.read_text()
+    assert text.count(f"over --max-message-bytes {MAX_MESSAGE_BYTES}") == 1, text  # each distinct warning once
+    assert f"--sub tcp://127.0.0.1:{live.sub_port}: the sender disconnected" in text  # the URL whole (tcp://)

@@ -228,6 +228,7 @@ def test_a_missing_objects_layer_is_read_as_an_empty_one(predictor: Any, capsys:
     outcome = complete_message(without_objects_layer().to_binary(), predictor, state, SOURCE)
     assert outcome is not None and (state.versions, state.skipped) == (1, 0)
     assert outcome.graph.has_layer(L.OBJECTS) and outcome.graph.get_layer(L.OBJECTS).num_nodes() > 0
+    assert f"warning: {SOURCE}: the graph has no OBJECTS layer" in capsys.readouterr().err  # tcp:// whole
 
 
 def test_a_missing_rooms_layer_is_an_empty_building() -> None:

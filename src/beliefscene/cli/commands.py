@@ -190,16 +190,26 @@ def cli_live(args: argparse.Namespace) -> int:
     """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]``."""
     from beliefscene.io.dsg import spark
     from beliefscene.learning.inference import load_run
-    from beliefscene.pipeline.live import run_live, warm_up
+    from beliefscene.pipeline.live import MAX_MESSAGE_BYTES, LiveOptions, run_live, warm_up
 
     spark()
+    options = LiveOptions(
+        sub=args.sub,
+        pub=args.pub,
+        threshold=args.threshold,
+        propose=args.propose,
+        mesh=args.mesh,
+        max_versions=args.max_versions,
+        max_message_bytes=MAX_MESSAGE_BYTES if args.max_message_bytes is None else args.max_message_bytes,
+        curve_keys=None if args.curve_keys is None else Path(args.curve_keys),
+    )
     if args.threads:
         import torch
 
         torch.set_num_threads(args.threads)
     predictor = load_run(args.run)
     warm_up(predictor)
-    return run_live(args, predictor)
+    return run_live(options, predictor)
 
 
 def cli_ontology_build(args: argparse.Namespace) -> int:

@@ -354,7 +354,7 @@ def _add_predict_live(sub: Subcommands) -> None:
     live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")
     live.add_argument("--max-versions", type=positive_int, default=None,
                       help="stop after N versions (decoded messages; skipped ones do not count)")  # fmt: skip
-    live.add_argument("--max-message-bytes", type=positive_int, default=64 << 20, metavar="N",
+    live.add_argument("--max-message-bytes", type=positive_int, default=None, metavar="N",
                       help="refuse larger messages (ZMQ_MAXMSGSIZE; default 64 MiB)")  # fmt: skip
     live.add_argument("--curve-keys", default=None, metavar="DIR",
                       help="CURVE on --pub: DIR/server.key_secret, DIR/clients/*.key (docs/dsg.md)")  # fmt: skip

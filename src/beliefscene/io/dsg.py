@@ -125,7 +125,7 @@ def _descendant_box(graph: Any, node: Any, depth: int = 3) -> Bounds | None:
     return Bounds((lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2]))
 
 
-def _layer(graph: Any, name: str, path: Path, issues: Issues) -> Any:
+def _layer(graph: Any, name: str, path: str | Path, issues: Issues) -> Any:
     """The layer ``name`` of ``graph``, or None (a warning: read as an empty layer) when the graph lacks it."""
     if graph.has_layer(name):
         return graph.get_layer(name)
@@ -133,7 +133,7 @@ def _layer(graph: Any, name: str, path: Path, issues: Issues) -> Any:
     return None
 
 
-def _check_size(rooms: Any, objects: Any, path: Path) -> None:
+def _check_size(rooms: Any, objects: Any, path: str | Path) -> None:
     """Refuse a graph past the scene limits (``MAX_ROOMS``; ``MAX_OBJECTS_PER_ROOM`` per room) before any
     work; ``rooms`` and ``objects`` are layers or None."""
     num_rooms = rooms.num_nodes() if rooms is not None else 0
@@ -145,7 +145,7 @@ def _check_size(rooms: Any, objects: Any, path: Path) -> None:
         raise BeliefSceneError(f"{num_objects} objects in {num_rooms} rooms: more than the limit of {limit}", path)
 
 
-def _rooms(graph: Any, layer: Any, spark: Any, path: Path, issues: Issues) -> dict[int, Room]:
+def _rooms(graph: Any, layer: Any, spark: Any, path: str | Path, issues: Issues) -> dict[int, Room]:
     rooms: dict[int, Room] = {}
     if layer is None:
         return rooms
@@ -194,8 +194,7 @@ def _object(names: dict[int, str], node: Any) -> ObjectNode:
 
 def from_dsg(graph: Any, name: str = "dsg", path: str | Path = "<dsg>", issues: Issues | None = None) -> SceneGraph:
     """Convert an in-memory ``spark_dsg.DynamicSceneGraph`` into a validated SceneGraph (``source="dsg"``)."""
-    spark_dsg = spark()
-    path = Path(path)
+    spark_dsg = spark()  # ``path`` stays as given: a live source such as tcp://HOST:PORT is no file path
     issues = issues if issues is not None else Issues()
     if graph.num_nodes() == 0:
         raise BeliefSceneError("empty building: the scene graph has no nodes", path)

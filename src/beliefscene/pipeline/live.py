@@ -9,13 +9,17 @@ can read it. The PUB socket is pyzmq's own, not a ``DsgSender``, so that CURVE c
 - **Newest first**: a thread reads every message as it arrives and keeps only the newest (the ones it
   replaces are counted as dropped), so a flood never fills ZMQ's queues and the last message sent is
   the one completed. Messages over ``--max-message-bytes`` are refused by ZMQ (``ZMQ_MAXMSGSIZE``).
+- **Never deaf**: ZMQ drops a sender that sent a message over the limit and does not connect to it again;
+  a socket error ends nothing either. Whenever the SUB socket loses its sender (socket monitor,
+  ``EVENT_DISCONNECTED``) or fails, the reading thread replaces it by a new one connected to ``--sub``,
+  which answers the next graph; it is reported once (a warning).
 - **Each message is a whole graph**, checked by ``io.dsg_guard`` (JSON nesting, memory) and decoded on
   its own (``DynamicSceneGraph.from_binary``), so a malformed, cut-off or hostile message is skipped with
   a warning and never damages the next one; rooms and objects that appear, merge or vanish between
   versions need no bookkeeping. Only decoded messages count as versions; skipped ones are counted apart.
 - A message equal to the previous one is not completed again: the previous answer is re-published.
 - Problems are warnings, each distinct one printed once; a version that cannot be completed is
-  published unchanged. ZMQ reconnects to a sender that goes away and comes back.
+  published unchanged.
 - ``--curve-keys DIR``: the PUB socket is a CURVE server (``DIR/server.key_secret``) that serves only the
   clients whose public keys lie in ``DIR/clients/*.key`` (``zmq.auth``); binding all interfaces
   without it prints a warning.
@@ -27,7 +31,7 @@ latency L ms`` (latency: the newest message had arrived whole -> completed graph
 
 from __future__ import annotations
 
-import argparse
+import contextlib
 import signal
 import sys
 import threading
@@ -53,8 +57,34 @@ MAX_REMEMBERED_WARNINGS = 10_000
 """Distinct warnings remembered (each printed once); past it the memory is cleared."""
 MAX_MESSAGE_BYTES = 64 << 20
 """Default ``--max-message-bytes``: larger messages are refused by ZMQ (``ZMQ_MAXMSGSIZE``)."""
+DISCONNECTED = "disconnected"
+"""``Inbox.problems`` entry: the SUB socket lost its sender (ZMQ's ``EVENT_DISCONNECTED``)."""
+RESUBSCRIBE_FAILED = "cannot subscribe again"
+"""How an ``Inbox.problems`` entry starts when the new SUB socket could not be opened (tried again)."""
 ALL_INTERFACES = ("tcp://*:", "tcp://0.0.0.0:", "tcp://[::]:", "tcp://[*]:")
 """``--pub`` addresses that bind every network interface (a warning without ``--curve-keys``)."""
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """What ``beliefscene live`` was asked for (built by the command line)."""
+
+    sub: str
+    """ZMQ URL the SUB socket connects to (the robot's graphs)."""
+    pub: str
+    """ZMQ URL the PUB socket binds (the completed graphs)."""
+    threshold: float | None = None
+    """Layout 'empty' threshold (None: the model's)."""
+    propose: str = "auto"
+    """When to propose blind nodes from the ontology (``pipeline.complete.PROPOSE_MODES``)."""
+    mesh: bool = False
+    """Include the mesh in the published graphs."""
+    max_versions: int | None = None
+    """Stop after this many versions (None: at SIGINT or SIGTERM only)."""
+    max_message_bytes: int = MAX_MESSAGE_BYTES
+    """Larger messages are refused by ZMQ (``ZMQ_MAXMSGSIZE``)."""
+    curve_keys: Path | None = None
+    """Key folder that makes the PUB socket a CURVE server (``_curve_server``)."""
 
 
 @dataclass
@@ -148,27 +178,80 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
 
 
 class Inbox:
-    """The newest message of a SUB socket, read by a thread as soon as it arrives; the socket belongs
-    to the thread from ``start`` on."""
+    """The newest message of a SUB socket, read by a thread as soon as it arrives; the socket belongs to
+    the thread from ``start`` on. When the socket loses its sender (ZMQ does not connect again to a
+    sender it dropped for a message over ``ZMQ_MAXMSGSIZE``) or fails, the thread replaces it by
+    ``subscribe()``, a new connected SUB socket, and keeps why for ``problems``."""
 
-    def __init__(self, socket: Any) -> None:
+    def __init__(self, socket: Any, subscribe: Callable[[], Any]) -> None:
         self._socket = socket
+        self._subscribe = subscribe
         self._ready = threading.Condition()
         self._newest: tuple[bytes, float] | None = None
         self._replaced = 0
+        self._problems: list[str] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._read, name="live-inbox", daemon=True)
 
     def _read(self) -> None:
+        import zmq
+
+        monitor = self._watch()
         while not self._stop.is_set():
-            if not self._socket.poll(POLL_MS):
-                continue
+            try:
+                lost = self._receive(monitor)
+            except zmq.ZMQError as error:
+                lost = f"a socket error ({error})"
+            if lost is not None:
+                monitor = self._replace(monitor, lost)
+
+    def _watch(self) -> Any:
+        """The monitor socket of the SUB socket (disconnections only) and a poller over both."""
+        import zmq
+
+        monitor = self._socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
+        self._poller = zmq.Poller()
+        self._poller.register(self._socket, zmq.POLLIN)
+        self._poller.register(monitor, zmq.POLLIN)
+        return monitor
+
+    def _receive(self, monitor: Any) -> str | None:
+        """Wait up to ``POLL_MS`` for a message (kept as the newest); why the socket is lost, or None."""
+        import zmq
+        from zmq.utils.monitor import recv_monitor_message
+
+        events = dict(self._poller.poll(POLL_MS))
+        if self._socket in events:
             arrived = time.perf_counter()
             message = self._socket.recv()
             with self._ready:
                 self._replaced += self._newest is not None
                 self._newest = (message, arrived)
                 self._ready.notify()
+        if monitor in events and recv_monitor_message(monitor)["event"] == zmq.EVENT_DISCONNECTED:
+            return DISCONNECTED
+        return None
+
+    def _replace(self, monitor: Any, why: str) -> Any:
+        """Close the SUB socket and its monitor, open a new one (retried until it opens or ``stop``); the new
+        socket's monitor (None after ``stop``)."""
+        import zmq
+
+        with contextlib.suppress(zmq.ZMQError):  # a failed socket may refuse this too; it is closed anyway
+            self._socket.disable_monitor()
+        monitor.close(linger=0)
+        self._socket.close(linger=0)
+        with self._ready:
+            self._problems.append(why)
+        while not self._stop.is_set():
+            try:
+                self._socket = self._subscribe()
+                return self._watch()
+            except (BeliefSceneError, zmq.ZMQError) as error:
+                with self._ready:
+                    self._problems.append(f"{RESUBSCRIBE_FAILED} ({error}); retrying")
+                self._stop.wait(POLL_MS / 1000)
+        return None
 
     def start(self) -> None:
         self._thread.start()
@@ -183,6 +266,12 @@ class Inbox:
             (message, arrived), replaced = self._newest, self._replaced
             self._newest, self._replaced = None, 0
         return message, arrived, replaced
+
+    def problems(self) -> list[str]:
+        """Why the SUB socket was replaced since the last call (``DISCONNECTED`` or a socket error)."""
+        with self._ready:
+            problems, self._problems = self._problems, []
+        return problems
 
     def stop(self) -> None:
         """Stop the thread (within ``POLL_MS``); the socket can then be closed."""
@@ -215,7 +304,8 @@ def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
 
 @dataclass
 class Sockets:
-    """The ZMQ context, the SUB socket (``--sub``), the PUB socket (``--pub``) and the CURVE authenticator."""
+    """The ZMQ context, the first SUB socket (``--sub``; ``Inbox`` may replace it), the PUB socket (``--pub``)
+    and the CURVE authenticator."""
 
     context: Any
     receiver: Any
@@ -228,6 +318,26 @@ class Sockets:
         self.context.destroy(linger=0)
 
 
+def subscriber(context: Any, url: str, max_message_bytes: int = MAX_MESSAGE_BYTES) -> Any:
+    """A SUB socket connected to ``url`` that takes every message of at most ``max_message_bytes``."""
+    import zmq
+
+    socket = context.socket(zmq.SUB)
+    try:
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
+        # ZMQ's I/O thread keeps only the newest message (graphs are one frame): a flood drains at wire
+        # speed instead of queueing behind the reader, so the last message sent is the one completed
+        socket.setsockopt(zmq.CONFLATE, 1)
+        socket.setsockopt(zmq.MAXMSGSIZE, max_message_bytes)
+        socket.setsockopt_string(zmq.SUBSCRIBE, "")
+        _open(socket.connect, url, "connect to --sub")
+    except BaseException:
+        socket.close(linger=0)
+        raise
+    return socket
+
+
 def open_sockets(sub_url: str, pub_url: str, max_message_bytes: int = MAX_MESSAGE_BYTES,
                  curve_keys: str | Path | None = None) -> Sockets:  # fmt: skip
     """Connect the SUB socket (at most ``max_message_bytes`` per message) and bind the PUB socket (a CURVE
@@ -235,19 +345,12 @@ def open_sockets(sub_url: str, pub_url: str, max_message_bytes: int = MAX_MESSAG
     import zmq
 
     context = zmq.Context()
-    sockets = Sockets(context, context.socket(zmq.SUB), context.socket(zmq.PUB))
+    sockets = Sockets(context, None, context.socket(zmq.PUB))
     try:
-        sockets.receiver.setsockopt(zmq.LINGER, 0)
-        sockets.receiver.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
-        # ZMQ's I/O thread keeps only the newest message (graphs are one frame): a flood drains at wire
-        # speed instead of queueing behind the reader, so the last message sent is the one completed
-        sockets.receiver.setsockopt(zmq.CONFLATE, 1)
-        sockets.receiver.setsockopt(zmq.MAXMSGSIZE, max_message_bytes)
-        sockets.receiver.setsockopt_string(zmq.SUBSCRIBE, "")
+        sockets.receiver = subscriber(context, sub_url, max_message_bytes)
         sockets.publisher.setsockopt(zmq.LINGER, 0)
         if curve_keys is not None:
             sockets.authenticator = _curve_server(sockets.publisher, context, Path(curve_keys))
-        _open(sockets.receiver.connect, sub_url, "connect to --sub")
         _open(sockets.publisher.bind, pub_url, "bind --pub")
     except BaseException:
         sockets.close()
@@ -265,33 +368,41 @@ def _open(action: Callable[[str], Any], url: str, what: str) -> None:
         raise BeliefSceneError(f"cannot {what} {url}: {error}") from None
 
 
-def run_live(args: argparse.Namespace, predictor: Any) -> int:
-    """The receive -> complete -> publish loop until SIGINT or SIGTERM (or ``--max-versions``)."""
+def run_live(options: LiveOptions, predictor: Any) -> int:
+    """The receive -> complete -> publish loop until SIGINT or SIGTERM (or ``options.max_versions``)."""
+    import zmq
+
     stop = {"now": False}
 
     def request_stop(signum: int, _frame: FrameType | None) -> None:
         stop["now"] = True
 
+    sockets = open_sockets(options.sub, options.pub, options.max_message_bytes, options.curve_keys)
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    sockets = open_sockets(args.sub, args.pub, args.max_message_bytes, args.curve_keys)
-    inbox = Inbox(sockets.receiver)
+    inbox = Inbox(sockets.receiver, lambda: subscriber(sockets.context, options.sub, options.max_message_bytes))
     state = LiveState()
-    if args.pub.startswith(ALL_INTERFACES) and args.curve_keys is None:
-        state.warn(f"--pub {args.pub} binds every network interface without --curve-keys: anyone on the network "
-                   "can read the completed graphs; bind 127.0.0.1 or use --curve-keys")  # fmt: skip
-    print(f"live: ready ({predictor.source}); receiving from {args.sub}, publishing on {args.pub}", flush=True)
+    if options.pub.startswith(ALL_INTERFACES) and options.curve_keys is None:
+        state.warn(f"--pub {options.pub} binds every network interface without --curve-keys: anyone on the "
+                   "network can read the completed graphs; bind 127.0.0.1 or use --curve-keys")  # fmt: skip
+    print(f"live: ready ({predictor.source}); receiving from {options.sub}, publishing on {options.pub}", flush=True)
     inbox.start()
     try:
-        while not stop["now"] and (args.max_versions is None or state.versions < args.max_versions):
+        while not stop["now"] and (options.max_versions is None or state.versions < options.max_versions):
+            for problem in inbox.problems():
+                state.warn(lost_line(problem, options))
             taken = inbox.take(POLL_MS / 1000)
             if taken is None:
                 continue
             message, arrived, dropped = taken
             state.dropped += dropped
-            outcome = complete_message(message, predictor, state, args.sub, args.threshold, args.propose)
+            outcome = complete_message(message, predictor, state, options.sub, options.threshold, options.propose)
             if outcome is None:
                 continue
-            sockets.publisher.send(outcome.graph.to_binary(include_mesh=args.mesh))
+            try:
+                sockets.publisher.send(outcome.graph.to_binary(include_mesh=options.mesh))
+            except zmq.ZMQError as error:
+                state.warn(f"--pub {options.pub}: a completed version could not be published ({error})")
+                continue
             latency = (time.perf_counter() - arrived) * 1000
             skipped = f", dropped {dropped} stale" if dropped else ""
             print(f"{outcome.line}, latency {latency:.1f} ms{skipped}", flush=True)
@@ -303,6 +414,16 @@ def run_live(args: argparse.Namespace, predictor: Any) -> int:
     print(f"stopped after {state.versions} versions ({state.skipped} messages skipped, "
           f"{state.dropped} stale messages dropped)", flush=True)  # fmt: skip
     return 0
+
+
+def lost_line(problem: str, options: LiveOptions) -> str:
+    """The warning for one ``Inbox.problems`` entry: what happened to the SUB socket, and that it was replaced."""
+    if problem.startswith(RESUBSCRIBE_FAILED):
+        return f"--sub {options.sub}: {problem}"
+    if problem == DISCONNECTED:
+        problem = (f"the sender disconnected (it stopped, or it sent a message over --max-message-bytes "
+                   f"{options.max_message_bytes}, which ZMQ refuses by dropping the sender)")  # fmt: skip
+    return f"--sub {options.sub}: {problem}; subscribed again, the next graph is answered"
 
 
 def warm_up(predictor: Any) -> None:
