@@ -28,7 +28,7 @@ import numpy as np
 from beliefscene.data.dataset import build_procedural, load_dataset
 from beliefscene.learning.evaluate import evaluate_predictor, model_outputs, planned
 from beliefscene.learning.inference import load_run
-from beliefscene.learning.train import PRESETS, TrainConfig, train
+from beliefscene.learning.train import TrainConfig, train
 
 VARIANTS = {"conv, plain data": ("conv", "plain"), "conv, randomised": ("conv", "real"), "search": ("search", "real")}
 METRICS = ("search_cost", "search_over_half", "hit_at_10")
@@ -40,11 +40,7 @@ def _train(job: tuple[str, str, str, int, int]) -> str:
     torch.set_num_threads(1)
     data, run, model, seed, epochs = job
     if not Path(run, "done").is_file():
-        dataset = load_dataset(data)
-        params = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-        values = {**PRESETS["fast"], "epochs": epochs}
-        config = TrainConfig(data=data, model=model, model_params=params, seed=seed, grid=dataset.grid,
-                             classes=dataset.classes, **values)  # fmt: skip
+        config = TrainConfig.for_model(load_dataset(data), model, "fast", seed=seed, epochs=epochs)
         train(config, Path(run), resume=Path(run, "last.pt").is_file(), quiet=True)
         Path(run, "done").write_text("ok\n")
     return run

@@ -16,7 +16,6 @@ import argparse
 import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +24,7 @@ import numpy as np
 from beliefscene.data.dataset import build_procedural, load_dataset
 from beliefscene.learning.evaluate import evaluate_run
 from beliefscene.learning.metrics import METRIC_NAMES
-from beliefscene.learning.train import PRESETS, TrainConfig, ontology_params, pick_device, train
+from beliefscene.learning.train import TrainConfig, pick_device, train
 
 VARIANTS = {
     "base": ("base", None),
@@ -38,14 +37,8 @@ VARIANTS = {
 
 
 def _config(data: Path, variant: str, seed: int, epochs: int | None) -> TrainConfig:
-    dataset = load_dataset(data)
     model, ontology = VARIANTS[variant]
-    params: dict[str, Any] = {"num_classes": len(dataset.classes), "grid": dataset.grid}
-    if model in ("ont", "conv-ont"):
-        params.update(ontology_params(ontology, dataset))
-    config = TrainConfig(data=str(data.resolve()), model=model, model_params=params, preset="fast", seed=seed,
-                         grid=dataset.grid, classes=dataset.classes, **PRESETS["fast"])  # fmt: skip
-    return replace(config, epochs=epochs) if epochs else config
+    return TrainConfig.for_model(load_dataset(data), model, "fast", seed=seed, ontology=ontology, epochs=epochs)
 
 
 def _train(job: tuple[str, str, str, int, int | None, str]) -> str:

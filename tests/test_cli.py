@@ -231,3 +231,29 @@ def test_every_source_kind_has_a_loader_and_generate_reads_dsg(
     save_dsg(hydra_graph(3), tmp_path / "graph.sparkdsg")
     assert main(["generate", "dsg", str(tmp_path), "--out", str(tmp_path / "data"), "--workers", "1"]) == 0
     assert "wrote" in capsys.readouterr().out and (tmp_path / "data" / "meta.json").is_file()
+
+
+def test_evaluate_search_states_its_cost_and_refuses_too_many_episodes(tmp_path: Path, capsys, monkeypatch) -> None:
+    """``--seeds 100000000`` (issue 32): one line with the episode count, the estimate and the limit, exit 2;
+    a run within the limit states its count and estimate before the model loads (here: fails to)."""
+    from beliefscene.cli.commands import MAX_SEARCH_EPISODES
+    from beliefscene.core.errors import BeliefSceneError
+    from beliefscene.io.scene_json import save_scene
+    from beliefscene.learning import inference
+    from scenes import house
+
+    def no_model(_run: object) -> None:
+        raise BeliefSceneError("no model in this test")
+
+    scene, out = tmp_path / "house.json", tmp_path / "report.json"
+    save_scene(house(), scene)
+    code, err = _run(["evaluate-search", "--data", str(scene), "--seeds", "100000000", "--out", str(out)], capsys)
+    assert code == 2 and not out.exists()
+    assert "episodes, about" in _one_error_line(err) and f"more than the limit of {MAX_SEARCH_EPISODES:,}" in err
+    assert "--force" in err
+    monkeypatch.setattr(inference, "load_run", no_model)
+    assert main(["evaluate-search", "--data", str(scene), "--seeds", "2", "--out", str(out)]) == 2
+    assert capsys.readouterr().out.startswith("evaluate-search: 1 building, ") and not out.exists()
+    code, err = _run(["evaluate-search", "--data", str(scene), "--seeds", "100000000", "--force", "--out", str(out)],
+                     capsys)  # fmt: skip
+    assert (code, err) == (2, "error: no model in this test\n")  # --force: past the limit, to the model

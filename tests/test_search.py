@@ -204,14 +204,10 @@ def test_a_small_object_is_sought_where_the_map_is_high() -> None:
 
 
 def test_train_defaults_to_the_shipped_architecture_and_records_its_sizes(dataset) -> None:
-    import argparse
-
     from beliefscene.learning.models import SHIPPED_ARCHITECTURE, SIZES
-    from beliefscene.learning.train import make_config
+    from beliefscene.learning.train import TrainConfig
 
-    flags = dict(epochs=None, batch_size=None, lr=None, loss=None, search_weight=None, ontology=None)
-    args = argparse.Namespace(preset="fast", model=None, data=str(dataset.path), seed=0, **flags)
-    config = make_config(args, dataset)
+    config = TrainConfig.for_model(dataset)
     assert config.model == SHIPPED_ARCHITECTURE == "search"
     assert config.model_params == {**SIZES["search"], "num_classes": 35, "grid": 16}
     assert config.search_weight == 0.1 and config.loss == "bce"

@@ -105,18 +105,30 @@ def cli_train(args: argparse.Namespace) -> int:
 
     from beliefscene.data.dataset import load_dataset
     from beliefscene.learning.run import RunFolder
-    from beliefscene.learning.train import make_config, pick_device, resume_config, train
+    from beliefscene.learning.train import RUN_FLAGS, TrainConfig, pick_device, resume_config, train
 
     run = Path(args.out)
     rank = int(os.environ.get("RANK", "0"))  # under torchrun only rank 0 writes the run folder
     if args.resume:
-        config = resume_config(args, run)
+        config = resume_config(run, args.data, args.epochs, {flag: vars(args)[flag] for flag in RUN_FLAGS})
     else:
         # only rank 0 looks: a later rank would find the config rank 0 just wrote, stop, and leave rank 0
         # waiting for it forever
         if rank == 0 and RunFolder(run).config.is_file():
             raise BeliefSceneError("a run already exists here; use --resume to continue or another --out", run)
-        config = make_config(args, load_dataset(args.data))
+        config = TrainConfig.for_model(
+            load_dataset(args.data),
+            args.model,
+            args.preset,
+            seed=args.seed,
+            ontology=args.ontology,
+            init=args.init,
+            epochs=args.epochs,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            loss=args.loss,
+            search_weight=args.search_weight,
+        )
     summary = train(config, run, resume=args.resume, device=pick_device(args.device))
     if rank == 0:
         print(
@@ -298,6 +310,22 @@ def search_summary(result: SearchPlan) -> list[str]:
     return lines
 
 
+MAX_SEARCH_EPISODES = 100_000
+"""``evaluate-search`` refuses more episodes without ``--force`` (about a day at ``EPISODE_SECONDS``)."""
+EPISODE_SECONDS = 1.2
+"""Seconds of one ``evaluate-search`` episode (every method planned once), for the estimate printed before
+the run: Allensville, 22 episodes, on a shared 2-core CPU (1.2 s each; larger buildings take longer)."""
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` in the largest unit that keeps it at 1 or more: ``40 s``, ``3.2 min``, ``5.1 h``, ``2.3 days``,
+    ``76 years``."""
+    for unit, size in (("years", 365 * 86400.0), ("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= size:
+            return f"{seconds / size:.2g} {unit}" if seconds < 10 * size else f"{seconds / size:,.0f} {unit}"
+    return f"{seconds:.0f} s"
+
+
 def cli_evaluate_search(args: argparse.Namespace) -> int:
     """``beliefscene evaluate-search --data BUILDING... [--connectivity F...] --out REPORT.json``."""
     from tqdm import tqdm
@@ -325,10 +353,15 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
         if not target_classes(scene):
             raise BeliefSceneError("no object of a class to search for in the building: no episodes", path)
         buildings.append(Building(scene, connectivity_for(scene, files[i] if files else None, path)))
+    total = sum(episode_count(b.scene, args.seeds, args.starts) for b in buildings)
+    cost = f"{total:,} episodes, about {duration(total * EPISODE_SECONDS)} (~{EPISODE_SECONDS:g} s per episode)"
+    if total > MAX_SEARCH_EPISODES and not args.force:
+        raise BeliefSceneError(f"{cost}: more than the limit of {MAX_SEARCH_EPISODES:,}; fewer --seeds or "
+                               "--starts, or --force to run them")  # fmt: skip
+    print(f"evaluate-search: {len(buildings)} building{'s' * (len(buildings) != 1)}, {cost}", flush=True)
     predictor, ontology = load_run(args.run), default_ontology()
     seeds = list(range(args.seeds))
     per_building = {}
-    total = sum(episode_count(b.scene, len(seeds), args.starts) for b in buildings)
     with tqdm(total=total, desc="search episodes", unit="episode") as bar:
         for building in buildings:
             per_building[building.scene.id] = evaluate_building(

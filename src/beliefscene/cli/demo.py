@@ -48,16 +48,11 @@ def _model(out: Path, retrain: bool) -> Predictor:
         predictor = load_run(None)
         print(f"using the shipped model ({predictor.config['model']}, trained on {predictor.config['data']})")
         return predictor
-    from beliefscene.learning.train import PRESETS, TrainConfig, train
+    from beliefscene.learning.train import TrainConfig, train
 
     run = out / "run"
     resume = RunFolder(run).last.is_file()
-    dataset = load_dataset(out / "data")
-    config = TrainConfig(
-        data=str((out / "data").resolve()), model=SHIPPED_ARCHITECTURE, preset="fast", grid=dataset.grid,
-        classes=dataset.classes, model_params={"num_classes": len(dataset.classes), "grid": dataset.grid},
-        **{**PRESETS["fast"], "epochs": RETRAIN_EPOCHS},
-    )  # fmt: skip
+    config = TrainConfig.for_model(load_dataset(out / "data"), SHIPPED_ARCHITECTURE, "fast", epochs=RETRAIN_EPOCHS)
     train(config, run, resume=resume)
     return load_run(run)
 

@@ -397,6 +397,8 @@ def _add_search(sub: Subcommands) -> None:
     es.add_argument("--sensing-radius", type=positive_float, default=1.0, help="metres (default 1.0)")
     es.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     es.add_argument("--out", required=True, help="report JSON")
+    es.add_argument("--force", action="store_true",
+                    help="run even more episodes than the limit (the refusal states both)")  # fmt: skip
 
 
 def _add_ontology(sub: Subcommands) -> None:

@@ -62,7 +62,7 @@ class TrainConfig:
     ``fast`` preset."""
 
     data: str
-    """Dataset folder (absolute path once ``make_config`` has made it)."""
+    """Dataset folder (absolute path in a config made by ``for_model``)."""
     model: str = SHIPPED_ARCHITECTURE
     """Registry name (``models.MODELS``)."""
     model_params: dict[str, Any] | None = None
@@ -92,34 +92,55 @@ class TrainConfig:
     init: str | None = None
     """A run whose weights start the training (fine-tuning; ``"shipped"``: the packaged model)."""
 
+    @classmethod
+    def for_model(
+        cls,
+        dataset: HeatmapDataset,
+        model: str | None = None,
+        preset: str = "fast",
+        *,
+        seed: int = 0,
+        ontology: str | None = None,
+        init: str | None = None,
+        epochs: int | None = None,
+        batch_size: int | None = None,
+        lr: float | None = None,
+        loss: str | None = None,
+        search_weight: float | None = None,
+    ) -> TrainConfig:
+        """A new run of ``model`` on ``dataset`` (its absolute path, grid and classes): the recipe of ``preset``,
+        each recipe value given here replacing the preset's. The sizes are the model's (``models.SIZES``) with
+        the dataset's classes and grid, and the ontology of ``ONTOLOGY_MODELS`` (``ontology_params``);
+        fine-tuning (``init``: a run folder or ``"shipped"``), the model and sizes of that run. ``model``
+        None: the shipped architecture, or ``init``'s model.
 
-def make_config(args: Any, dataset: HeatmapDataset) -> TrainConfig:
-    """The run's config from CLI arguments: preset values, overridden by explicit flags."""
-    if args.preset not in PRESETS:
-        raise BeliefSceneError(f"unknown preset {args.preset!r} (use {', '.join(PRESETS)})")
-    values = dict(PRESETS[args.preset])
-    for key in ("epochs", "batch_size", "lr", "loss", "search_weight"):
-        if getattr(args, key, None) is not None:
-            values[key] = getattr(args, key)
-    init = getattr(args, "init", None)
-    if init is not None:
-        model, params = init_model(init, args.model, dataset)
-    else:
-        model = args.model or SHIPPED_ARCHITECTURE
-        params = {**default_params(model), "num_classes": len(dataset.classes), "grid": dataset.grid}
-        if model in ("ont", "conv-ont"):
-            params.update(ontology_params(args.ontology, dataset))
-    return TrainConfig(
-        init=init if init in (None, "shipped") else str(Path(init).resolve()),
-        data=str(Path(args.data).resolve()),
-        model=model,
-        model_params=params,
-        preset=args.preset,
-        seed=args.seed,
-        grid=dataset.grid,
-        classes=dataset.classes,
-        **values,
-    )
+        Examples: ``TrainConfig.for_model(load_dataset("data"), "conv", epochs=8)``."""
+        if preset not in PRESETS:
+            raise BeliefSceneError(f"unknown preset {preset!r} (use {', '.join(PRESETS)})")
+        given = {"epochs": epochs, "batch_size": batch_size, "lr": lr, "loss": loss, "search_weight": search_weight}
+        recipe = {**PRESETS[preset], **{key: value for key, value in given.items() if value is not None}}
+        if init is not None:
+            model, params = init_model(init, model, dataset)
+        else:
+            model = model or SHIPPED_ARCHITECTURE
+            params = {**default_params(model), "num_classes": len(dataset.classes), "grid": dataset.grid}
+            if model in ONTOLOGY_MODELS:
+                params.update(ontology_params(ontology, dataset))
+        return cls(
+            data=str(Path(dataset.path).resolve()),
+            model=model,
+            model_params=params,
+            preset=preset,
+            seed=seed,
+            grid=dataset.grid,
+            classes=dataset.classes,
+            init=init if init in (None, "shipped") else str(Path(init).resolve()),
+            **recipe,
+        )
+
+
+ONTOLOGY_MODELS = ("ont", "conv-ont")
+"""Models built with the ontology matrix (``ontology_params``)."""
 
 
 def _init_predictor(init: str) -> Any:
@@ -442,10 +463,12 @@ RUN_FLAGS = ("model", "batch_size", "lr", "loss", "search_weight", "ontology", "
 """Flags whose value a resumed run takes from its config.json (given anyway, they are ignored, and said so)."""
 
 
-def resume_config(args: Any, run: Path) -> TrainConfig:
-    """The config of an interrupted run: its config.json, with ``--epochs`` and ``--data`` honoured
-    (a moved dataset; it must have the run's grid and classes); other training flags are reported
-    as ignored."""
+def resume_config(
+    run: Path, data: str | Path, epochs: int | None = None, flags: dict[str, Any] | None = None
+) -> TrainConfig:
+    """The config of an interrupted run: its config.json, with ``epochs`` (None: the run's) and ``data`` (a
+    moved dataset; it must have the run's grid and classes) honoured; ``flags`` (``RUN_FLAGS`` name ->
+    value given, None: not given) that differ from the run's are reported as ignored."""
     path = RunFolder(run).config
     if not path.is_file():
         raise BeliefSceneError(f"nothing to resume: no {CONFIG} in the run folder", run)
@@ -454,20 +477,19 @@ def resume_config(args: Any, run: Path) -> TrainConfig:
         config = TrainConfig(**{**saved, "classes": tuple(saved["classes"])})
     except TypeError as error:
         raise BeliefSceneError(f"not a run config of this version: {error}", path) from None
-    dataset = load_dataset(args.data)
+    dataset = load_dataset(data)
     check_same_grid(
         (dataset.grid, dataset.classes),
         (config.grid, config.classes),
         ("dataset", "run"),
-        args.data,
+        data,
         "not the data this run was trained on",
     )
     ignored = [
         f"--{flag.replace('_', '-')}"
-        for flag in RUN_FLAGS
-        if getattr(args, flag, None) is not None and getattr(args, flag) != getattr(config, flag, None)
+        for flag, value in (flags or {}).items()
+        if value is not None and value != getattr(config, flag, None)
     ]
     if ignored:
         print(f"resuming {run}: {', '.join(ignored)} ignored, taken from its config.json (--epochs and --data apply)")
-    epochs = config.epochs if args.epochs is None else args.epochs
-    return replace(config, data=str(Path(args.data).resolve()), epochs=epochs)
+    return replace(config, data=str(Path(data).resolve()), epochs=config.epochs if epochs is None else epochs)
