@@ -270,15 +270,14 @@ def cli_search(args: argparse.Namespace) -> int:
     """``beliefscene search SCENE --target LABEL [--start ROOM|X,Y,Z] [--connectivity F] --out PLAN.json``."""
     from beliefscene.io.registry import load_any
     from beliefscene.learning.inference import load_run
-    from beliefscene.navigation.search import plan_search, plan_to_dict
+    from beliefscene.navigation.search import SENSING_RADIUS_M, plan_search, plan_to_dict
     from beliefscene.ontology.vocabulary import resolve_labels
 
     scene = load_any(args.scene, Issues())
     scene, _matches = resolve_labels(scene, source=args.scene)
     predictor = None if args.run is None else load_run(args.run)
-    result = plan_search(
-        scene, args.target, args.start, args.sensing_radius, predictor, None, args.connectivity, args.scene
-    )
+    radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
+    result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene)
     atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
     for line in search_summary(result):
         print(escape(line))
@@ -341,9 +340,11 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
         report,
         target_classes,
     )
+    from beliefscene.navigation.search import SENSING_RADIUS_M
     from beliefscene.ontology import default_ontology
     from beliefscene.ontology.vocabulary import resolve_labels
 
+    radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     files = list(args.connectivity or [])
     if files and len(files) != len(args.data):
         raise BeliefSceneError(f"--connectivity names {len(files)} files for {len(args.data)} buildings")
@@ -365,9 +366,9 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
     with tqdm(total=total, desc="search episodes", unit="episode") as bar:
         for building in buildings:
             per_building[building.scene.id] = evaluate_building(
-                building, predictor, ontology, seeds, args.sensing_radius, args.starts, progress=bar.update
+                building, predictor, ontology, seeds, radius, args.starts, progress=bar.update
             )
-    result = report(per_building, args.sensing_radius, seeds)
+    result = report(per_building, radius, seeds)
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
     print(format_report(result))
     print(f"\nreport written to {args.out}")

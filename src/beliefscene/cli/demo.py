@@ -1,7 +1,7 @@
 """``beliefscene demo``: the main job end to end on the embedded default data.
 
 1. generate procedural buildings (the embedded default data),
-2. load the model shipped in the package (or train one with the fast preset: ``--retrain``),
+2. load the model shipped in the package (or train one with the default preset: ``--retrain``),
 3. evaluate it against the prior and uniform baselines (each also searched with the model's plan) on the test split,
 4. turn one unseen test building into a Belief Scene Graph (hide some objects as blind nodes),
    complete it, and write the completed BSG, its heatmaps and the figures; the same for the
@@ -33,7 +33,7 @@ from beliefscene.procedural import building_seed, generate_building
 
 DEMO_BUILDINGS = 200
 RETRAIN_EPOCHS = 8
-"""``--retrain`` trains the shipped architecture with the fast preset for at most 8 epochs (minutes on 2 cores)."""
+"""``--retrain`` trains the shipped architecture with the default preset for at most 8 epochs (minutes on 2 cores)."""
 DEMO_SEED = 2026
 """Differs from the seed of the shipped model's training data, so every demo building is unseen."""
 
@@ -52,7 +52,7 @@ def _model(out: Path, retrain: bool) -> Predictor:
 
     run = out / "run"
     resume = RunFolder(run).last.is_file()
-    config = TrainConfig.for_model(load_dataset(out / "data"), SHIPPED_ARCHITECTURE, "fast", epochs=RETRAIN_EPOCHS)
+    config = TrainConfig.for_model(load_dataset(out / "data"), SHIPPED_ARCHITECTURE, epochs=RETRAIN_EPOCHS)
     train(config, run, resume=resume)
     return load_run(run)
 

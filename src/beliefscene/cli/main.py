@@ -284,7 +284,8 @@ def _add_train(sub: Subcommands) -> None:
     registry_argument(train, "--model", registry=models, default=None, metavar="MODEL",
                       help="model (default: the shipped architecture, models.SHIPPED_ARCHITECTURE)")  # fmt: skip
     presets = Registry("beliefscene.learning.train:PRESETS", describe=values_line)
-    registry_argument(train, "--preset", registry=presets, default="fast", metavar="PRESET", help="training recipe")
+    registry_argument(train, "--preset", registry=presets, default=None, metavar="PRESET",
+                      help="training recipe (default: fast, train.DEFAULT_PRESET)")  # fmt: skip
     train.add_argument("--epochs", type=positive_int, default=None, help="maximum epochs (default: the preset's)")
     train.add_argument(
         "--batch-size", type=positive_int, default=None, help="building samples per batch (default: preset)"
@@ -383,7 +384,8 @@ def _add_search(sub: Subcommands) -> None:
                     help="where the robot is (default: the first room)")  # fmt: skip
     se.add_argument("--connectivity", default=None,
                     help="Gibson building.yaml or Matterport *_connectivity.json (default: beside it)")  # fmt: skip
-    se.add_argument("--sensing-radius", type=positive_float, default=1.0, help="metres (default 1.0)")
+    se.add_argument("--sensing-radius", type=positive_float, default=None,
+                    help="metres (default 1.0, search.SENSING_RADIUS_M)")  # fmt: skip
     se.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     se.add_argument("--out", required=True, help="plan JSON (beliefscene.plan/1)")
     se.add_argument("--figure", default=None, help="PNG of the plan on the floor plan")
@@ -394,7 +396,8 @@ def _add_search(sub: Subcommands) -> None:
                     help="one connectivity file per building, in order (default: found beside each)")  # fmt: skip
     es.add_argument("--seeds", type=positive_int, default=3, help="hiding seeds per episode (default 3)")
     es.add_argument("--starts", type=positive_int, default=None, help="start rooms per target (default: all)")
-    es.add_argument("--sensing-radius", type=positive_float, default=1.0, help="metres (default 1.0)")
+    es.add_argument("--sensing-radius", type=positive_float, default=None,
+                    help="metres (default 1.0, search.SENSING_RADIUS_M)")  # fmt: skip
     es.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     es.add_argument("--out", required=True, help="report JSON")
     es.add_argument("--force", action="store_true",

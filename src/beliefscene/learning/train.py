@@ -53,13 +53,15 @@ PRESETS: dict[str, dict[str, Any]] = {
 }  # fmt: skip
 """Training recipes: every value of ``TrainConfig`` that is about how to train (not what)."""
 
-_FAST = PRESETS["fast"]
+DEFAULT_PRESET = "fast"
+"""The recipe of ``beliefscene train`` without ``--preset`` and of ``TrainConfig``'s defaults."""
+_DEFAULT = PRESETS[DEFAULT_PRESET]
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     """What a run needs to be reproduced; saved as ``config.json``. The recipe fields default to the
-    ``fast`` preset."""
+    ``DEFAULT_PRESET``'s."""
 
     data: str
     """Dataset folder (absolute path in a config made by ``for_model``)."""
@@ -67,21 +69,21 @@ class TrainConfig:
     """Registry name (``models.MODELS``)."""
     model_params: dict[str, Any] | None = None
     """Every size the model is built with (``train`` fills in the defaults of ``models.SIZES``)."""
-    preset: str = "fast"
+    preset: str = DEFAULT_PRESET
     """Name of the recipe the following values came from (provenance; the values themselves rule)."""
-    epochs: int = _FAST["epochs"]
+    epochs: int = _DEFAULT["epochs"]
     """Maximum epochs."""
-    batch_size: int = _FAST["batch_size"]
+    batch_size: int = _DEFAULT["batch_size"]
     """Building samples per batch."""
-    lr: float = _FAST["lr"]
+    lr: float = _DEFAULT["lr"]
     """Adam learning rate."""
-    weight_decay: float = _FAST["weight_decay"]
+    weight_decay: float = _DEFAULT["weight_decay"]
     """Adam weight decay."""
-    patience: int = _FAST["patience"]
+    patience: int = _DEFAULT["patience"]
     """Stop after this many epochs without a better validation loss."""
-    loss: str = _FAST["loss"]
+    loss: str = _DEFAULT["loss"]
     """Occupancy loss (``LOSSES``: the paper's ``mse`` or ``bce``)."""
-    search_weight: float = _FAST["search_weight"]
+    search_weight: float = _DEFAULT["search_weight"]
     """Weight of ``models.search_loss`` (models with a search head)."""
     seed: int = 0
     """Seed of the initialisation and the batch order."""
@@ -97,7 +99,7 @@ class TrainConfig:
         cls,
         dataset: HeatmapDataset,
         model: str | None = None,
-        preset: str = "fast",
+        preset: str | None = None,
         *,
         seed: int = 0,
         ontology: str | None = None,
@@ -108,13 +110,14 @@ class TrainConfig:
         loss: str | None = None,
         search_weight: float | None = None,
     ) -> TrainConfig:
-        """A new run of ``model`` on ``dataset`` (its absolute path, grid and classes): the recipe of ``preset``,
-        each recipe value given here replacing the preset's. The sizes are the model's (``models.SIZES``) with
-        the dataset's classes and grid, and the ontology of ``ONTOLOGY_MODELS`` (``ontology_params``);
-        fine-tuning (``init``: a run folder or ``"shipped"``), the model and sizes of that run. ``model``
-        None: the shipped architecture, or ``init``'s model.
+        """A new run of ``model`` on ``dataset`` (its absolute path, grid and classes): the recipe of ``preset``
+        (None: ``DEFAULT_PRESET``), each recipe value given here replacing the preset's. The sizes are the
+        model's (``models.SIZES``) with the dataset's classes and grid, and the ontology of ``ONTOLOGY_MODELS``
+        (``ontology_params``); fine-tuning (``init``: a run folder or ``"shipped"``), the model and sizes of
+        that run. ``model`` None: the shipped architecture, or ``init``'s model.
 
         Examples: ``TrainConfig.for_model(load_dataset("data"), "conv", epochs=8)``."""
+        preset = DEFAULT_PRESET if preset is None else preset
         if preset not in PRESETS:
             raise BeliefSceneError(f"unknown preset {preset!r} (use {', '.join(PRESETS)})")
         given = {"epochs": epochs, "batch_size": batch_size, "lr": lr, "loss": loss, "search_weight": search_weight}
