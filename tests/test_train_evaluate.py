@@ -257,3 +257,19 @@ def test_fine_tuning_starts_from_the_shipped_weights(dataset, tmp_path, capsys) 
     capsys.readouterr()
     assert main(["train", "--data", str(coarse.path), "--out", str(tmp_path / "r8"), "--init", "shipped"]) == 2
     assert "--init has grid/classes (16, 35), the data (8, 35)" in capsys.readouterr().err
+
+
+def test_for_model_takes_the_preset_and_replaces_only_the_values_given(dataset) -> None:
+    from beliefscene.core.errors import BeliefSceneError
+    from beliefscene.learning.train import PRESETS
+
+    config = TrainConfig.for_model(dataset, "conv-ont", "paper", seed=3, epochs=7, lr=0.5)
+    paper = PRESETS["paper"]
+    assert (config.epochs, config.lr, config.seed, config.preset) == (7, 0.5, 3, "paper")
+    assert (config.batch_size, config.loss, config.patience) == (paper["batch_size"], paper["loss"], paper["patience"])
+    params = config.model_params or {}
+    assert params["num_classes"] == len(dataset.classes) and params["grid"] == dataset.grid == config.grid
+    assert params["ontology_source"] == "shipped" and len(params["ontology_matrix"]) == len(params["ontology_rooms"])
+    assert config.data == str(dataset.path.resolve()) and config.classes == dataset.classes and config.init is None
+    with pytest.raises(BeliefSceneError, match="unknown preset 'slow'"):
+        TrainConfig.for_model(dataset, preset="slow")
