@@ -273,3 +273,13 @@ def test_for_model_takes_the_preset_and_replaces_only_the_values_given(dataset) 
     assert config.data == str(dataset.path.resolve()) and config.classes == dataset.classes and config.init is None
     with pytest.raises(BeliefSceneError, match="unknown preset 'slow'"):
         TrainConfig.for_model(dataset, preset="slow")
+
+
+def test_a_run_made_by_for_model_resumes_with_the_sizes_it_was_built_with(dataset, tmp_path) -> None:
+    """The shipped architecture's sizes (``separable``) are in the config, so a resumed run (``demo --retrain``
+    a second time) builds the same model; configs without them used to fail resuming with a size mismatch."""
+    run = tmp_path / "run"
+    config = TrainConfig.for_model(dataset, epochs=1, batch_size=8)
+    train(config, run, quiet=True)
+    summary = train(replace(config, epochs=2), run, resume=True, quiet=True)
+    assert summary["epochs"] == 2 and json.loads((run / "config.json").read_text())["model_params"]["separable"]
