@@ -15,6 +15,7 @@ import hashlib
 from collections.abc import Sequence
 from functools import lru_cache
 from importlib import resources
+from importlib.resources.abc import Traversable
 
 import numpy as np
 
@@ -36,10 +37,20 @@ def rules_digest() -> str:
     """First 12 hex digits of the SHA-256 of the generator's source files: names the rules in the
     provenance and in the query cache's key, so changed rules are asked afresh."""
     digest = hashlib.sha256()
-    folder = resources.files("beliefscene.procedural")
-    for name in sorted(f.name for f in folder.iterdir() if f.name.endswith(".py")):
-        digest.update(folder.joinpath(name).read_bytes())
+    for source in _python_sources(resources.files("beliefscene.procedural")):
+        digest.update(source.read_bytes())
     return digest.hexdigest()[:12]
+
+
+def _python_sources(folder: Traversable) -> list[Traversable]:
+    """The ``.py`` files of a package folder and its sub-packages, in a fixed (name) order."""
+    found: list[Traversable] = []
+    for entry in sorted(folder.iterdir(), key=lambda f: f.name):
+        if entry.is_dir() and entry.name != "__pycache__":
+            found.extend(_python_sources(entry))
+        elif entry.name.endswith(".py"):
+            found.append(entry)
+    return found
 
 
 @lru_cache(maxsize=2)
