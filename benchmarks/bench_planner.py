@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import tempfile
@@ -26,19 +27,25 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from beliefscene.navigation.planner import ORDERS, RoomBelief, Vec3, plan_orders, room_spots
+from beliefscene.navigation.planner import ORDERS, TIME_BUDGET_MS, RoomBelief, Vec3, plan_independent, plan_orders
+from beliefscene.navigation.spots import room_spots
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_planner.json"
 ROOM = 4.0  # metres, the side of every room
 COLUMNS = 10  # rooms per grid row
 GRID = 16  # heatmap cells per side
 RADIUS = 1.0  # sensing radius, metres
-# name, rooms, share of rooms without probability, orders planned together (``plan_orders``)
+# name, rooms, share of rooms without probability, orders planned together (``plan_orders``; "search": the two
+# rounds of ``plan_independent`` on presence probabilities, as ``beliefscene search`` plans)
 CASES = (
+    ("50 rooms, search", 50, 0.2, ("search",)),
+    ("15 rooms, search", 15, 0.0, ("search",)),
+    ("12 rooms, search", 12, 0.0, ("search",)),
     ("50 rooms, heuristic", 50, 0.2, ("optimal",)),
-    ("15 rooms, exact", 15, 0.0, ("optimal",)),
     ("50 rooms, all orders", 50, 0.2, ORDERS),
 )
+QUALITY_ROOMS = (8, 10, 12, 14, 16)
+"""Buildings on which the plan under the default budget is compared with the exact one (E[D] ratio)."""
 
 
 class DoorTravel:
@@ -78,10 +85,16 @@ class DoorTravel:
         same = np.array([r for _, r in sources])[:, None] == np.array([r for _, r in targets])[None, :]
         return np.where(same, np.linalg.norm(a[:, None] - b[None], axis=2), via)
 
+    def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> NDArray[np.float64]:
+        """``[n]`` metres from each source to the target beside it."""
+        return np.array([self.distances([s], [t])[0, 0] for s, t in zip(sources, targets, strict=True)])
 
-def building(rng: np.random.Generator, count: int, zero: float) -> tuple[DoorTravel, list[RoomBelief]]:
+
+def building(
+    rng: np.random.Generator, count: int, zero: float, presence: bool = False
+) -> tuple[DoorTravel, list[RoomBelief]]:
     """A grid building of ``count`` rooms with its travel model and one target's beliefs (a share ``zero`` of
-    the rooms without probability)."""
+    the rooms without probability; ``presence``: independent room probabilities, Beta(0.4, 2), not shares)."""
     cells = [(i // COLUMNS, i % COLUMNS) for i in range(count)]
     lows = {f"r{i}": np.array([c * ROOM, r * ROOM]) for i, (r, c) in enumerate(cells)}
     walls = [
@@ -106,8 +119,11 @@ def building(rng: np.random.Generator, count: int, zero: float) -> tuple[DoorTra
             else:
                 point = (ci * ROOM + along, max(ri, rj) * ROOM, 0.0)
             doors.append((f"r{i}", f"r{j}", point))
-    probability = rng.dirichlet(np.full(count, 0.3)) * (rng.random(count) >= zero)
-    probability /= probability.sum()
+    if presence:
+        probability = rng.beta(0.4, 2.0, count) * (rng.random(count) >= zero)
+    else:
+        probability = rng.dirichlet(np.full(count, 0.3)) * (rng.random(count) >= zero)
+        probability /= probability.sum()
     rows, cols = np.mgrid[0:GRID, 0:GRID]
     beliefs = []
     for i, room in enumerate(lows):
@@ -120,16 +136,36 @@ def building(rng: np.random.Generator, count: int, zero: float) -> tuple[DoorTra
     return DoorTravel(lows, doors), beliefs
 
 
+START = (ROOM / 2, ROOM / 2, 0.0)
+
+
 def time_case(rng: np.random.Generator, rooms: int, zero: float, orders: Sequence[str], runs: int) -> list[float]:
     """Planning milliseconds on ``runs`` fresh buildings (``orders`` planned together on each)."""
     out = []
     for _ in range(runs):
-        travel, beliefs = building(rng, rooms, zero)
+        search = orders == ("search",)
+        travel, beliefs = building(rng, rooms, zero, presence=search)
         start = time.perf_counter()
-        plans = plan_orders((ROOM / 2, ROOM / 2, 0.0), "r0", beliefs, travel, orders)
+        if search:
+            plan_independent(START, "r0", beliefs, travel)
+        else:
+            plan_orders(START, "r0", beliefs, travel, orders)
         out.append((time.perf_counter() - start) * 1e3)
-        assert plans["optimal"].exact == (rooms <= 15)
     return out
+
+
+def quality(rng: np.random.Generator, rooms: int, runs: int) -> dict[str, float]:
+    """E[D] of the search plan under the default budget over the exact one (budget unbounded), and how often
+    the default chose the exact programme."""
+    ratios, exact = [], []
+    for _ in range(runs):
+        travel, beliefs = building(rng, rooms, 0.0, presence=True)
+        budget = plan_independent(START, "r0", beliefs, travel)
+        best = plan_independent(START, "r0", beliefs, travel, time_budget_ms=math.inf)
+        ratios.append(budget.expected_distance / best.expected_distance)
+        exact.append(budget.method == "exact")
+    return {"rooms": rooms, "mean_ratio": round(float(np.mean(ratios)), 5),
+            "max_ratio": round(float(np.max(ratios)), 5), "exact_share": float(np.mean(exact))}  # fmt: skip
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -148,15 +184,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
-    time_case(rng, 50, 0.2, ("optimal",), 2)  # warm-up: the caches of move tables and permutations
+    time_case(rng, 50, 0.2, ("search",), 2)  # warm-up: the caches of move tables and permutations
     results = {}
     for name, rooms, zero, orders in CASES:
         ms = time_case(rng, rooms, zero, orders, args.runs)
         results[name] = {"rooms": rooms, "orders": list(orders), "median_ms": round(float(np.median(ms)), 2)}
         results[name]["max_ms"] = round(float(np.max(ms)), 2)
         print(f"{name:22s} median {results[name]['median_ms']:7.2f} ms  max {results[name]['max_ms']:7.2f} ms")
+    scores = [quality(rng, rooms, max(3, args.runs // 4)) for rooms in QUALITY_ROOMS]
+    for score in scores:
+        print(f"{score['rooms']:2d} rooms: E[D] default budget / exact {score['mean_ratio']:.4f} "
+              f"(max {score['max_ratio']:.4f}), exact in {score['exact_share']:.0%}")  # fmt: skip
     report = {
         "runs": args.runs,
+        "time_budget_ms": TIME_BUDGET_MS,
+        "quality": scores,
         "seed": args.seed,
         "sensing_radius": RADIUS,
         "cases": results,

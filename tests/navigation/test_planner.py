@@ -9,23 +9,19 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
+from beliefscene.navigation.local import apply_move, deltas, moves
 from beliefscene.navigation.planner import (
     ORDERS,
     RoomBelief,
     Vec3,
     Waypoint,
-    _apply,
-    _costs,
-    _deltas,
-    _moves,
-    _Sequencing,
     expected_distance,
-    order_spots,
     plan_order,
     plan_orders,
-    plan_search,
-    room_spots,
+    plan_rooms,
 )
+from beliefscene.navigation.sequencing import Sequencing, costs
+from beliefscene.navigation.spots import order_spots, room_spots
 
 ORIGIN = (0.0, 0.0, 0.0)
 
@@ -44,6 +40,9 @@ class StraightLine:
             [(r in self.blocked) != (s in self.blocked) for r, _ in sources for s in (t for _, t in targets)]
         )
         return np.where(cut.reshape(out.shape), np.inf, out)
+
+    def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> np.ndarray:
+        return np.array([self.distances([s], [t])[0, 0] for s, t in zip(sources, targets, strict=True)])
 
 
 def single(room: str, probability: float, x: float, y: float = 0.0) -> RoomBelief:
@@ -78,7 +77,7 @@ def by_hand(points: Sequence[Vec3], masses: Sequence[float]) -> float:
 def test_three_single_spot_rooms_by_hand() -> None:
     # A at x=1 (0.5), B at x=-2 (0.3), C at x=4 (0.2): A B C costs 1 + 3 * 0.5 + 6 * 0.2 = 3.7, the best of the six
     beliefs = [single("A", 0.5, 1.0), single("B", 0.3, -2.0), single("C", 0.2, 4.0)]
-    plan = plan_search(ORIGIN, "A", beliefs, StraightLine())
+    plan = plan_rooms(ORIGIN, "A", beliefs, StraightLine())
     assert plan.room_order == ("A", "B", "C")
     assert plan.expected_distance == pytest.approx(3.7)
     assert [w.distance for w in plan.waypoints] == pytest.approx([1.0, 4.0, 10.0])
@@ -88,7 +87,7 @@ def test_three_single_spot_rooms_by_hand() -> None:
 
 def test_expected_distance_is_conditioned_on_the_reachable_mass() -> None:
     beliefs = [single("A", 0.25, 1.0), single("B", 0.15, -2.0), single("C", 0.1, 4.0)]  # half outside
-    plan = plan_search(ORIGIN, "A", beliefs, StraightLine())
+    plan = plan_rooms(ORIGIN, "A", beliefs, StraightLine())
     assert plan.expected_distance == pytest.approx(3.7)
     assert plan.reachable_probability == pytest.approx(0.5)
     assert plan.waypoints[-1].found_probability == pytest.approx(1.0)
@@ -97,7 +96,7 @@ def test_expected_distance_is_conditioned_on_the_reachable_mass() -> None:
 def test_two_rooms_with_a_tour_by_hand() -> None:
     # A: spots (1, 0) and (1, 2), 0.3 each; B: (-1, 0), 0.4. B then A forward: 1 + 2 * 0.6 + 2 * 0.3 = 2.8
     room_a = RoomBelief("A", 0.6, np.array([[1.0, 0.0, 0.0], [1.0, 2.0, 0.0]]), np.array([0.5, 0.5]))
-    plan = plan_search(ORIGIN, "hall", [room_a, single("B", 0.4, -1.0)], StraightLine())
+    plan = plan_rooms(ORIGIN, "hall", [room_a, single("B", 0.4, -1.0)], StraightLine())
     assert plan.room_order == ("B", "A")
     assert [w.position for w in plan.waypoints] == [(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 2.0, 0.0)]
     assert plan.expected_distance == pytest.approx(2.8)
@@ -122,7 +121,7 @@ def test_programme_equals_brute_force_on_single_spot_rooms(seed: int) -> None:
         by_hand([points[i] for i in order], [beliefs[i].probability for i in order])
         for order in itertools.permutations(range(7))
     )
-    plan = plan_search(ORIGIN, "none", beliefs, StraightLine())
+    plan = plan_rooms(ORIGIN, "none", beliefs, StraightLine())
     assert plan.exact
     assert plan.expected_distance == pytest.approx(best)
 
@@ -135,7 +134,7 @@ def test_programme_equals_brute_force_over_room_orders(seed: int) -> None:
     best = min(
         plan_order(ORIGIN, "r0", beliefs, StraightLine(), o).expected_distance for o in itertools.permutations(rooms)
     )
-    plan = plan_search(ORIGIN, "r0", beliefs, StraightLine())
+    plan = plan_rooms(ORIGIN, "r0", beliefs, StraightLine())
     assert plan.exact
     assert plan.expected_distance == pytest.approx(best, rel=1e-9)
     assert plan.expected_distance == pytest.approx(expected_distance(plan.waypoints))
@@ -182,16 +181,16 @@ def test_heuristic_is_not_worse_than_its_seeds(seed: int) -> None:
 @pytest.mark.parametrize("seed", range(3))
 def test_heuristic_is_close_to_the_optimum(seed: int) -> None:
     beliefs = random_beliefs(np.random.default_rng(30 + seed), 10, max_spots=4)
-    exact = plan_search(ORIGIN, "r0", beliefs, StraightLine())
-    searched = plan_search(ORIGIN, "r0", beliefs, StraightLine(), exact_limit=0)
+    exact = plan_rooms(ORIGIN, "r0", beliefs, StraightLine())
+    searched = plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), time_budget_ms=0)
     assert exact.exact and not searched.exact
     assert exact.expected_distance - 1e-9 <= searched.expected_distance <= 1.05 * exact.expected_distance
 
 
 def test_fifteen_rooms_are_exact() -> None:
     beliefs = random_beliefs(np.random.default_rng(5), 15, max_spots=3)
-    plan = plan_search(ORIGIN, "r0", beliefs, StraightLine())
-    assert plan.exact and len(plan.room_order) == 15
+    plan = plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), time_budget_ms=math.inf)
+    assert plan.exact and plan.method == "exact" and len(plan.room_order) == 15
 
 
 @pytest.mark.parametrize("width", [1, 2])
@@ -199,7 +198,7 @@ def test_every_move_changes_the_objective_as_predicted(width: int) -> None:
     rng = np.random.default_rng(width)
     n, problems = 8, 3
     size = n * width
-    seq = _Sequencing(
+    seq = Sequencing(
         width,
         rng.dirichlet(np.ones(n), problems),
         rng.uniform(0, 10, (problems, size + 1, size)),
@@ -207,11 +206,11 @@ def test_every_move_changes_the_objective_as_predicted(width: int) -> None:
         rng.uniform(0, 1, (problems, size)),
     )
     states = np.stack([rng.permutation(n) * width + rng.integers(0, width, n) for _ in range(problems)])
-    moves = _moves(n, width)
-    delta = _deltas(seq, states, moves)
-    moved = np.stack([[_apply(seq.flip, row, moves, i) for i in range(delta.shape[1])] for row in states])
-    base = _costs(seq, states[:, None, :])
-    assert np.allclose(_costs(seq, moved) - base, delta, atol=1e-9)
+    moveset = moves(n, width)
+    delta = deltas(seq, states, moveset)
+    moved = np.stack([[apply_move(seq.flip, row, moveset, i) for i in range(delta.shape[1])] for row in states])
+    base = costs(seq, states[:, None, :])
+    assert np.allclose(costs(seq, moved) - base, delta, atol=1e-9)
 
 
 # --- coverage and reachability ------------------------------------------------------------------------------
@@ -219,7 +218,7 @@ def test_every_move_changes_the_objective_as_predicted(width: int) -> None:
 
 def test_unreachable_rooms_are_left_out_and_reported() -> None:
     beliefs = [single("A", 0.4, 1.0), single("B", 0.4, 3.0), single("C", 0.2, -1.0)]
-    plan = plan_search(ORIGIN, "A", beliefs, StraightLine(blocked=["B"]))
+    plan = plan_rooms(ORIGIN, "A", beliefs, StraightLine(blocked=["B"]))
     assert plan.unreachable == ("B",)
     assert "B" not in {w.room for w in plan.waypoints}
     assert plan.reachable_probability == pytest.approx(0.6)
@@ -230,18 +229,18 @@ def test_unreachable_rooms_are_left_out_and_reported() -> None:
 def test_zero_probability_rooms_are_covered_last_nearest_first() -> None:
     beliefs = [single("far", 0.0, 9.0), single("A", 0.7, 2.0), single("near", 0.0, -1.0), single("B", 0.3, -3.0)]
     for order in ORDERS:
-        plan = plan_search(ORIGIN, "hall", beliefs, StraightLine(), order=order)
+        plan = plan_rooms(ORIGIN, "hall", beliefs, StraightLine(), order=order)
         assert plan.room_order[2:] == ("near", "far"), order
         assert plan.waypoints[1].found_probability == pytest.approx(1.0)
 
 
 def test_no_mass_anywhere_gives_a_covering_nearest_first_walk() -> None:
     beliefs = [single("A", 0.0, 2.0), single("B", 0.0, -1.0)]
-    plan = plan_search(ORIGIN, "hall", beliefs, StraightLine())
+    plan = plan_rooms(ORIGIN, "hall", beliefs, StraightLine())
     assert plan.room_order == ("B", "A")
     assert plan.reachable_probability == 0.0
     assert plan.expected_distance == pytest.approx(4.0)  # the walk's length
-    assert plan_search(ORIGIN, "hall", [], StraightLine()).waypoints == ()
+    assert plan_rooms(ORIGIN, "hall", [], StraightLine()).waypoints == ()
 
 
 def test_plan_order_follows_the_given_rooms_then_appends_the_rest() -> None:
@@ -256,24 +255,24 @@ def test_plan_order_follows_the_given_rooms_then_appends_the_rest() -> None:
 def test_baselines_and_the_random_seed() -> None:
     # ratios from the start: A 0.2 / 1, B 0.5 / 2, C 0.3 / 5; from B: A 0.2 / 3 beats C 0.3 / 7
     beliefs = [single("A", 0.2, 1.0), single("B", 0.5, -2.0), single("C", 0.3, 5.0)]
-    assert plan_search(ORIGIN, "A", beliefs, StraightLine(), order="probability").room_order == ("B", "C", "A")
-    assert plan_search(ORIGIN, "A", beliefs, StraightLine(), order="nearest").room_order == ("A", "B", "C")
-    assert plan_search(ORIGIN, "A", beliefs, StraightLine(), order="greedy").room_order == ("B", "A", "C")
+    assert plan_rooms(ORIGIN, "A", beliefs, StraightLine(), order="probability").room_order == ("B", "C", "A")
+    assert plan_rooms(ORIGIN, "A", beliefs, StraightLine(), order="nearest").room_order == ("A", "B", "C")
+    assert plan_rooms(ORIGIN, "A", beliefs, StraightLine(), order="greedy").room_order == ("B", "A", "C")
     many = random_beliefs(np.random.default_rng(0), 8)
-    first = plan_search(ORIGIN, "r0", many, StraightLine(), order="random", seed=3)
-    assert first.room_order == plan_search(ORIGIN, "r0", many, StraightLine(), order="random", seed=3).room_order
+    first = plan_rooms(ORIGIN, "r0", many, StraightLine(), order="random", seed=3)
+    assert first.room_order == plan_rooms(ORIGIN, "r0", many, StraightLine(), order="random", seed=3).room_order
 
 
 def test_bad_arguments_raise() -> None:
     beliefs = [single("A", 0.5, 1.0)]
     with pytest.raises(ValueError, match="order"):
-        plan_search(ORIGIN, "A", beliefs, StraightLine(), order="best")
-    with pytest.raises(ValueError, match="exact_limit"):
-        plan_search(ORIGIN, "A", beliefs, StraightLine(), exact_limit=30)
+        plan_rooms(ORIGIN, "A", beliefs, StraightLine(), order="best")
+    with pytest.raises(ValueError, match="time_budget_ms"):
+        plan_rooms(ORIGIN, "A", beliefs, StraightLine(), time_budget_ms=-1.0)
     with pytest.raises(ValueError, match="repeated"):
-        plan_search(ORIGIN, "A", beliefs * 2, StraightLine())
+        plan_rooms(ORIGIN, "A", beliefs * 2, StraightLine())
     with pytest.raises(ValueError, match="spots"):
-        plan_search(ORIGIN, "A", [RoomBelief("A", 0.5, np.zeros((0, 3)), np.zeros(0))], StraightLine())
+        plan_rooms(ORIGIN, "A", [RoomBelief("A", 0.5, np.zeros((0, 3)), np.zeros(0))], StraightLine())
 
 
 # --- spots ----------------------------------------------------------------------------------------------------

@@ -270,6 +270,7 @@ def cli_search(args: argparse.Namespace) -> int:
     """``beliefscene search SCENE --target LABEL [--start ROOM|X,Y,Z] [--connectivity F] --out PLAN.json``."""
     from beliefscene.io.registry import load_any
     from beliefscene.learning.inference import load_run
+    from beliefscene.navigation.planner import TIME_BUDGET_MS
     from beliefscene.navigation.search import SENSING_RADIUS_M, plan_search, plan_to_dict
     from beliefscene.ontology.vocabulary import resolve_labels
 
@@ -277,7 +278,10 @@ def cli_search(args: argparse.Namespace) -> int:
     scene, _matches = resolve_labels(scene, source=args.scene)
     predictor = None if args.run is None else load_run(args.run)
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
-    result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene)
+    budget = TIME_BUDGET_MS if args.time_budget is None else args.time_budget
+    result = plan_search(
+        scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget
+    )
     atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
     for line in search_summary(result):
         print(escape(line))
@@ -303,8 +307,9 @@ def search_summary(result: SearchPlan) -> list[str]:
     lines.append("most likely rooms: " + ", ".join(f"{room} {p:.2f}" for room, p in ranked))
     lines.append(f"visit order: {' -> '.join(plan.room_order)}")
     total = plan.waypoints[-1].distance if plan.waypoints else 0.0
-    exact = "exact" if plan.exact else "heuristic"
-    lines.append(f"expected distance until found {plan.expected_distance:.1f} m ({exact} order); "
+    kind = "exact" if plan.exact else "local-search"
+    method = f"{kind} order in {plan.planning_ms:.0f} ms, budget {plan.time_budget_ms:g} ms"
+    lines.append(f"expected distance until found {plan.expected_distance:.1f} m ({method}); "
                  f"{len(plan.waypoints)} waypoints, {total:.1f} m to cover every reachable room")  # fmt: skip
     return lines
 

@@ -387,6 +387,9 @@ def _add_search(sub: Subcommands) -> None:
     se.add_argument("--sensing-radius", type=positive_float, default=None,
                     help="metres (default 1.0, search.SENSING_RADIUS_M)")  # fmt: skip
     se.add_argument("--run", default=None, help="run folder (default: the shipped model)")
+    se.add_argument("--time-budget", type=non_negative_float, default=None, metavar="MS",
+                    help="planning budget in ms: the exact order where it fits, else local search "
+                    "(default planner.TIME_BUDGET_MS, 50)")  # fmt: skip
     se.add_argument("--out", required=True, help="plan JSON (beliefscene.plan/1)")
     se.add_argument("--figure", default=None, help="PNG of the plan on the floor plan")
 

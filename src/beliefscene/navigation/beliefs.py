@@ -25,7 +25,8 @@ from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, OTHER_CLASSES
 from beliefscene.core.grid import DEFAULT_GRID
 from beliefscene.core.labels import CLASSES, OTHER, map_room_type
 from beliefscene.core.scene import BlindNode, SceneGraph
-from beliefscene.navigation.planner import RoomBelief, room_spots
+from beliefscene.navigation.planner import RoomBelief
+from beliefscene.navigation.spots import room_spots
 from beliefscene.ontology.presence import room_presence
 
 

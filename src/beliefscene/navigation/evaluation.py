@@ -45,8 +45,7 @@ from beliefscene.navigation.beliefs import (
     with_shares,
 )
 from beliefscene.navigation.connectivity import Connectivity
-from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent
-from beliefscene.navigation.planner import plan_search as order_rooms
+from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent, plan_rooms
 from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M
 from beliefscene.navigation.travel import TravelModel
 
@@ -224,7 +223,7 @@ def evaluate_building(
                             start, room.id, with_presence(beliefs, evidence), travel, order, seed=seed
                         )
                     else:
-                        plan = order_rooms(start, room.id, beliefs, travel, order=order, seed=episode)
+                        plan = plan_rooms(start, room.id, beliefs, travel, order=order, seed=episode)
                     ms = (time.perf_counter() - t0) * 1000.0 + (
                         belief_ms if name in ("planner", "greedy-evidence", "planner-even") else 0.0
                     )

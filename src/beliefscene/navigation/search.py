@@ -32,7 +32,7 @@ from beliefscene.navigation.beliefs import (
     with_presence,
 )
 from beliefscene.navigation.connectivity import Connectivity, connectivity_for
-from beliefscene.navigation.planner import Plan, Waypoint, plan_independent
+from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology.presence import outside_presence
 
@@ -132,11 +132,13 @@ def plan_search(
     ontology: OntologyLike | None = None,
     connectivity: Connectivity | str | Path | None = None,
     scene_path: str | Path | None = None,
+    time_budget_ms: float = TIME_BUDGET_MS,
 ) -> SearchPlan:
     """Plan the search for ``target`` (any label) from ``start`` (a room id, a point in metres, or None:
     the first room). ``predictor`` None: the shipped model; ``ontology`` None: the shipped ontology;
     ``connectivity``: read already, a file (Gibson ``building.yaml`` or Matterport navigation graph), or
-    None (found beside ``scene_path``, else what the scene carries, else touching boxes with a warning)."""
+    None (found beside ``scene_path``, else what the scene carries, else touching boxes with a warning);
+    ``time_budget_ms``: the order is exact where that fits, local search otherwise (``planner``)."""
     if not math.isfinite(sensing_radius) or sensing_radius <= 0:
         raise BeliefSceneError(f"sensing radius must be a positive number of metres, not {sensing_radius}")
     mapped = target_class(target)
@@ -161,7 +163,7 @@ def plan_search(
         presence = presence_probabilities(scene, mapped, ontology) if outside is None else outside
         maps = search_maps(scene, mapped, predictor)
         beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
-        plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel)
+        plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel, time_budget_ms=time_budget_ms)
         probabilities = {b.room: float(q) for b, q in zip(beliefs, presence, strict=True)}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
@@ -194,6 +196,8 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
         "expected_distance": round(result.plan.expected_distance, 4),
         "observed": result.observed,
         "exact": result.plan.exact,
+        "planner": {"method": result.plan.method, "time_budget_ms": result.plan.time_budget_ms,
+                    "planning_ms": round(result.plan.planning_ms, 3)},  # fmt: skip
         "connectivity": {"source": result.connectivity.source, "fallback": result.connectivity.fallback},
         "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
         "unreachable": list(result.plan.unreachable),

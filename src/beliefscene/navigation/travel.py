@@ -2,11 +2,13 @@
 
 The graph's nodes are the portal ends. Inside a room every pair of its ends is joined by their straight
 XY distance; a portal joins its two ends by its ``cost``, which already holds the metres from one end to
-the other (0 for a door, whose ends share XY; the stairs' length; a passage's length). All-pairs shortest
-paths between the ends are computed once, so a query from point a in room A to point b in room B is
-``min over ends e of A, f of B of |a - e| + D[e, f] + |f - b|`` (XY distances), and within one room the
-straight line. Heights only matter through the portals' costs: a point's z picks nothing but its level in
-``room_at``.
+the other (0 for a door, whose ends share XY; the stairs' length; a passage's length), and never less than
+the straight XY line between them. So within one room the straight line is the shortest walk, and a query
+from point a in room A to point b in room B is ``min over ends e of A, f of B of |a - e| + D(e, f) + |f - b|``
+(XY distances). The graph is sparse (SciPy ``csgraph``); each query runs Dijkstra from the points it asks
+about (a virtual node per point, joined to its room's ends), in chunks of bounded memory, so nothing grows
+with the square of the number of ends. Heights only matter through the portals' costs: a point's z picks
+nothing but its level in ``room_at``.
 """
 
 from __future__ import annotations
@@ -15,16 +17,21 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 from scipy.spatial.distance import cdist
 
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.connectivity import Connectivity
 
-__all__ = ["TravelModel"]
+__all__ = ["LEVEL_TOLERANCE_M", "TravelModel"]
 
 LEVEL_TOLERANCE_M = 0.3
 """``room_at``: a point at most this far below a level's floor is on that level."""
+CHUNK_ELEMENTS = 1 << 22
+"""Distances are computed in chunks of about this many entries (32 MB of float64)."""
+LEG_REACH = (3.0, 20.0)
+"""``legs`` first searches within ``3 x`` the straight line ``+ 20`` metres of each source (then without bound)."""
 
 FloatArray = NDArray[np.float64]
 IndexArray = NDArray[np.intp]
@@ -34,11 +41,11 @@ class TravelModel:
     """Shortest walking distances (metres) in a building: straight lines inside a room, portals between rooms."""
 
     def __init__(self, scene: SceneGraph, connectivity: Connectivity) -> None:
-        """Precompute the shortest paths between portal ends (portals naming a room the scene lacks are left out)."""
+        """The sparse graph of portal ends (portals naming a room the scene lacks are left out)."""
         self._ids = [room.id for room in scene.rooms]
         self._index = {room_id: k for k, room_id in enumerate(self._ids)}
-        self._lo = np.array([room.bounds.min for room in scene.rooms], np.float64)  # [rooms, 3]
-        self._hi = np.array([room.bounds.max for room in scene.rooms], np.float64)
+        self._lo = np.array([room.bounds.min for room in scene.rooms], np.float64).reshape(-1, 3)  # [rooms, 3]
+        self._hi = np.array([room.bounds.max for room in scene.rooms], np.float64).reshape(-1, 3)
         self._level = np.array([room.level for room in scene.rooms])
         self._levels = sorted({room.level for room in scene.rooms})
         self._floors = [float(np.median(self._lo[self._level == v, 2])) for v in self._levels]  # [levels] metres
@@ -46,24 +53,28 @@ class TravelModel:
         self._end_xyz = np.array([end for p in portals for end in p.ends], np.float64).reshape(-1, 3)  # [ends, 3]
         self._end_room = np.array([self._index[r] for p in portals for r in p.rooms], np.intp)  # [ends]
         self._room_ends = [np.flatnonzero(self._end_room == k) for k in range(len(self._ids))]
-        costs = np.array([p.cost for p in portals], np.float64)
-        self._dist, self._pred = self._all_pairs(costs)
+        width = max([1, *(len(e) for e in self._room_ends)])
+        self._padded = np.full((len(self._ids), width), -1, np.intp)  # [rooms, most ends] end indices, -1: none
+        for k, ends in enumerate(self._room_ends):
+            self._padded[k, : len(ends)] = ends
+        self._graph = self._build(np.array([p.cost for p in portals], np.float64))
 
-    def _all_pairs(self, costs: FloatArray) -> tuple[FloatArray, NDArray[np.int32]]:
-        """Shortest metres ``[ends, ends]`` between portal ends and the predecessor of each on its path."""
-        ends = len(self._end_xyz)
-        if ends == 0:
-            return np.zeros((0, 0)), np.zeros((0, 0), np.int32)
-        weight = np.full((ends, ends), np.inf)
+    def _build(self, costs: FloatArray) -> csr_matrix:
+        """The ``[ends, ends]`` sparse graph: straight lines between a room's ends, each portal's cost (at least
+        its ends' XY distance) between its two ends; both directions stored."""
+        rows, cols, weights = [], [], []
         for members in self._room_ends:
-            weight[np.ix_(members, members)] = cdist(self._end_xyz[members, :2], self._end_xyz[members, :2])
-        first = np.arange(0, ends, 2)
-        weight[first, first + 1] = np.minimum(weight[first, first + 1], costs)
-        weight = np.minimum(weight, weight.T)
-        np.fill_diagonal(weight, np.inf)
-        graph = csgraph_from_dense(weight, null_value=np.inf)  # zero-cost doors stay edges
-        dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
-        return np.asarray(dist, np.float64), np.asarray(pred, np.int32)
+            if len(members) > 1:
+                d = cdist(self._end_xyz[members, :2], self._end_xyz[members, :2])
+                i, j = np.nonzero(~np.eye(len(members), dtype=bool))
+                rows.append(members[i]), cols.append(members[j]), weights.append(d[i, j])
+        first = np.arange(0, len(self._end_xyz), 2)
+        gap = np.linalg.norm(self._end_xyz[first, :2] - self._end_xyz[first + 1, :2], axis=1)
+        cost = np.maximum(costs, gap)
+        rows += [first, first + 1]
+        cols += [first + 1, first]
+        weights += [cost, cost]
+        return _min_graph(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights), len(self._end_xyz))
 
     def room_at(self, point: Vec3) -> str | None:
         """The room whose box holds ``point`` (the smallest if several), on the level given by its z: the highest
@@ -87,58 +98,125 @@ class TravelModel:
         xy = np.array([point[:2] for point, _ in queries], np.float64).reshape(-1, 2)
         return xy, rooms
 
-    def _to_ends(self, xy: FloatArray, rooms: IndexArray) -> FloatArray:
-        """Metres ``[n, ends]`` from each point to each portal end (through its own room's ends)."""
-        out = np.full((len(xy), len(self._end_xyz)), np.inf)
-        for room in np.unique(rooms):
-            members, ends = np.flatnonzero(rooms == room), self._room_ends[room]
-            if ends.size:
-                leg = cdist(xy[members], self._end_xyz[ends, :2])  # [m, k]
-                out[members] = (leg[:, :, None] + self._dist[ends][None]).min(axis=1)
+    def _search(
+        self, xy: FloatArray, rooms: IndexArray, limit: float = np.inf, predecessors: bool = False
+    ) -> tuple[FloatArray, NDArray[np.int32] | None]:
+        """Dijkstra from each point (a virtual node joined to its room's ends): metres ``[n, ends]`` to every end
+        (inf beyond ``limit``), and the predecessors ``[n, ends + n]`` when asked (virtual node ``ends + i``)."""
+        ends, count = len(self._end_xyz), len(xy)
+        legs = [np.linalg.norm(self._end_xyz[self._room_ends[r], :2] - p, axis=1) for p, r in zip(xy, rooms.tolist())]
+        sizes = np.array([len(leg) for leg in legs], np.intp)
+        indptr = np.concatenate([self._graph.indptr, self._graph.indptr[-1] + np.cumsum(sizes)])
+        indices = np.concatenate([self._graph.indices, *(self._room_ends[r] for r in rooms.tolist())])
+        data = np.concatenate([self._graph.data, *legs])
+        graph = csr_matrix((data, indices, indptr), shape=(ends + count, ends + count))
+        result = dijkstra(
+            graph, directed=True, indices=np.arange(ends, ends + count), limit=limit, return_predecessors=predecessors
+        )
+        if predecessors:
+            dist, pred = result
+            return np.asarray(dist[:, :ends], np.float64), np.asarray(pred, np.int32)
+        return np.asarray(result[:, :ends], np.float64), None
+
+    def _from_ends(self, rows: FloatArray, xy: FloatArray, rooms: IndexArray) -> FloatArray:
+        """``[len(rows), n]`` metres: ``rows`` ``[m, ends]`` (metres to every end) continued from the ends of each
+        point's room to the point (``xy`` ``[n, 2]``, ``rooms`` ``[n]``)."""
+        ends = self._padded[rooms]  # [n, k]
+        leg = np.linalg.norm(self._end_xyz[ends, :2] - xy[:, None, :], axis=2) if len(self._end_xyz) else ends * 0.0
+        leg = np.where(ends >= 0, leg, np.inf)
+        out = np.full((len(rows), len(xy)), np.inf)
+        if len(self._end_xyz) == 0 or len(rows) == 0:
+            return out
+        step = max(1, CHUNK_ELEMENTS // max(1, len(rows) * ends.shape[1]))
+        for lo in range(0, len(xy), step):
+            part = slice(lo, lo + step)
+            out[:, part] = np.min(rows[:, ends[part]] + leg[None, part], axis=2)
         return out
 
     def distances(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> FloatArray:
         """Shortest walking metres ``[len(sources), len(targets)]`` between (point, room id) pairs; inf where
-        unreachable. (Built target by target: the array is the transpose of a C-ordered one.)"""
+        unreachable. Dijkstra runs from the smaller side (distances are symmetric)."""
         s_xy, s_room = self._points(sources)
         t_xy, t_room = self._points(targets)
-        from_ends = np.ascontiguousarray(self._to_ends(s_xy, s_room).T)  # [ends, S] (distances are symmetric)
-        out = np.full((len(t_xy), len(s_xy)), np.inf)  # [T, S]
-        for room in np.unique(t_room):
-            rows, ends = np.flatnonzero(t_room == room), self._room_ends[room]
-            if ends.size:
-                leg = cdist(t_xy[rows], self._end_xyz[ends, :2])  # [m, k]
-                out[rows] = (leg[:, :, None] + from_ends[ends][None]).min(axis=1)
-            same = np.flatnonzero(s_room == room)
-            if same.size:
-                cell = np.ix_(rows, same)
-                out[cell] = np.minimum(out[cell], cdist(t_xy[rows], s_xy[same]))
-        return out.T
+        if len(t_xy) < len(s_xy):
+            return self._distances(t_xy, t_room, s_xy, s_room).T
+        return self._distances(s_xy, s_room, t_xy, t_room)
+
+    def _distances(self, s_xy: FloatArray, s_room: IndexArray, t_xy: FloatArray, t_room: IndexArray) -> FloatArray:
+        out = np.full((len(s_xy), len(t_xy)), np.inf)
+        shared = np.intersect1d(s_room, t_room)
+        one_room = len(shared) == 1 and np.all(s_room == shared[0]) and np.all(t_room == shared[0])
+        if not one_room and len(s_xy) and len(t_xy):
+            step = max(1, CHUNK_ELEMENTS // max(1, len(self._end_xyz) + len(t_xy)))
+            for lo in range(0, len(s_xy), step):
+                part = slice(lo, lo + step)
+                rows, _ = self._search(s_xy[part], s_room[part])
+                out[part] = self._from_ends(rows, t_xy, t_room)
+        for room in shared.tolist():  # within a room the straight line is the shortest walk
+            rows, cols = np.flatnonzero(s_room == room), np.flatnonzero(t_room == room)
+            out[np.ix_(rows, cols)] = cdist(s_xy[rows], t_xy[cols])
+        return out
+
+    def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> FloatArray:
+        """Shortest walking metres ``[n]`` from each source to the target beside it (inf where unreachable):
+        Dijkstra bounded by ``LEG_REACH`` of the straight line first, then unbounded where that found none."""
+        s_xy, s_room = self._points(sources)
+        t_xy, t_room = self._points(targets)
+        if len(s_xy) != len(t_xy):
+            raise ValueError(f"legs pairs sources with targets: {len(s_xy)} and {len(t_xy)}")
+        straight = np.linalg.norm(s_xy - t_xy, axis=1)
+        out = np.where(s_room == t_room, straight, np.inf)
+        todo = np.flatnonzero(s_room != t_room) if len(self._end_xyz) else np.zeros(0, np.intp)
+        for bounded in (True, False):
+            todo = todo[np.argsort(straight[todo], kind="stable")]
+            step = max(1, CHUNK_ELEMENTS // max(1, len(self._end_xyz) + 1))
+            for lo in range(0, len(todo), step):
+                part = todo[lo : lo + step]
+                limit = LEG_REACH[0] * float(straight[part].max()) + LEG_REACH[1] if bounded else np.inf
+                rows, _ = self._search(s_xy[part], s_room[part], limit)
+                out[part] = self._paired(rows, t_xy[part], t_room[part])
+            todo = todo[~np.isfinite(out[todo])]
+            if len(todo) == 0:
+                break
+        return out
+
+    def _paired(self, rows: FloatArray, xy: FloatArray, rooms: IndexArray) -> FloatArray:
+        """``[n]`` metres: row i of ``rows`` ``[n, ends]`` continued from the ends of point i's room to point i."""
+        ends = self._padded[rooms]  # [n, k]
+        leg = np.linalg.norm(self._end_xyz[np.maximum(ends, 0), :2] - xy[:, None, :], axis=2)
+        picked = np.take_along_axis(rows, np.maximum(ends, 0), axis=1)  # [n, k]
+        return np.min(np.where(ends >= 0, picked + leg, np.inf), axis=1)
 
     def path(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[Vec3]:
         """The shortest polyline from ``a`` to ``b`` (metres; portal ends in between, repeats dropped);
         empty when ``b`` cannot be reached."""
         (a_xy, b_xy), (ra, rb) = self._points([(a, room_a), (b, room_b)])
-        starts, stops = self._room_ends[ra], self._room_ends[rb]
-        best, pair = np.inf, None
-        if starts.size and stops.size:
-            leg_a = np.linalg.norm(self._end_xyz[starts, :2] - a_xy, axis=1)
-            leg_b = np.linalg.norm(self._end_xyz[stops, :2] - b_xy, axis=1)
-            total = leg_a[:, None] + self._dist[np.ix_(starts, stops)] + leg_b[None, :]
-            i, j = np.unravel_index(int(np.argmin(total)), total.shape)
-            best, pair = float(total[i, j]), (int(starts[i]), int(stops[j]))
-        if ra == rb and float(np.linalg.norm(a_xy - b_xy)) <= best:
+        if ra == rb:
             return [a, b]
-        if pair is None or not np.isfinite(best):
+        stops = self._room_ends[rb]
+        if not len(stops) or not len(self._room_ends[ra]):
             return []
-        return _dedupe([a, *self._end_path(*pair), b])
+        rows, pred = self._search(a_xy[None], np.array([ra]), predecessors=True)
+        assert pred is not None
+        total = rows[0, stops] + np.linalg.norm(self._end_xyz[stops, :2] - b_xy, axis=1)
+        if not np.isfinite(total.min()):
+            return []
+        chain, origin = [int(stops[int(np.argmin(total))])], len(self._end_xyz)
+        while (before := int(pred[0, chain[-1]])) != origin:
+            chain.append(before)
+        ends = [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain[::-1]]]
+        return _dedupe([a, *ends, b])
 
-    def _end_path(self, first: int, last: int) -> list[Vec3]:
-        """Portal ends (metres) along the shortest path from end ``first`` to end ``last``."""
-        chain = [last]
-        while chain[-1] != first:
-            chain.append(int(self._pred[first, chain[-1]]))
-        return [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain[::-1]]]
+
+def _min_graph(rows: IndexArray, cols: IndexArray, weights: FloatArray, size: int) -> csr_matrix:
+    """A CSR graph keeping the smallest weight of repeated edges (zero weights stay edges)."""
+    order = np.lexsort((weights, cols, rows))
+    rows, cols, weights = rows[order], cols[order], weights[order]
+    first = np.ones(len(rows), bool)
+    first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
+    rows, cols, weights = rows[first], cols[first], weights[first]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=size))])
+    return csr_matrix((weights, cols, indptr), shape=(size, size))
 
 
 def _dedupe(points: list[Vec3]) -> list[Vec3]:
