@@ -196,3 +196,32 @@ def test_real_matterport_house_is_connected(mp3d_data: Path):
     model = TravelModel(scene, connectivity_for(scene))
     centres = _centres(scene)
     assert np.isfinite(model.distances(centres, centres)).all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_legs_are_the_pairwise_distances(seed: int):
+    scene, connectivity = _random_building(seed)
+    rng = np.random.default_rng(200 + seed)
+    points: list[tuple[Vec3, str]] = []
+    for k in rng.integers(0, len(scene.rooms), 40):
+        lo = scene.rooms[k].bounds.min
+        points.append(((lo[0] + 4 * rng.random(), lo[1] + 4 * rng.random(), 0.0), scene.rooms[k].id))
+    model = TravelModel(scene, connectivity)
+    sources, targets = points[:20], points[20:]
+    want = np.diagonal(model.distances(sources, targets))
+    np.testing.assert_allclose(model.legs(sources, targets), want, rtol=1e-12)  # inf where cut off, too
+    with pytest.raises(ValueError, match="pairs"):
+        model.legs(sources, targets[:3])
+
+
+def test_no_array_over_all_pairs_of_ends_on_a_large_grid():
+    # 40 x 40 rooms, 3 120 doors: a query from one point runs one Dijkstra, not an all-pairs table
+    rooms = tuple(Room(f"r{i}_{j}", Bounds((4.0 * i, 4.0 * j, 0.0), (4.0 * i + 4, 4.0 * j + 4, 2.5)))
+                  for i in range(40) for j in range(40))  # fmt: skip
+    portals = [door(f"r{i}_{j}", f"r{i + 1}_{j}", 4.0 * i + 4, 4.0 * j + 2) for i in range(39) for j in range(40)]
+    portals += [door(f"r{i}_{j}", f"r{i}_{j + 1}", 4.0 * i + 2, 4.0 * j + 4) for i in range(40) for j in range(39)]
+    model = TravelModel(SceneGraph("grid", rooms), Connectivity(tuple(portals), "test", False))
+    d = model.distances([((2.0, 2.0, 0.0), "r0_0")], [((158.0, 158.0, 0.0), "r39_39"), ((2.0, 6.0, 0.0), "r0_1")])
+    # 78 doors, door to door diagonally across a room (77 x 2 sqrt 2), 2 m to the first and from the last; next room: 4
+    np.testing.assert_allclose(d, [[4.0 + 77 * 2 * SQRT(2), 4.0]])
+    assert model.legs([((2.0, 2.0, 0.0), "r0_0")], [((158.0, 158.0, 0.0), "r39_39")]) == pytest.approx(d[0, 0])

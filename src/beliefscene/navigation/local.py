@@ -2,9 +2,10 @@
 
 Moves (``moves``): reversals of a block (2-opt; one room alone flips its direction) and exchanges of two
 adjacent blocks, one at most 3 long and then optionally reversed (or-opt). Every move rewrites a window of
-at most ``MOVE_WINDOW`` positions, so there are O(n * MOVE_WINDOW) of them (all of them up to that many
-items), and memory grows linearly with the order. ``heuristic`` starts from the best of the seed orders and
-alternates the local search with the best directions for the order; it is never worse than its seeds.
+at most ``MOVE_WINDOW`` positions (fewer for long orders: ``window``), so there are O(n * window) of them
+(all of them up to ``MOVE_WINDOW`` items), and memory grows linearly with the order. ``heuristic`` starts
+from the best of the seed orders and alternates the local search with the best directions for the order; it
+is never worse than its seeds.
 """
 
 from __future__ import annotations
@@ -31,10 +32,13 @@ from beliefscene.navigation.sequencing import (
     take,
 )
 
-__all__ = ["MOVE_WINDOW", "MoveSet", "Moves", "apply_move", "deltas", "heuristic", "improve", "moves"]
+__all__ = ["MOVE_WINDOW", "MoveSet", "Moves", "apply_move", "deltas", "heuristic", "improve", "moves", "window"]
 
 MOVE_WINDOW = 48
 """The longest window (positions) a move rewrites: every move of orders up to this long is tried."""
+MOVES_PER_ROUND = 40_000
+"""Longer orders get shorter windows (down to ``MIN_WINDOW``), about this many moves scored per round."""
+MIN_WINDOW = 8
 DISJOINT_MOVES = 16
 """At least this many improving moves of disjoint windows are applied per round (and n / 4 for long orders)."""
 
@@ -88,6 +92,12 @@ def moves(n: int, width: int, window: int = MOVE_WINDOW) -> MoveSet:
         pick = (size <= 3) & (size >= shortest)
         families.append(Moves(a[pick], c[pick], ((b[pick], c[pick] - 1, first), (a[pick], b[pick] - 1, not first))))
     return MoveSet(tuple(families), np.concatenate([f.a for f in families]), np.concatenate([f.c for f in families]))
+
+
+def window(n: int) -> int:
+    """The move window for orders of ``n`` items: ``MOVE_WINDOW``, shortened so that about
+    ``MOVES_PER_ROUND`` moves are scored per round (13 per item and window position), at least ``MIN_WINDOW``."""
+    return int(np.clip(MOVES_PER_ROUND // (13 * max(n, 1)), MIN_WINDOW, MOVE_WINDOW))
 
 
 def _prefix(values: FloatArray) -> FloatArray:
@@ -160,7 +170,7 @@ def improve(seq: Sequencing, states: IndexArray) -> IndexArray:
     windows, until no move lowers the objective."""
     if states.shape[1] < 2:
         return states
-    moveset = moves(states.shape[1], seq.width)
+    moveset = moves(states.shape[1], seq.width, window(states.shape[1]))
     limit = max(DISJOINT_MOVES, states.shape[1] // 4)
     states = states.copy()
     cost_now = costs(seq, states[:, None, :])[:, 0]

@@ -75,7 +75,7 @@ ORDERS = ("optimal", "probability", "nearest", "greedy", "random")
 TIME_BUDGET_MS = 50.0
 """Default planning budget: the exact programme runs where its predicted time fits (``exact.exact_fits``:
 about 12 rooms of positive mass for the two rounds of ``plan_independent``), local search otherwise."""
-DENSE_ROOMS = 300
+DENSE_ROOMS = 150
 """The room problem holds at most this many rooms (the most probable); the rest are swept after them."""
 
 
@@ -218,7 +218,9 @@ def _survey(
     orders = tours(np.array(hints).reshape(-1, 3), [k[1] for k in kept], [k[2] for k in kept])
     tour_spots = [spots[order] for (_, spots, _, _), order in zip(kept, orders, strict=True)]
     masses = [mass[order] * scale for (_, _, mass, _), order in zip(kept, orders, strict=True)]
-    steps = [np.asarray(travel.distances(_pairs(t, k[0]), _pairs(t, k[0]))) for t, k in zip(tour_spots, kept, strict=True)]
+    steps = [
+        np.asarray(travel.distances(_pairs(t, k[0]), _pairs(t, k[0]))) for t, k in zip(tour_spots, kept, strict=True)
+    ]
     room_mass = np.array([m.sum() for m in masses], np.float64)
     near = np.array([d.min() for _, _, _, d in kept], np.float64)
     index = {k[0]: j for j, k in enumerate(kept)}
@@ -275,11 +277,10 @@ def _end(survey: _Survey, room: int, backward: bool, entry: bool) -> tuple[Vec3,
     return (x, y, z), survey.rooms[room]
 
 
-def _finish(
-    survey: _Survey, travel: Travel, states: IndexArray, method: str, budget_ms: float, began: float
-) -> Plan:
-    """The plan of the core's room states, with the core rooms they miss appended nearest first (those of
-    positive mass before the others), then the rooms outside the core swept nearest first (likewise)."""
+def _walk(survey: _Survey, states: IndexArray) -> tuple[list[tuple[int, bool]], list[float]]:
+    """The rooms (index, walked backwards) of the core's room states, with the core rooms they miss appended
+    nearest first (those of positive mass before the others), then the rooms outside the core swept nearest
+    first (likewise); and the metres into each core room's first spot."""
     seq, n = survey.seq, len(survey.core)
     missing = np.setdiff1d(np.arange(n), items_of(states, 2))
     for rest in (missing[seq.mass[0, missing] > 0], missing[seq.mass[0, missing] <= 0]):
@@ -295,6 +296,13 @@ def _finish(
         mass = np.array([survey.masses[j].sum() for j in outside.tolist()])
         for rest in (outside[mass > 0], outside[mass <= 0]):
             walk.extend(_sweep(survey, rest, np.asarray(_end(survey, *walk[-1], entry=False)[0])))
+    return walk, legs
+
+
+def _finish(survey: _Survey, travel: Travel, states: IndexArray, method: str, budget_ms: float, began: float) -> Plan:
+    """The plan of the core's room states (``_walk``), the legs between the swept rooms from ``travel``."""
+    walk, legs = _walk(survey, states)
+    if len(legs) < len(walk):
         sources = [_end(survey, *walk[k - 1], entry=False) for k in range(len(legs), len(walk))]
         targets = [_end(survey, *walk[k], entry=True) for k in range(len(legs), len(walk))]
         found = np.asarray(travel.legs(sources, targets), np.float64).reshape(-1)
@@ -340,7 +348,9 @@ def _vec3(point: ArrayLike) -> Vec3:
 
 def _check_budget(time_budget_ms: float) -> None:
     if not time_budget_ms >= 0:
-        raise ValueError(f"time_budget_ms must be >= 0 (math.inf: exact up to {EXACT_ROOMS_MAX} rooms), not {time_budget_ms}")
+        raise ValueError(
+            f"time_budget_ms must be >= 0 (math.inf: exact up to {EXACT_ROOMS_MAX} rooms), not {time_budget_ms}"
+        )
 
 
 def _room_order(
@@ -362,26 +372,20 @@ def _room_order(
 
 
 def _ordered(
-    survey: _Survey,
-    travel: Travel,
-    order: str,
-    budget_ms: float,
-    runs: int,
-    seed: int,
-    began: float,
-    warm: IndexArray | None = None,
-) -> tuple[Plan, IndexArray]:
-    """The plan by ``order`` and its core states ``[core rooms of positive mass]`` (``warm``: the states of
-    an earlier plan of the same survey, the local search's start where it covers every room of positive mass)."""
+    survey: _Survey, order: str, budget_ms: float, runs: int, seed: int, warm: IndexArray | None = None
+) -> tuple[IndexArray, str]:
+    """The core states by ``order`` ``[core rooms of positive mass]`` and the method used (``warm``: the states
+    of an earlier plan of the same survey, the local search's start where it covers every room of positive
+    mass)."""
     positive = np.flatnonzero(survey.seq.mass[0] > 0)
     if len(positive) == 0:
-        return _finish(survey, travel, np.zeros(0, np.intp), "exact", budget_ms, began), np.zeros(0, np.intp)
+        return np.zeros(0, np.intp), "exact"
     sub, states = subset(survey.seq, positive)
     position = {int(state): i for i, state in enumerate(states)}
     kept = [] if warm is None else [position[int(s)] for s in warm if int(s) in position]
     start = np.array(kept, np.intp) if len(kept) == len(positive) else None
     picked, method = _room_order(sub, order, budget_ms, runs, seed, start)
-    return _finish(survey, travel, states[picked], method, budget_ms, began), states[picked]
+    return states[picked], method
 
 
 def plan_orders(
@@ -399,7 +403,10 @@ def plan_orders(
     _check_budget(time_budget_ms)
     began = time.perf_counter()
     survey = _survey(_vec3(start), start_room, beliefs, travel)
-    return {order: _ordered(survey, travel, order, time_budget_ms, 1, seed, began)[0] for order in orders}
+    return {
+        order: _finish(survey, travel, *_ordered(survey, order, time_budget_ms, 1, seed), time_budget_ms, began)
+        for order in orders
+    }
 
 
 def _rescaled(survey: _Survey, room_mass: FloatArray) -> _Survey:
@@ -439,16 +446,16 @@ def plan_independent(
     survey = _survey(_vec3(start), start_room, beliefs, travel)
     presence = {b.room: min(max(float(b.probability), 0.0), 1.0) for b in beliefs}
     q = np.array([presence[room] for room in survey.rooms], np.float64)
-    plan, states = _ordered(survey, travel, order, time_budget_ms, rounds, seed, began)
-    index = {room: i for i, room in enumerate(survey.rooms)}
+    states, method = _ordered(survey, order, time_budget_ms, rounds, seed)
+    planned = survey
     for _round in range(rounds - 1):
         weights, survival = np.zeros(len(q)), 1.0
-        for room in plan.room_order:
-            weights[index[room]] = survival * q[index[room]]
-            survival *= 1.0 - q[index[room]]
-        rescaled = _rescaled(survey, weights)
-        plan, states = _ordered(rescaled, travel, order, time_budget_ms, rounds, seed, began, warm=states)
-    return plan
+        for room, _backward in _walk(planned, states)[0]:
+            weights[room] = survival * q[room]
+            survival *= 1.0 - q[room]
+        planned = _rescaled(survey, weights)
+        states, method = _ordered(planned, order, time_budget_ms, rounds, seed, warm=states)
+    return _finish(planned, travel, states, method, time_budget_ms, began)
 
 
 def plan_rooms(

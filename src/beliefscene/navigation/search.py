@@ -163,7 +163,9 @@ def plan_search(
         presence = presence_probabilities(scene, mapped, ontology) if outside is None else outside
         maps = search_maps(scene, mapped, predictor)
         beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
-        plan = plan_independent(point, start_room, with_presence(beliefs, presence), travel, time_budget_ms=time_budget_ms)
+        plan = plan_independent(
+            point, start_room, with_presence(beliefs, presence), travel, time_budget_ms=time_budget_ms
+        )
         probabilities = {b.room: float(q) for b, q in zip(beliefs, presence, strict=True)}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
@@ -196,8 +198,11 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
         "expected_distance": round(result.plan.expected_distance, 4),
         "observed": result.observed,
         "exact": result.plan.exact,
-        "planner": {"method": result.plan.method, "time_budget_ms": result.plan.time_budget_ms,
-                    "planning_ms": round(result.plan.planning_ms, 3)},  # fmt: skip
+        "planner": {
+            "method": result.plan.method,
+            "time_budget_ms": result.plan.time_budget_ms,
+            "planning_ms": round(result.plan.planning_ms, 3),
+        },
         "connectivity": {"source": result.connectivity.source, "fallback": result.connectivity.fallback},
         "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
         "unreachable": list(result.plan.unreachable),

@@ -63,7 +63,7 @@ class Sequencing:
     def into(self) -> FloatArray:
         """``[B, S + 1, S + 1]`` travel plus the entered tour's length; column S is a free sink (the end)."""
         sink = np.zeros((*self.travel.shape[:2], 1))
-        return np.concatenate([self.travel + self.length[:, None, :], sink], axis=2)
+        return np.ascontiguousarray(np.concatenate([self.travel + self.length[:, None, :], sink], axis=2))
 
     @cached_property
     def flip(self) -> IndexArray:
@@ -105,7 +105,7 @@ def subset(seq: Sequencing, items: IndexArray) -> tuple[Sequencing, IndexArray]:
     """A single problem restricted to ``items``, and the map from its states to the states of ``seq``."""
     states = (items[:, None] * seq.width + np.arange(seq.width)).ravel()
     rows = np.append(states, seq.states)
-    travel = seq.travel[:, rows][:, :, states]
+    travel = np.ascontiguousarray(seq.travel[:, rows][:, :, states])
     return Sequencing(seq.width, seq.mass[:, items], travel, seq.length[:, states], seq.bonus[:, states]), states
 
 

@@ -18,8 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from beliefscene.core.errors import BeliefSceneWarning
-from beliefscene.navigation.local import moves
-from beliefscene.navigation.local import improve as improve_orders
+from beliefscene.navigation.local import improve, moves, window
 from beliefscene.navigation.sequencing import (
     FloatArray,
     IndexArray,
@@ -140,7 +139,7 @@ def _searched(seq: Sequencing) -> IndexArray:
     """Orders ``[B, n]`` of in-room problems: the better of the greedy and nearest seeds, locally improved."""
     seeds = np.stack([grow(seq, rule, allowed=seq.mass > 0) for rule in (greedy_rule, nearest_rule)], axis=1)
     best = np.argmin(costs(seq, seeds), axis=1)
-    return improve_orders(seq, seeds[np.arange(len(seeds)), best])
+    return improve(seq, seeds[np.arange(len(seeds)), best])
 
 
 def _nearest_path(origin: FloatArray, points: FloatArray, left: list[int]) -> list[int]:
@@ -163,7 +162,7 @@ def _batches(sizes: IndexArray) -> list[tuple[IndexArray, bool]]:
     while np.any(sizes >= low):
         high = 2 * low
         members = np.flatnonzero((sizes >= low) & (sizes < high))
-        groups.append((members, False, high * high + len(moves(high - 1, 1).start)))
+        groups.append((members, False, high * high + len(moves(high - 1, 1, window(high - 1)).start)))
         low = high
     out = []
     for members, exact, per_room in groups:

@@ -14,11 +14,13 @@ nothing but its level in ``room_at``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from beliefscene.core.scene import SceneGraph, Vec3
@@ -30,8 +32,14 @@ LEVEL_TOLERANCE_M = 0.3
 """``room_at``: a point at most this far below a level's floor is on that level."""
 CHUNK_ELEMENTS = 1 << 22
 """Distances are computed in chunks of about this many entries (32 MB of float64)."""
-LEG_REACH = (3.0, 20.0)
-"""``legs`` first searches within ``3 x`` the straight line ``+ 20`` metres of each source (then without bound)."""
+LEG_REACH = (2.0, 8.0)
+"""``legs`` first searches within ``2 x`` the straight line ``+ 8`` metres of each source, on the ends that near
+(every edge is at least its ends' XY distance, so no shorter walk leaves them), then without bound."""
+
+LEG_CHUNK = 16
+"""``legs`` runs Dijkstra from at most this many sources at a time (each chunk searches as far as its longest)."""
+LEG_SCALE_M = 4.0
+"""``legs`` chunks legs of one length class (straight line in [2^k, 2^(k+1)) x this) together."""
 
 FloatArray = NDArray[np.float64]
 IndexArray = NDArray[np.intp]
@@ -99,20 +107,35 @@ class TravelModel:
         return xy, rooms
 
     def _search(
-        self, xy: FloatArray, rooms: IndexArray, limit: float = np.inf, predecessors: bool = False
+        self,
+        xy: FloatArray,
+        rooms: IndexArray,
+        limit: float = np.inf,
+        predecessors: bool = False,
+        nodes: IndexArray | None = None,
     ) -> tuple[FloatArray, NDArray[np.int32] | None]:
         """Dijkstra from each point (a virtual node joined to its room's ends): metres ``[n, ends]`` to every end
-        (inf beyond ``limit``), and the predecessors ``[n, ends + n]`` when asked (virtual node ``ends + i``)."""
-        ends, count = len(self._end_xyz), len(xy)
-        legs = [np.linalg.norm(self._end_xyz[self._room_ends[r], :2] - p, axis=1) for p, r in zip(xy, rooms.tolist())]
+        (inf beyond ``limit``), and the predecessors ``[n, ends + n]`` when asked (virtual node ``ends + i``).
+        ``nodes``: search the graph of these ends only (sorted); the columns are then theirs."""
+        graph = self._graph if nodes is None else self._graph[nodes][:, nodes]
+        local = None if nodes is None else np.full(len(self._end_xyz), -1, np.intp)
+        if local is not None and nodes is not None:
+            local[nodes] = np.arange(len(nodes))
+        ends, count = graph.shape[0], len(xy)
+        joins, legs = [], []
+        for p, r in zip(xy, rooms.tolist(), strict=True):
+            members = self._room_ends[r] if local is None else self._room_ends[r][local[self._room_ends[r]] >= 0]
+            joins.append(members if local is None else local[members])
+            legs.append(np.linalg.norm(self._end_xyz[members, :2] - p, axis=1))
         sizes = np.array([len(leg) for leg in legs], np.intp)
-        indptr = np.concatenate([self._graph.indptr, self._graph.indptr[-1] + np.cumsum(sizes)])
-        indices = np.concatenate([self._graph.indices, *(self._room_ends[r] for r in rooms.tolist())])
-        data = np.concatenate([self._graph.data, *legs])
-        graph = csr_matrix((data, indices, indptr), shape=(ends + count, ends + count))
+        indptr = np.concatenate([graph.indptr, graph.indptr[-1] + np.cumsum(sizes)])
+        indices = np.concatenate([graph.indices, *joins]).astype(np.int32)
+        data = np.concatenate([graph.data, *legs])
+        augmented = csr_matrix((data, indices, indptr), shape=(ends + count, ends + count))
         result = dijkstra(
-            graph, directed=True, indices=np.arange(ends, ends + count), limit=limit, return_predecessors=predecessors
-        )
+            augmented, directed=True, indices=np.arange(ends, ends + count), limit=limit,
+            return_predecessors=predecessors,
+        )  # fmt: skip
         if predecessors:
             dist, pred = result
             return np.asarray(dist[:, :ends], np.float64), np.asarray(pred, np.int32)
@@ -138,6 +161,8 @@ class TravelModel:
         unreachable. Dijkstra runs from the smaller side (distances are symmetric)."""
         s_xy, s_room = self._points(sources)
         t_xy, t_room = self._points(targets)
+        if len(s_room) and np.all(s_room == s_room[0]) and np.all(t_room == s_room[0]):
+            return cdist(s_xy, t_xy)  # within a room the straight line is the shortest walk
         if len(t_xy) < len(s_xy):
             return self._distances(t_xy, t_room, s_xy, s_room).T
         return self._distances(s_xy, s_room, t_xy, t_room)
@@ -145,8 +170,7 @@ class TravelModel:
     def _distances(self, s_xy: FloatArray, s_room: IndexArray, t_xy: FloatArray, t_room: IndexArray) -> FloatArray:
         out = np.full((len(s_xy), len(t_xy)), np.inf)
         shared = np.intersect1d(s_room, t_room)
-        one_room = len(shared) == 1 and np.all(s_room == shared[0]) and np.all(t_room == shared[0])
-        if not one_room and len(s_xy) and len(t_xy):
+        if len(s_xy) and len(t_xy):
             step = max(1, CHUNK_ELEMENTS // max(1, len(self._end_xyz) + len(t_xy)))
             for lo in range(0, len(s_xy), step):
                 part = slice(lo, lo + step)
@@ -167,23 +191,42 @@ class TravelModel:
         straight = np.linalg.norm(s_xy - t_xy, axis=1)
         out = np.where(s_room == t_room, straight, np.inf)
         todo = np.flatnonzero(s_room != t_room) if len(self._end_xyz) else np.zeros(0, np.intp)
+        scale = np.floor(np.log2(np.maximum(straight[todo], LEG_SCALE_M) / LEG_SCALE_M))
+        todo = todo[np.argsort(scale, kind="stable")]  # legs of one length class together, in the given order
         for bounded in (True, False):
-            todo = todo[np.argsort(straight[todo], kind="stable")]
-            step = max(1, CHUNK_ELEMENTS // max(1, len(self._end_xyz) + 1))
-            for lo in range(0, len(todo), step):
+            step = max(1, min(LEG_CHUNK, CHUNK_ELEMENTS // max(1, len(self._end_xyz) + 1)))
+            for lo in range(0, len(todo), step):  # chunks of consecutive pairs: nearby in a sweep
                 part = todo[lo : lo + step]
-                limit = LEG_REACH[0] * float(straight[part].max()) + LEG_REACH[1] if bounded else np.inf
-                rows, _ = self._search(s_xy[part], s_room[part], limit)
-                out[part] = self._paired(rows, t_xy[part], t_room[part])
+                if bounded:
+                    limit = LEG_REACH[0] * float(straight[part].max()) + LEG_REACH[1]
+                    near = self._tree.query_ball_point(s_xy[part], r=limit)  # a walk that long stays this near
+                    nodes = np.unique(np.concatenate([np.asarray(n, np.intp) for n in near]))
+                    rows, _ = self._search(s_xy[part], s_room[part], limit, nodes=nodes)
+                    out[part] = self._paired(rows, t_xy[part], t_room[part], nodes)
+                else:
+                    rows, _ = self._search(s_xy[part], s_room[part])
+                    out[part] = self._paired(rows, t_xy[part], t_room[part])
             todo = todo[~np.isfinite(out[todo])]
             if len(todo) == 0:
                 break
         return out
 
-    def _paired(self, rows: FloatArray, xy: FloatArray, rooms: IndexArray) -> FloatArray:
-        """``[n]`` metres: row i of ``rows`` ``[n, ends]`` continued from the ends of point i's room to point i."""
+    @cached_property
+    def _tree(self) -> cKDTree:
+        """A k-d tree of the ends' XY."""
+        return cKDTree(self._end_xyz[:, :2])
+
+    def _paired(
+        self, rows: FloatArray, xy: FloatArray, rooms: IndexArray, nodes: IndexArray | None = None
+    ) -> FloatArray:
+        """``[n]`` metres: row i of ``rows`` ``[n, ends]`` (or ``[n, len(nodes)]``: the columns of ``nodes``)
+        continued from the ends of point i's room to point i."""
         ends = self._padded[rooms]  # [n, k]
         leg = np.linalg.norm(self._end_xyz[np.maximum(ends, 0), :2] - xy[:, None, :], axis=2)
+        if nodes is not None:
+            local = np.full(len(self._end_xyz) + 1, -1, np.intp)  # the last entry: the padding's -1
+            local[nodes] = np.arange(len(nodes))
+            ends = local[ends]
         picked = np.take_along_axis(rows, np.maximum(ends, 0), axis=1)  # [n, k]
         return np.min(np.where(ends >= 0, picked + leg, np.inf), axis=1)
 
