@@ -9,19 +9,22 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
+from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.navigation.local import apply_move, deltas, moves
 from beliefscene.navigation.planner import (
+    DENSE_ROOMS,
     ORDERS,
     RoomBelief,
     Vec3,
     Waypoint,
     expected_distance,
+    plan_independent,
     plan_order,
     plan_orders,
     plan_rooms,
 )
 from beliefscene.navigation.sequencing import Sequencing, costs
-from beliefscene.navigation.spots import order_spots, room_spots
+from beliefscene.navigation.spots import MAX_ROOM_SPOTS, order_spots, room_spots
 
 ORIGIN = (0.0, 0.0, 0.0)
 
@@ -356,3 +359,40 @@ def test_order_spots_visits_spots_without_mass_last_nearest_first() -> None:
     spots = np.array([[5.0, 0, 0], [1.0, 0, 0], [4.0, 0, 0], [2.0, 0, 0]])
     assert order_spots(np.zeros(3), spots, np.array([0.0, 0.0, 1.0, 0.0])).tolist() == [2, 0, 3, 1]
     assert order_spots(np.zeros(3), spots, np.zeros(4)).tolist() == [1, 3, 2, 0]
+
+
+# --- the time budget and scale -------------------------------------------------------------------------------
+
+
+def test_the_budget_chooses_exact_or_local_and_the_plan_says_which() -> None:
+    beliefs = random_beliefs(np.random.default_rng(7), 13, max_spots=2)
+    roomy = plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), time_budget_ms=math.inf)
+    tight = plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), time_budget_ms=1.0)
+    assert (roomy.method, roomy.exact, tight.method, tight.exact) == ("exact", True, "local", False)
+    assert tight.time_budget_ms == 1.0 and roomy.planning_ms > 0
+    assert roomy.expected_distance - 1e-9 <= tight.expected_distance <= 1.05 * roomy.expected_distance
+    assert plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), order="nearest").method == "nearest"
+    assert plan_independent(ORIGIN, "r0", beliefs[:5], StraightLine()).method == "exact"  # 2 x 5 rooms fit 50 ms
+
+
+def test_rooms_beyond_the_dense_core_are_swept_and_covered() -> None:
+    rng = np.random.default_rng(8)
+    rooms = DENSE_ROOMS + 30
+    beliefs = [single(f"r{i}", float(p), float(x), float(y))
+               for i, (p, x, y) in enumerate(zip(rng.dirichlet(np.ones(rooms)), *rng.uniform(0, 60, (2, rooms))))]  # fmt: skip
+    plan = plan_rooms(ORIGIN, "r0", beliefs, StraightLine())
+    assert sorted(plan.room_order) == sorted(b.room for b in beliefs) and plan.method == "local"
+    points = [w.position for w in plan.waypoints]
+    legs = np.linalg.norm(np.diff(np.array([ORIGIN, *points]), axis=0), axis=1)
+    assert [w.distance for w in plan.waypoints] == pytest.approx(np.cumsum(legs).tolist())
+    masses = {b.room: b.probability for b in beliefs}
+    assert plan.expected_distance == pytest.approx(by_hand(points, [masses[w.room] for w in plan.waypoints]))
+    nearest = plan_rooms(ORIGIN, "r0", beliefs, StraightLine(), order="nearest")
+    assert plan.expected_distance < nearest.expected_distance
+
+
+def test_a_huge_room_gets_a_bounded_coarser_lattice_with_a_warning() -> None:
+    with pytest.warns(BeliefSceneWarning, match="MAX_ROOM_SPOTS"):
+        spots, probs = room_spots((0.0, 0.0), (100_000.0, 50_000.0), 0.0, np.ones((16, 16)), 1.0)
+    assert 0 < len(spots) <= MAX_ROOM_SPOTS and probs.sum() == pytest.approx(1.0)
+    assert spots[:, 0].max() < 100_000.0 and spots[:, 1].max() < 50_000.0

@@ -37,7 +37,6 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from beliefscene.navigation.exact import EXACT_ROOMS_MAX, exact_fits, held_karp
 from beliefscene.navigation.local import heuristic
@@ -247,6 +246,8 @@ def _sweep(survey: _Survey, rooms: IndexArray, here: FloatArray) -> list[tuple[i
     tree), each as (room, walked backwards): the direction whose entry is nearer."""
     if len(rooms) == 0:
         return []
+    from scipy.spatial import cKDTree  # only large buildings sweep: scipy.spatial takes a second to import
+
     entries = np.array([survey.tours[j][[0, -1]] for j in rooms.tolist()]).reshape(-1, 3)  # [2m, 3]
     left = np.ones(len(rooms), bool)
     out: list[tuple[int, bool]] = []

@@ -15,16 +15,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-from scipy.spatial import cKDTree
-from scipy.spatial.distance import cdist
 
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.connectivity import Connectivity
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 __all__ = ["LEVEL_TOLERANCE_M", "TravelModel"]
 
@@ -73,7 +75,7 @@ class TravelModel:
         rows, cols, weights = [], [], []
         for members in self._room_ends:
             if len(members) > 1:
-                d = cdist(self._end_xyz[members, :2], self._end_xyz[members, :2])
+                d = _straight(self._end_xyz[members, :2], self._end_xyz[members, :2])
                 i, j = np.nonzero(~np.eye(len(members), dtype=bool))
                 rows.append(members[i]), cols.append(members[j]), weights.append(d[i, j])
         first = np.arange(0, len(self._end_xyz), 2)
@@ -162,7 +164,7 @@ class TravelModel:
         s_xy, s_room = self._points(sources)
         t_xy, t_room = self._points(targets)
         if len(s_room) and np.all(s_room == s_room[0]) and np.all(t_room == s_room[0]):
-            return cdist(s_xy, t_xy)  # within a room the straight line is the shortest walk
+            return _straight(s_xy, t_xy)  # within a room the straight line is the shortest walk
         if len(t_xy) < len(s_xy):
             return self._distances(t_xy, t_room, s_xy, s_room).T
         return self._distances(s_xy, s_room, t_xy, t_room)
@@ -178,7 +180,7 @@ class TravelModel:
                 out[part] = self._from_ends(rows, t_xy, t_room)
         for room in shared.tolist():  # within a room the straight line is the shortest walk
             rows, cols = np.flatnonzero(s_room == room), np.flatnonzero(t_room == room)
-            out[np.ix_(rows, cols)] = cdist(s_xy[rows], t_xy[cols])
+            out[np.ix_(rows, cols)] = _straight(s_xy[rows], t_xy[cols])
         return out
 
     def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> FloatArray:
@@ -213,7 +215,9 @@ class TravelModel:
 
     @cached_property
     def _tree(self) -> cKDTree:
-        """A k-d tree of the ends' XY."""
+        """A k-d tree of the ends' XY (imported here: only ``legs`` needs scipy.spatial, slow to import)."""
+        from scipy.spatial import cKDTree
+
         return cKDTree(self._end_xyz[:, :2])
 
     def _paired(
@@ -249,6 +253,11 @@ class TravelModel:
             chain.append(before)
         ends = [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain[::-1]]]
         return _dedupe([a, *ends, b])
+
+
+def _straight(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Euclidean distances ``[len(a), len(b)]`` between the rows of ``a`` and ``b``."""
+    return np.sqrt(np.maximum(np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=2), 0.0))
 
 
 def _min_graph(rows: IndexArray, cols: IndexArray, weights: FloatArray, size: int) -> csr_matrix:
