@@ -4,8 +4,8 @@ A building of R rooms (4 x 4 m, on a grid 10 rooms wide) whose doors form a rand
 plus 30 % of the other walls; travel runs in straight lines inside a room and through doors between rooms
 (shortest door-to-door paths). Every room gets a 16 x 16 heatmap of a few Gaussian blobs, covered by
 ``room_spots`` at a 1 m sensing radius; room probabilities are sparse (Dirichlet 0.3, a fifth of the rooms
-at zero). Planning time includes the travel queries. Prints the median and max of each case and writes
-``benchmarks/results/bench_planner.json``.
+at zero). Planning time includes the travel queries. Prints the median and max of each case (wall clock and CPU time)
+and E[D] under the default time budget over the exact plan's, and writes ``benchmarks/results/bench_planner.json``.
 
     python benchmarks/bench_planner.py [--runs 20] [--seed 0]
 """
@@ -139,19 +139,23 @@ def building(
 START = (ROOM / 2, ROOM / 2, 0.0)
 
 
-def time_case(rng: np.random.Generator, rooms: int, zero: float, orders: Sequence[str], runs: int) -> list[float]:
-    """Planning milliseconds on ``runs`` fresh buildings (``orders`` planned together on each)."""
-    out = []
+def time_case(
+    rng: np.random.Generator, rooms: int, zero: float, orders: Sequence[str], runs: int
+) -> tuple[list[float], list[float]]:
+    """Planning milliseconds on ``runs`` fresh buildings (``orders`` planned together on each): wall clock and
+    this process's CPU time (on a shared machine the CPU time is the better measure of one core's work)."""
+    wall, cpu = [], []
     for _ in range(runs):
         search = orders == ("search",)
         travel, beliefs = building(rng, rooms, zero, presence=search)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         if search:
             plan_independent(START, "r0", beliefs, travel)
         else:
             plan_orders(START, "r0", beliefs, travel, orders)
-        out.append((time.perf_counter() - start) * 1e3)
-    return out
+        wall.append((time.perf_counter() - start) * 1e3)
+        cpu.append((time.process_time() - start_cpu) * 1e3)
+    return wall, cpu
 
 
 def quality(rng: np.random.Generator, rooms: int, runs: int) -> dict[str, float]:
@@ -187,10 +191,14 @@ def main() -> None:
     time_case(rng, 50, 0.2, ("search",), 2)  # warm-up: the caches of move tables and permutations
     results = {}
     for name, rooms, zero, orders in CASES:
-        ms = time_case(rng, rooms, zero, orders, args.runs)
-        results[name] = {"rooms": rooms, "orders": list(orders), "median_ms": round(float(np.median(ms)), 2)}
-        results[name]["max_ms"] = round(float(np.max(ms)), 2)
-        print(f"{name:22s} median {results[name]['median_ms']:7.2f} ms  max {results[name]['max_ms']:7.2f} ms")
+        wall, cpu = time_case(rng, rooms, zero, orders, args.runs)
+        results[name] = {"rooms": rooms, "orders": list(orders)}
+        for key, ms in (("", wall), ("cpu_", cpu)):
+            results[name][f"{key}median_ms"] = round(float(np.median(ms)), 2)
+            results[name][f"{key}max_ms"] = round(float(np.max(ms)), 2)
+        entry = results[name]
+        print(f"{name:22s} median {entry['median_ms']:7.2f} ms  max {entry['max_ms']:7.2f} ms  "
+              f"(CPU {entry['cpu_median_ms']:.2f} / {entry['cpu_max_ms']:.2f} ms)")  # fmt: skip
     scores = [quality(rng, rooms, max(3, args.runs // 4)) for rooms in QUALITY_ROOMS]
     for score in scores:
         print(f"{score['rooms']:2d} rooms: E[D] default budget / exact {score['mean_ratio']:.4f} "
@@ -202,7 +210,11 @@ def main() -> None:
         "seed": args.seed,
         "sensing_radius": RADIUS,
         "cases": results,
-        "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine()},
+        "machine": {
+            "python": platform.python_version(),
+            "cpu": platform.processor() or platform.machine(),
+            "load_average": os.getloadavg()[0],
+        },
     }
     write_atomic(RESULTS, json.dumps(report, indent=2) + "\n")
 

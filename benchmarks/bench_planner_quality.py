@@ -4,7 +4,7 @@ For every given real building (the three Gibson buildings with their maps, the M
 Gibson homes without doors) and procedural buildings, every class the building holds (doors and windows
 aside) is searched for from up to ``--starts`` start rooms, with the beliefs ``beliefscene search`` builds
 (shipped model and ontology). Each search is planned twice by ``plan_independent``: under the default
-``TIME_BUDGET_MS`` and with an unbounded budget (exact where the building has at most ``EXACT_ROOMS``
+``TIME_BUDGET_MS`` and with an unbounded budget (exact where the target has at most ``EXACT_ROOMS``
 rooms of positive mass; searches above are left out). Both are scored by their own model's expected
 distance. Prints the mean ratio per source and writes ``benchmarks/results/bench_planner_quality.json``.
 
@@ -26,7 +26,7 @@ from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.labels import CLASSES, map_label
 from beliefscene.core.scene import SceneGraph
 from beliefscene.io.registry import load_any
-from beliefscene.learning.inference import load_run
+from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.navigation.beliefs import (
     half_size,
     presence_probabilities,
@@ -38,13 +38,13 @@ from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.planner import TIME_BUDGET_MS, plan_independent
 from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M, resolve_start
 from beliefscene.navigation.travel import TravelModel
-from beliefscene.ontology import default_ontology
+from beliefscene.ontology import Ontology, default_ontology
 from beliefscene.ontology.vocabulary import resolve_labels
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_planner_quality.json"
-EXACT_ROOMS = 16
-"""The reference is exact up to this many rooms of positive mass (2 x 0.5 s per search at 16)."""
+EXACT_ROOMS = 15
+"""The reference is exact up to this many rooms of positive mass (2 x 0.25 s per search at 15)."""
 
 
 def real_buildings() -> dict[str, list[Path]]:
@@ -62,7 +62,9 @@ def procedural(count: int, seed: int) -> list[SceneGraph]:
     return list(generate_buildings(count, seed))
 
 
-def ratios(scene: SceneGraph, path: Path | None, predictor, ontology, starts: int) -> list[dict[str, float]]:  # noqa: ANN001
+def ratios(
+    scene: SceneGraph, path: Path | None, predictor: Predictor, ontology: Ontology, starts: int
+) -> list[dict[str, float]]:
     """One entry per (class, start room): the two expected distances and the default plan's method."""
     connectivity = connectivity_for(scene, None, path)
     travel = TravelModel(scene, connectivity)
@@ -101,16 +103,22 @@ def main() -> None:
         for path in paths:
             if path.exists():
                 scene, _ = resolve_labels(load_any(path), source=path)
-                entries.setdefault(source, []).extend(ratios(scene, path, predictor, ontology, args.starts))
+                rows = ratios(scene, path, predictor, ontology, args.starts)
+                entries.setdefault(source, []).extend(rows)
+                print(f"{path.name}: {len(rows)} searches", flush=True)
     for scene in procedural(args.procedural, 0):
         entries.setdefault("procedural", []).extend(ratios(scene, None, predictor, ontology, args.starts))
     report: dict[str, object] = {"time_budget_ms": TIME_BUDGET_MS, "starts": args.starts, "sources": {}}
     for source, rows in entries.items():
         r = np.array([row["ratio"] for row in rows])
-        summary = {"searches": len(rows), "mean_ratio": round(float(r.mean()), 5), "max_ratio": round(float(r.max()), 5),
-                   "worse_share": round(float(np.mean(r > 1 + 1e-9)), 4),
-                   "exact_share": round(float(np.mean([row["exact"] for row in rows])), 4),
-                   "default_ms_median": round(float(np.median([row["ms"] for row in rows])), 2)}  # fmt: skip
+        summary = {
+            "searches": len(rows),
+            "mean_ratio": round(float(r.mean()), 5),
+            "max_ratio": round(float(r.max()), 5),
+            "worse_share": round(float(np.mean(r > 1 + 1e-9)), 4),
+            "exact_share": round(float(np.mean([row["exact"] for row in rows])), 4),
+            "default_ms_median": round(float(np.median([row["ms"] for row in rows])), 2),
+        }
         report["sources"][source] = summary  # type: ignore[index]
         print(f"{source:14s} {json.dumps(summary)}")
     RESULTS.write_text(json.dumps(report, indent=2) + "\n")
