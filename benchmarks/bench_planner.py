@@ -40,7 +40,7 @@ RADIUS = 1.0  # sensing radius, metres
 CASES = (
     ("50 rooms, search", 50, 0.2, ("search",)),
     ("15 rooms, search", 15, 0.0, ("search",)),
-    ("12 rooms, search", 12, 0.0, ("search",)),
+    ("13 rooms, search", 13, 0.0, ("search",)),
     ("50 rooms, heuristic", 50, 0.2, ("optimal",)),
     ("50 rooms, all orders", 50, 0.2, ORDERS),
 )

@@ -3,8 +3,8 @@
 The mass left after a set S of rooms depends only on S, so dynamic programming over (S, last room and
 direction) is exact for the planner's model (``navigation.planner``): O(n^2 w^2 2^n) time, O(n w 2^n)
 memory. ``exact_ms`` predicts its time from that count, so the planner can choose it only where it fits a
-time budget (measured on the project's shared 2-core machine, 2026-12: n = 12 rooms in 11-15 ms, 13 in
-40 ms, 14 in 84 ms, 15 in 222 ms; ``benchmarks/bench_planner.py``).
+time budget (one core's CPU time, measured on the project's shared machine, 2026-12: 10 rooms 2.2 ms, 12 in
+8.3 ms, 13 in 17 ms, 14 in 36 ms, 15 in 100 ms).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ __all__ = ["EXACT_ROOMS_MAX", "exact_fits", "exact_ms", "held_karp"]
 
 EXACT_ROOMS_MAX = 18
 """The programme is never run on more rooms than this (2^18 x 36 states: about 85 MB), whatever the budget."""
-MS_PER_STATE_STEP = 7e-6
-"""Predicted milliseconds per (visited set, state, previous state) step of the programme (fit of n = 8-16)."""
-MS_PER_LAYER = 0.009
+MS_PER_STATE_STEP = 3.2e-6
+"""Predicted milliseconds per (visited set, state, previous state) step of the programme (fit of n = 10-15)."""
+MS_PER_LAYER = 0.005
 """Predicted milliseconds of fixed work per (set size, item) pair (the Python loop)."""
 
 

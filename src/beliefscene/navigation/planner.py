@@ -73,7 +73,7 @@ Vec3 = tuple[float, float, float]
 ORDERS = ("optimal", "probability", "nearest", "greedy", "random")
 TIME_BUDGET_MS = 50.0
 """Default planning budget: the exact programme runs where its predicted time fits (``exact.exact_fits``:
-about 12 rooms of positive mass for the two rounds of ``plan_independent``), local search otherwise."""
+up to 13 rooms of positive mass for the two rounds of ``plan_independent``), local search otherwise."""
 DENSE_ROOMS = 150
 """The room problem holds at most this many rooms (the most probable); the rest are swept after them."""
 
