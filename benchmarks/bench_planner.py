@@ -4,10 +4,11 @@ A building of R rooms (4 x 4 m, on a grid 10 rooms wide) whose doors form a rand
 plus 30 % of the other walls; travel runs in straight lines inside a room and through doors between rooms
 (shortest door-to-door paths). Every room gets a 16 x 16 heatmap of a few Gaussian blobs, covered by
 ``room_spots`` at a 1 m sensing radius; room probabilities are sparse (Dirichlet 0.3, a fifth of the rooms
-at zero). Planning time includes the travel queries. Prints the median and max of each case (wall clock and CPU time)
-and E[D] under the default time budget over the exact plan's, and writes ``benchmarks/results/bench_planner.json``.
+at zero). Planning time includes the travel queries. Prints the median and max of each case (wall clock and
+CPU time), E[D] under the default time budget over the exact plan's, and a cold ``beliefscene search`` (a
+fresh process: imports, model, plan), and writes ``benchmarks/results/bench_planner.json``.
 
-    python benchmarks/bench_planner.py [--runs 20] [--seed 0]
+    python benchmarks/bench_planner.py [--runs 20] [--seed 0] [--cold-runs 2]
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ import json
 import math
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -172,6 +175,28 @@ def quality(rng: np.random.Generator, rooms: int, runs: int) -> dict[str, float]
             "max_ratio": round(float(np.max(ratios)), 5), "exact_share": float(np.mean(exact))}  # fmt: skip
 
 
+COLD_SCENE = Path(__file__).resolve().parents[2] / "shared" / "data" / "gibson3dsg" / "3DSceneGraph_Allensville.npz"
+"""The building of the cold-start case (``--cold-scene``), searched for a sink (one of the 35 classes)."""
+
+
+def cold_search(scene: Path, runs: int) -> dict[str, float]:
+    """Seconds of a cold ``beliefscene search`` in a fresh process (imports, model, plan, file): the median
+    wall clock and CPU time (user + system, from ``wait4``) of ``runs``."""
+    wall, cpu = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(runs):
+            command = [sys.executable, "-c", "from beliefscene.cli.main import main; main()", "search", str(scene),
+                       "--target", "sink", "--out", str(Path(folder) / "plan.json")]  # fmt: skip
+            began = time.perf_counter()
+            process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            _pid, status, usage = os.wait4(process.pid, 0)
+            if status != 0:
+                raise RuntimeError(f"search failed on {scene}")
+            wall.append(time.perf_counter() - began)
+            cpu.append(usage.ru_utime + usage.ru_stime)
+    return {"runs": runs, "wall_s": round(float(np.median(wall)), 2), "cpu_s": round(float(np.median(cpu)), 2)}
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -186,6 +211,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cold-runs", type=int, default=2, help="cold CLI searches (0: none)")
+    parser.add_argument("--cold-scene", type=Path, default=COLD_SCENE)
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     time_case(rng, 50, 0.2, ("search",), 2)  # warm-up: the caches of move tables and permutations
@@ -203,8 +230,12 @@ def main() -> None:
     for score in scores:
         print(f"{score['rooms']:2d} rooms: E[D] default budget / exact {score['mean_ratio']:.4f} "
               f"(max {score['max_ratio']:.4f}), exact in {score['exact_share']:.0%}")  # fmt: skip
+    cold = cold_search(args.cold_scene, args.cold_runs) if args.cold_runs and args.cold_scene.exists() else None
+    if cold is not None:
+        print(f"cold search (sink, {args.cold_scene.name}): wall {cold['wall_s']:.2f} s, CPU {cold['cpu_s']:.2f} s")
     report = {
         "runs": args.runs,
+        "cold_search": cold,
         "time_budget_ms": TIME_BUDGET_MS,
         "quality": scores,
         "seed": args.seed,

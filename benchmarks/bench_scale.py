@@ -3,8 +3,9 @@
 A building of N rooms of 4 x 4 m on a square grid, boxes touching (so the connectivity is the touching-boxes
 fallback: a guessed door on every shared wall), each room with two or three objects of everyday classes and
 no room type; the target is a towel, from the first room, with the shipped model. Each size runs in a child
-process of its own (``nice``, address space limited to ``--memory-gb``), which reports its stages' seconds;
-the parent reads the child's peak resident memory from ``wait4``. The library is called, not the CLI:
+process of its own (``nice``, address space limited to ``--memory-gb``, one thread), which reports its
+stages' seconds (and the CPU seconds of ``plan_search``: on a shared machine the better measure); the parent
+reads the child's peak resident memory and CPU time from ``wait4``. The library is called, not the CLI:
 scene files are refused above ``io.scene_json.MAX_ROOMS`` rooms. Prints one line per size and writes
 ``benchmarks/results/bench_scale.json`` (the sizes run are merged into it).
 
@@ -76,9 +77,10 @@ def child(count: int) -> None:
         t = time.perf_counter()
         TravelModel(scene, connectivity)
         stages["travel model"] = time.perf_counter() - t
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         result = plan_search(scene, "towel", start="r0", predictor=predictor, connectivity=connectivity)
     stages["plan_search"] = time.perf_counter() - t
+    stages["plan_search_cpu"] = time.process_time() - cpu
     plan = result.plan
     print(json.dumps({
         "rooms": count, "portals": len(connectivity.portals), "stages_s": {k: round(v, 3) for k, v in stages.items()},
@@ -88,7 +90,7 @@ def child(count: int) -> None:
     }))  # fmt: skip
 
 
-def run(count: int, memory_gb: float, timeout_s: float) -> dict[str, object]:
+def run(count: int, memory_gb: float) -> dict[str, object]:
     """One size in a child process: its report, peak RSS (MB) and wall seconds (or why it failed)."""
     limit = int(memory_gb * 2**30)
 
@@ -112,9 +114,9 @@ def run(count: int, memory_gb: float, timeout_s: float) -> dict[str, object]:
         if status != 0:
             entry["error"] = (err.read().strip().splitlines() or ["?"])[-1][:300]
     entry["wall_s"] = round(wall, 2)
+    entry["cpu_s"] = round(usage.ru_utime + usage.ru_stime, 2)
     entry["peak_rss_mb"] = round(usage.ru_maxrss / 1024, 1)
     entry["memory_limit_gb"] = memory_gb
-    del timeout_s
     return entry
 
 
@@ -131,7 +133,7 @@ def main() -> None:
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {"sizes": {}}
     for count in args.sizes:
-        entry = run(count, args.memory_gb, 0.0)
+        entry = run(count, args.memory_gb)
         report["sizes"][str(count)] = entry
         print(json.dumps(entry))
     report["machine"] = {"python": platform.python_version(), "cpu": platform.processor() or platform.machine(),
