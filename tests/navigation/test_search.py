@@ -215,6 +215,23 @@ def test_rooms_no_path_reaches_are_named_and_the_rest_is_planned(tmp_path: Path,
     _check_plan(plan, load_any(path), reachable={"r0", "r1"})
 
 
+def test_the_time_budget_picks_the_exact_order_or_local_search(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    path = tmp_path / "two.json"
+    save_scene(SceneGraph("two", (bedroom(), kitchen()), source="test", edges=(("r0", "r1"),)), path)
+    out = tmp_path / "plan.json"
+    for budget, method in ((None, "exact"), ("0", "local")):
+        argv = [str(path), "--target", "towel", "--out", str(out), *(["--time-budget", budget] if budget else [])]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BeliefSceneWarning)
+            code, stdout, _ = _search(argv, capsys)
+        planner = json.loads(out.read_text())["planner"]
+        assert code == 0 and planner["method"] == method and planner["planning_ms"] >= 0
+        assert planner["time_budget_ms"] == (50.0 if budget is None else 0.0)
+        assert ("exact order" if method == "exact" else "local-search order") in stdout
+    code, _, err = _search([str(path), "--target", "towel", "--out", str(out), "--time-budget", "-1"], capsys)
+    assert code == 2 and "--time-budget" in err
+
+
 def test_the_tiny_building_climbs_the_stairs_and_leaves_out_the_far_room(tiny: SceneGraph, predictor: Predictor):
     stairs = Portal(("r5", "r4"), ((0.5, 3.5, 0.0), (3.5, 3.5, 3.0)), "stairs", 4.0)
     doors = [Portal((a, b), ((x, y, 0.0), (x, y, 0.0)), "door") for a, b, x, y in
