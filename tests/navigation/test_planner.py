@@ -378,8 +378,8 @@ def test_the_budget_chooses_exact_or_local_and_the_plan_says_which() -> None:
 def test_rooms_beyond_the_dense_core_are_swept_and_covered() -> None:
     rng = np.random.default_rng(8)
     rooms = DENSE_ROOMS + 30
-    beliefs = [single(f"r{i}", float(p), float(x), float(y))
-               for i, (p, x, y) in enumerate(zip(rng.dirichlet(np.ones(rooms)), *rng.uniform(0, 60, (2, rooms))))]  # fmt: skip
+    mass, (xs, ys) = rng.dirichlet(np.ones(rooms)), rng.uniform(0, 60, (2, rooms))
+    beliefs = [single(f"r{i}", float(mass[i]), float(xs[i]), float(ys[i])) for i in range(rooms)]
     plan = plan_rooms(ORIGIN, "r0", beliefs, StraightLine())
     assert sorted(plan.room_order) == sorted(b.room for b in beliefs) and plan.method == "local"
     points = [w.position for w in plan.waypoints]
