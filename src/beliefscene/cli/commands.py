@@ -279,9 +279,7 @@ def cli_search(args: argparse.Namespace) -> int:
     predictor = None if args.run is None else load_run(args.run)
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     budget = TIME_BUDGET_MS if args.time_budget is None else args.time_budget
-    result = plan_search(
-        scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget
-    )
+    result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget)
     atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
     for line in search_summary(result):
         print(escape(line))
