@@ -22,19 +22,14 @@ and exits 0.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 from calibrate_presence import CLAIMED, SETTINGS, Claims, claims, joined, procedural_claims, scores
-from ontology_auc import BUILDINGS, DATA, load_building
+from numpy.typing import NDArray
 
 from beliefscene.composition.calibration import (
     BINS,
@@ -46,8 +41,12 @@ from beliefscene.composition.calibration import (
 from beliefscene.composition.presence import aligned_matrix
 from beliefscene.core.files import atomic_save_figure, atomic_write_json
 from beliefscene.core.labels import CLASSES
+from beliefscene.lab.common import default_data_dir
+from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.ontology import default_ontology
 
+DATA = default_data_dir()
+BUILDINGS = validation_buildings(DATA)
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "calibration.json"
 FIGURE = ROOT / "docs" / "images" / "reliability.png"

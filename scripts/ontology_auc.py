@@ -22,18 +22,14 @@ import json
 import shlex
 import sys
 import time
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from beliefscene.core.errors import Issues
 from beliefscene.core.labels import CLASSES
-from beliefscene.core.scene import SceneGraph
-from beliefscene.io.gibson import load_gibson
-from beliefscene.io.mp3d import load_house
+from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.ontology import ROOMS, Ontology, QueryCache, agreement_auc, cooccurrence_ontology, default_cache_path
 from beliefscene.ontology.annotations import AnnotationProvider
 from beliefscene.ontology.build import build_ontology, omega, zscores
@@ -52,23 +48,11 @@ from beliefscene.ontology.procedural import ProceduralProvider
 from beliefscene.ontology.providers import PHRASINGS, EmbeddingProvider, LlamaCppProvider, gemma_gguf
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
-BUILDINGS = {
-    "Allensville": DATA / "gibson3dsg" / "3DSceneGraph_Allensville.npz",
-    "Benevolence": DATA / "gibson3dsg" / "3DSceneGraph_Benevolence.npz",
-    "Collierville": DATA / "gibson3dsg" / "3DSceneGraph_Collierville.npz",
-    "Matterport": DATA / "mp3d" / "17DRP5sb8fy.house",
-}
+BUILDINGS = validation_buildings()
 GRID = (0.0, 0.5, 1.0, 2.0)
 """Weights tried for each ensemble source."""
 TABLES = ("procthor", "procedural")
 """Sources whose raw scores are presence values: reported stand-alone as they are, not squashed."""
-
-
-def load_building(path: Path) -> SceneGraph:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_house(path, Issues()) if path.suffix == ".house" else load_gibson(path, Issues())
 
 
 def references() -> dict[str, Ontology]:

@@ -2,7 +2,7 @@
 held out, and how the labels of the four validation buildings are mapped.
 
     python scripts/open_vocab_precision.py [--tsv ../shared/data/mp3d/category_mapping.tsv]
-        [--data ../shared/data] [--out benchmarks/results/open_vocab_precision.json]
+        [--data ../shared/data] [--out benchmarks/results/open_vocab_precision.json] [--choose-on A|B]
 
 **Measurement set.** Every ``raw_category`` of Matterport3D's ``category_mapping.tsv`` goes through
 ``OpenVocabulary`` alone (no synonym table). The truth of a category is written here from the file's
@@ -29,12 +29,15 @@ category the rule got wrong into a right one by its own words):
   are no TV, an easel and a tripod no shelf, a reflection no picture) count ``other``.
 
 **Held out.** The categories are split in two halves by the first byte of the SHA-256 of the raw
-label (even: A, odd: B; ``half``). ``scripts/open_vocab_threshold.py`` chooses the rule's five numbers
-on one half (``choose``: the most label coverage with label and instance precision at least
-``CHOICE_PRECISION``, 0.93, three points above issue 21's 0.9 to leave room for the other half); the
-module ships the choice made on A, so the scores of B are the held-out result. Both ways: the choice
-made on B, scored on A. The prototypes and the parsing rules were written by hand (see
-``ontology.vocabulary``), not chosen on either half.
+label (even: A, odd: B; ``half``). ``--choose-on A`` chooses the rule's five numbers
+(``ontology.vocabulary``: ``THRESHOLD``, ``MARGIN``, ``COMPOUND_THRESHOLD``, ``HEAD_THRESHOLD``,
+``HEAD_MARGIN``) on one half (``choose``: the most label coverage with label and instance precision at
+least ``CHOICE_PRECISION``, 0.93, three points above issue 21's 0.9 to leave room for the other half);
+the module ships the choice made on A, so the scores of B are the held-out result. Both ways: the
+choice made on B, scored on A (``--choose-on`` prints the choice made on the half it names and on the
+other, the scores of each on both halves and on the free-form phrases of
+``tests/fixtures/free_form_labels.tsv``, and writes nothing). The prototypes and the parsing rules were
+written by hand (see ``ontology.vocabulary``), not chosen on either half.
 
 Scores, over categories and weighted by their instance counts:
 
@@ -66,19 +69,16 @@ from typing import Any
 
 from beliefscene.core.files import atomic_write_json
 from beliefscene.core.labels import OTHER, lookup_label
+from beliefscene.lab.common import default_data_dir
+from beliefscene.lab.real import VALIDATION_BUILDINGS
 from beliefscene.ontology.vocabulary import LabelMatch, OpenVocabulary, ParsedLabel
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
+DATA = default_data_dir()
 TSV = DATA / "mp3d" / "category_mapping.tsv"
 OUT = ROOT / "benchmarks" / "results" / "open_vocab_precision.json"
 PHRASES = ROOT / "tests" / "fixtures" / "free_form_labels.tsv"
-BUILDINGS = (
-    "gibson3dsg/3DSceneGraph_Allensville.npz",
-    "gibson3dsg/3DSceneGraph_Benevolence.npz",
-    "gibson3dsg/3DSceneGraph_Collierville.npz",
-    "mp3d/17DRP5sb8fy.house",
-)
+BUILDINGS = tuple(VALIDATION_BUILDINGS.values())
 
 Row = tuple[str, int, frozenset[str]]
 """(raw label, instances, right targets) of one category."""
@@ -406,11 +406,41 @@ def _print_scores(title: str, result: Mapping[str, Any]) -> None:
                   f"other kept {entry['other_kept']} ({counts})")  # fmt: skip
 
 
+def print_choices(
+    vocabulary: OpenVocabulary,
+    rows: Sequence[Row],
+    parsed: Mapping[str, ParsedLabel],
+    sims: Mapping[str, Sequence[float]],
+    on: str,
+) -> None:
+    """The numbers chosen on half ``on`` and on the other half, each scored on both and on the free-form phrases."""
+    phrases = read_phrases() if PHRASES.is_file() else []
+    shipped = {n: getattr(vocabulary, n) for n in GRID}
+    for name in (on, "B" if on == "A" else "A"):
+        numbers = choose(vocabulary, parsed, sims, [r for r in rows if half(r[0]) == name])
+        if numbers is None:
+            print(f"chosen on {name}: no numbers reach the precision")
+            continue
+        rule = with_numbers(vocabulary, numbers)
+        scores = by_half(rows, targets_of(rule, rows, parsed, sims))
+        same = " (the module's numbers)" if numbers == shipped else ""
+        print(f"chosen on {name}: {numbers}{same}")
+        for part in "AB":
+            entry = scores[part]
+            role = "choosing half" if part == name else "held out"
+            print(f"  {part} ({role}): labels precision {entry['labels']['precision']} coverage "
+                  f"{entry['labels']['coverage']}; instances precision {entry['instances']['precision']} "
+                  f"coverage {entry['instances']['coverage']}")  # fmt: skip
+        if phrases:
+            print(f"  free-form phrases: {free_form_scores(rule, phrases)}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tsv", type=Path, default=TSV)
     parser.add_argument("--data", type=Path, default=DATA, help="folder of gibson3dsg/ and mp3d/ (buildings)")
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--choose-on", choices=("A", "B"), help="only print the numbers chosen on this half")
     args = parser.parse_args(argv)
     if not args.tsv.is_file():
         print(f"{args.tsv} not found: nothing measured")
@@ -421,6 +451,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     rows = read_categories(args.tsv)
     parsed, sims = embedded(vocabulary, rows)
+    if args.choose_on:
+        print_choices(vocabulary, rows, parsed, sims, args.choose_on)
+        return 0
     matches = {label: vocabulary.decide(parsed[label], sims) for label, _, _ in rows}
     targets = {label: match.target for label, match in matches.items()}
     shipped = by_half(rows, targets)

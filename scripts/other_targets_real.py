@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -26,19 +25,19 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from ontology_auc import BUILDINGS, DATA, load_building
-
 from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.labels import lookup_label, map_label
 from beliefscene.core.scene import SceneGraph
+from beliefscene.lab.common import default_data_dir
+from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.learning.inference import load_run
 from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.search import plan_search
 from beliefscene.ontology import default_ontology
 
+DATA = default_data_dir()
+BUILDINGS = validation_buildings(DATA)
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "other_targets_real.json"
 
 

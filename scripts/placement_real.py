@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from collections import Counter
 from dataclasses import replace
 from pathlib import Path
@@ -28,20 +27,20 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from ontology_auc import BUILDINGS, DATA, load_building
-
 from beliefscene.composition.compose import MAX_SUPPORT_TOP_M
 from beliefscene.composition.proposals import NOT_PROPOSED
 from beliefscene.core.classes import SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
+from beliefscene.lab.common import default_data_dir
+from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.learning.inference import load_run
 from beliefscene.navigation.evaluation import _footprint_distance
 from beliefscene.pipeline.complete import complete_scene
 
+DATA = default_data_dir()
+BUILDINGS = validation_buildings(DATA)
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "placement_real.json"
 
 

@@ -22,21 +22,18 @@ from __future__ import annotations
 import argparse
 import json
 import random
-import sys
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from ontology_auc import BUILDINGS, load_building
-
 from beliefscene.composition.proposals import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
 from beliefscene.core.labels import coco_labelled_probability, map_label
 from beliefscene.core.scene import SceneGraph
+from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.ontology import Ontology, default_ontology, load_ontology
 
+BUILDINGS = validation_buildings()
 THRESHOLDS = tuple(sorted({0.1, 0.15, PROPOSAL_PROBABILITY, 0.25, 0.3, 0.4, 0.5}))
 
 

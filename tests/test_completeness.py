@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,9 +20,9 @@ from beliefscene.composition.presence import EXPECTED, STATED, aligned_matrix, u
 from beliefscene.composition.proposals import propose_blind_nodes
 from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
+from beliefscene.lab.room_frequencies import frequency_table
 from beliefscene.ontology import default_ontology
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "derive_room_frequencies.py"
 ONTOLOGY = default_ontology()
 RAW = replace(STATED, calibrated=False)
 """The stated claims before the calibration map."""
@@ -39,11 +37,7 @@ def _bedroom(*labels: str, type: str | None = "bedroom") -> Room:
 
 def test_the_shipped_frequencies_are_the_generators_current_rules() -> None:
     """The file is derived from the procedural rules: a changed generator must be derived again."""
-    spec = importlib.util.spec_from_file_location("derive_room_frequencies", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert module.frequency_table() == shipped_frequencies(), "run python scripts/derive_room_frequencies.py"
+    assert frequency_table() == shipped_frequencies(), "run beliefscene lab derive-room-frequencies"
 
 
 def test_frequencies_are_sharper_than_the_blended_ontology_where_rooms_always_hold_a_class() -> None:

@@ -185,9 +185,8 @@ def test_search_prior_of_a_class_never_seen_is_even(run: Path):
     assert np.allclose(even, 1.0 / even.size)
 
 
-def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path: Path, monkeypatch):
-    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "scripts"))
-    import choose_prior_share
+def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path: Path):
+    from beliefscene.lab import prior_share as choose_prior_share
 
     data = tmp_path / "data"
     build_from_scenes(iter([house(f"h{i}") for i in range(4)]), data, "test", workers=1)
@@ -195,7 +194,6 @@ def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path
     costs = {share: row["search_cost"] for share, row in result["by_share"].items()}
     assert set(costs) == {"0", "0.5"} and result["hidden_objects"] > 0
     assert costs[f"{result['chosen']:g}"] == min(costs.values())
-    monkeypatch.setattr("sys.argv", ["choose", str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5",
-                                      "--write"])  # fmt: skip
-    assert choose_prior_share.main() == 0
+    argv = [str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5", "--write"]
+    assert choose_prior_share.main(argv) == 0
     assert load_run(run).search_prior_share == result["chosen"]

@@ -22,6 +22,7 @@ LAYERS = (
     "navigation",
     "figures",
     "pipeline",
+    "lab",
     "cli",
 )
 """Sub-packages from the bottom up: a module may import its own sub-package and the ones before it."""

@@ -77,10 +77,6 @@ def test_a_building_judges_the_vocabulary_from_all_its_rooms() -> None:
 
 
 def test_repeats_are_the_training_worlds() -> None:
-    import sys
-    from pathlib import Path
+    from beliefscene.lab.repeats import repeat_shares
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    from derive_repeats import repeat_shares
-
-    assert repeat_shares() == REPEATS, "the generator changed: run scripts/derive_repeats.py and update REPEATS"
+    assert repeat_shares() == REPEATS, "the generator changed: run beliefscene lab derive-repeats, update REPEATS"

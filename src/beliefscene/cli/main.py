@@ -35,6 +35,7 @@ HANDLERS = {
     "evaluate-search": "beliefscene.cli.commands:cli_evaluate_search",
     "bag": "beliefscene.cli.ros:cli_bag",
     "view": "beliefscene.cli.ros:cli_view",
+    "lab": "beliefscene.cli.lab:cli_lab",
 }
 
 
@@ -234,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_search,
         _add_ontology,
         _add_demo,
+        _add_lab,
     ):
         add(sub)
     add_ros(sub, positive_int, positive_float, unit_float)
@@ -427,6 +429,14 @@ def _add_demo(sub: Subcommands) -> None:
     demo = sub.add_parser("demo", help="the main job end to end: data, model, evaluation, one completed building")
     demo.add_argument("--out", default="beliefscene-demo")
     demo.add_argument("--retrain", action="store_true", help="train a model instead of using the shipped one")
+
+
+def _add_lab(sub: Subcommands) -> None:
+    """``beliefscene lab NAME [ARGS]``: the experiments that rebuild what the package ships."""
+    lab = sub.add_parser("lab", help="rebuild a shipped table or model (calibration, frequencies, ...)")
+    experiments = Registry("beliefscene.lab:COMMANDS", describe=lambda command: command.summary)
+    registry_argument(lab, "experiment", registry=experiments, metavar="NAME", help="the experiment")
+    lab.add_argument("lab_args", nargs=argparse.REMAINDER, metavar="ARGS", help="its arguments (NAME --help)")
 
 
 def _version() -> str:

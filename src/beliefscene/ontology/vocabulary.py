@@ -35,7 +35,7 @@ The rule (``OpenVocabulary.decide``):
   class: a match of the modifier alone (``"toilet paper"``, ``"tv stand"``) is refused.
 
 The five numbers were chosen on half A of the raw Matterport3D categories (split by a hash of the
-label) and are reported on half B (``scripts/open_vocab_threshold.py`` chooses,
+label) and are reported on half B (``scripts/open_vocab_precision.py --choose-on A`` chooses,
 ``scripts/open_vocab_precision.py`` reports, both ways; ``docs/classes.md``).
 
 The model loads lazily, on the first phrase no cache knows; similarities are cached in memory and in

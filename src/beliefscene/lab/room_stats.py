@@ -1,27 +1,26 @@
-"""Derive the room statistics of the procedural generator from real data (prints them; copies nothing).
+"""``beliefscene lab derive-room-stats``: the room statistics of the procedural generator, from real data
+(prints them; copies nothing).
 
-Reads ``../shared/data/hm3d-rooms/*.yaml`` (50 HM3D-Semantics homes: rooms with label, centroid and
-dims, y up) and ``../shared/data/mp3d/17DRP5sb8fy.house`` (one Matterport3D house) when present, and
-prints per room type: how many homes have it, rooms per home, floor area (m^2) quantiles, aspect
-ratio (long / short side) quantiles, ceiling height, and the room-room connection degree. The
-constants in ``src/beliefscene/sources/procedural/stats.py`` were rounded from this output.
+Reads, in the real data folder (``lab.common.default_data_dir``), ``hm3d-rooms/*.yaml`` (50 HM3D-Semantics
+homes: rooms with label, centroid and dims, y up) and ``mp3d/17DRP5sb8fy.house`` (one Matterport3D house)
+when present, and prints per room type: how many homes have it, rooms per home, floor area (m^2)
+quantiles, aspect ratio (long / short side) quantiles, ceiling height, and the room-room connection
+degree. The constants in ``procedural/stats.py`` were rounded from this output.
 
-    python scripts/derive_room_stats.py [DATA_DIR]
+    beliefscene lab derive-room-stats [DATA_DIR]
 """
 
 from __future__ import annotations
 
-import sys
 from collections import Counter, defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from beliefscene.core.labels import CLASSES, map_label, map_room_type
-
-DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-
+from beliefscene.lab.common import LabParser, default_data_dir
 
 Rooms = list[tuple[str, float, float, float, bool]]
 
@@ -65,7 +64,7 @@ def print_hm3d(folder: Path) -> None:
             aspects[rtype].append(max(dx, dz) / max(min(dx, dz), 1e-3))
             heights.append(dy)
     print(f"{'type':14s} {'homes%':>6s} {'mean/home':>9s} {'max':>3s}  area m^2 (single-type labels)   aspect")
-    for rtype, per_home in sorted(per_type.items(), key=lambda kv: -sum(kv[1])):
+    for rtype, per_home in sorted(per_type.items(), key=lambda kv: (-sum(kv[1]), kv[0])):  # ties by name
         c = np.array(per_home)
         print(
             f"{rtype:14s} {100 * np.mean(c > 0):6.0f} {c.mean():9.2f} {c.max():3d}  "
@@ -110,8 +109,10 @@ def print_mp3d(path: Path) -> None:
             print(f"{label:16s} n={len(sizes[label]):2d} {np.round(np.median(sizes[label], axis=0), 2).tolist()}")
 
 
-def main() -> None:
-    data = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_DATA
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = LabParser("derive-room-stats", __doc__)
+    parser.add_argument("data", nargs="?", type=Path, help="real data folder ($BELIEFSCENE_DATA or ../shared/data)")
+    data = parser.parse_args(argv).data or default_data_dir()
     if (data / "hm3d-rooms").is_dir():
         print_hm3d(data / "hm3d-rooms")
     else:
@@ -119,7 +120,4 @@ def main() -> None:
     house = data / "mp3d" / "17DRP5sb8fy.house"
     if house.is_file():
         print_mp3d(house)
-
-
-if __name__ == "__main__":
-    main()
+    return 0

@@ -1,9 +1,11 @@
-"""Derive the shipped ProcTHOR placement table from the people-written annotations of AI2-THOR objects.
+"""``beliefscene lab derive-procthor-table``: the shipped ProcTHOR tables, from the people-written annotations
+of AI2-THOR objects.
 
-    python scripts/derive_procthor_table.py [../shared/data/procthor/placement-annotations.json]
+    beliefscene lab derive-procthor-table [SOURCE] [--out-dir DIR]
 
 Reads ``placement-annotations.json`` (allenai/procthor ``procthor/databases/`` @ 53d5bd4c,
-Apache-2.0; never committed itself) and writes ``src/beliefscene/resources/procthor/placement.tsv``:
+Apache-2.0; never committed itself; default ``procthor/placement-annotations.json`` in the real data
+folder, ``lab.common.default_data_dir``) and writes ``resources/procthor/placement.tsv``:
 one line per beliefscene class that some annotated object type stands for, with its weight in
 ProcTHOR's four room types (the annotation's 0-2 scale divided by 2; the maximum over the object
 types mapped to the class) and the object types used. The licence and a notice of origin lie beside
@@ -22,13 +24,17 @@ does not know them.
 from __future__ import annotations
 
 import json
-import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-SOURCE = ROOT.parent / "shared" / "data" / "procthor" / "placement-annotations.json"
-OUT = ROOT / "src" / "beliefscene" / "resources" / "procthor" / "placement.tsv"
-OBJECTS_OUT = OUT.with_name("objects.tsv")
+from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.files import atomic_write_text
+from beliefscene.lab.common import LabParser, default_data_dir, resource_path
+
+SOURCE = "procthor/placement-annotations.json"
+"""The annotations, in the real data folder."""
+COMMAND = "beliefscene lab derive-procthor-table"
 
 ROOM_KEYS = {
     "kitchen": "inKitchens",
@@ -87,35 +93,41 @@ def derive_objects(data: dict) -> list[tuple[str, str, list[float]]]:
     return rows
 
 
-def main(argv: list[str]) -> int:
-    source = Path(argv[0]) if argv else SOURCE
-    try:
-        data = json.loads(source.read_text("utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        print(f"error: {source}: {exc}")
-        return 2
-    lines = [
+def tables(data: dict[str, Any]) -> dict[str, str]:
+    """File name -> text of ``placement.tsv`` (the classes) and ``objects.tsv`` (every annotated object type)."""
+    origin = (
         "# Derived from allenai/procthor procthor/databases/placement-annotations.json @ 53d5bd4c (Apache-2.0,"
-        " see LICENSE and NOTICE) by scripts/derive_procthor_table.py",
+        f" see LICENSE and NOTICE) by {COMMAND}"
+    )
+    lines = [
+        origin,
         "# weight = annotated room weight (0-2) / 2, maximum over the object types of the class",
         "class\t" + "\t".join(ROOM_KEYS) + "\tobject_types",
     ]
     for name, values, kinds in derive(data):
         lines.append(name + "\t" + "\t".join(f"{v:g}" for v in values) + "\t" + ",".join(kinds))
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text("\n".join(lines) + "\n", "utf-8")
-    print(f"wrote {OUT}: {len(lines) - 3} classes")
     objects = [
-        lines[0],
+        origin,
         "# weight = annotated room weight (0-2) / 2 of every object type with a weight in some room",
         "object_type\twords\t" + "\t".join(ROOM_KEYS),
     ]
     for kind, name, values in derive_objects(data):
         objects.append(f"{kind}\t{name}\t" + "\t".join(f"{v:g}" for v in values))
-    OBJECTS_OUT.write_text("\n".join(objects) + "\n", "utf-8")
-    print(f"wrote {OBJECTS_OUT}: {len(objects) - 3} object types")
+    return {"placement.tsv": "\n".join(lines) + "\n", "objects.tsv": "\n".join(objects) + "\n"}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = LabParser("derive-procthor-table", __doc__)
+    parser.add_argument("source", nargs="?", help=f"the annotations (default: {SOURCE} in the real data folder)")
+    parser.add_argument("--out-dir", default=str(resource_path("procthor")), help="default: the shipped procthor/")
+    args = parser.parse_args(argv)
+    source = Path(args.source) if args.source else default_data_dir() / SOURCE
+    try:
+        data = json.loads(source.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise BeliefSceneError(f"cannot read the annotations ({exc})", source) from None
+    for name, text in tables(data).items():
+        path = Path(args.out_dir) / name
+        atomic_write_text(path, text)
+        print(f"wrote {path}: {text.count(chr(10)) - 3} rows")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))

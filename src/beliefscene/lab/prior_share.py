@@ -1,6 +1,7 @@
-"""Choose a run's ``search_prior_share`` on procedural validation data, and write it into the run.
+"""``beliefscene lab choose-prior-share``: a run's ``search_prior_share``, chosen on procedural validation
+data, written into the run.
 
-    python scripts/choose_prior_share.py RUN --data DATASET [--split val] [--shares 0 0.05 0.1 0.2 0.3 0.5]
+    beliefscene lab choose-prior-share RUN --data DATASET [--split val] [--shares 0 0.05 0.1 0.2 0.3 0.5]
         [--write] [--out choose_prior_share.json]
 
 The search distributions a run predicts are mixed with its class prior map (``prior.npz``: the mean
@@ -9,13 +10,12 @@ map of each class over the training split), ``(1 - a) q + a prior_c``
 the hidden objects of ``--split`` of ``DATASET`` (the run's own procedural dataset: its validation
 split was never trained on), searched with the model's plan as ``evaluate`` does, and picks the
 lowest. Never run it on real buildings: they are for measuring the result. ``--write`` stores the
-chosen share in ``RUN/config.json`` (``scripts/export_model.py`` carries it into the shipped model).
+chosen share in ``RUN/config.json`` (``beliefscene lab export-model`` carries it into the shipped model).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -24,6 +24,7 @@ import numpy as np
 
 from beliefscene.core.files import atomic_write_json
 from beliefscene.data.dataset import load_dataset
+from beliefscene.lab.common import LabParser
 from beliefscene.learning.evaluate import evaluate_methods, model_outputs, planned
 from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.learning.run import SEARCH_PRIOR_SHARE, RunFolder, read_config
@@ -61,15 +62,15 @@ def measure(run: Path, data: Path, split: str, shares: tuple[float, ...]) -> dic
     }
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = LabParser("choose-prior-share", __doc__)
     parser.add_argument("run", type=Path, help="run folder written by `beliefscene train`")
     parser.add_argument("--data", type=Path, required=True, help="the run's procedural dataset")
     parser.add_argument("--split", default="val", help="split to choose on (never test, never real data)")
     parser.add_argument("--shares", type=float, nargs="+", default=list(SHARES), help="shares to try, in [0, 1)")
     parser.add_argument("--write", action="store_true", help="store the chosen share in RUN/config.json")
     parser.add_argument("--out", type=Path, default=None, help="JSON file for the measurements")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if not all(0.0 <= share < 1.0 for share in args.shares):
         parser.error("--shares must lie in [0, 1)")
     result = measure(args.run, args.data, args.split, tuple(args.shares))
@@ -83,7 +84,3 @@ def main() -> int:
         folder.write_config({**read_config(folder.config), SEARCH_PRIOR_SHARE: result["chosen"]})
         print(f"wrote {SEARCH_PRIOR_SHARE} = {result['chosen']:g} into {folder.config}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

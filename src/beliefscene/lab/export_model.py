@@ -1,6 +1,6 @@
-"""Export a run as the package's shipped default model (``src/beliefscene/resources/model/``).
+"""``beliefscene lab export-model``: a run exported as the package's shipped default model (``resources/model/``).
 
-    python scripts/export_model.py RUN [TARGET]
+    beliefscene lab export-model RUN [--out FOLDER]
 
 Writes ``config.json``, ``model.pt`` (best checkpoint, float16 weights) and ``prior.npz``; the
 config's ``data`` names the command that made the training data. The shipped model (the ``search``
@@ -8,10 +8,10 @@ architecture, about 8 minutes on 2 cores):
 
     beliefscene generate procedural --buildings 3000 --samples-per-building 1 --seed 1 --out D
     beliefscene train --data D --out R --epochs 8 --seed 0
-    python scripts/choose_prior_share.py R --data D --shares 0 0.05 0.1 0.15 0.2 0.3 --write
-    python scripts/export_model.py R
+    beliefscene lab choose-prior-share R --data D --shares 0 0.05 0.1 0.15 0.2 0.3 --write
+    beliefscene lab export-model R
 
-``choose_prior_share.py`` picks the share of the class prior in the search distributions on D's
+``choose-prior-share`` picks the share of the class prior in the search distributions on D's
 validation split (0.1 for the shipped model: ``benchmarks/results/prior_share.json``).
 """
 
@@ -19,18 +19,19 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
 
+from beliefscene.lab.common import LabParser, resource_path
 from beliefscene.learning.checkpoints import load_checkpoint
 from beliefscene.learning.models import default_params
 
-TARGET = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "model"
 
-
-def export(run: Path, target: Path = TARGET) -> None:
+def export(run: Path, target: Path) -> None:
+    """Write ``run``'s best checkpoint (float16), its prior and its config (the data as the command that
+    made it) into ``target``."""
     state = load_checkpoint(run / "best.pt", require=("model", "epoch", "val_loss"))
     config = json.loads((run / "config.json").read_text("utf-8"))
     config["model_params"] = {**default_params(config["model"]), **config["model_params"]}
@@ -52,7 +53,10 @@ def export(run: Path, target: Path = TARGET) -> None:
     print(f"exported {run} ({best}) to {target}: {size:.1f} MB")
 
 
-if __name__ == "__main__":
-    if len(sys.argv) not in (2, 3):
-        sys.exit(__doc__)
-    export(Path(sys.argv[1]), Path(sys.argv[2]) if len(sys.argv) == 3 else TARGET)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = LabParser("export-model", __doc__)
+    parser.add_argument("run", type=Path, help="run folder written by `beliefscene train`")
+    parser.add_argument("--out", type=Path, default=resource_path("model"), help="default: the shipped model folder")
+    args = parser.parse_args(argv)
+    export(args.run, args.out)
+    return 0

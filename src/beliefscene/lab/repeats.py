@@ -1,4 +1,5 @@
-"""Derive ``composition.REPEATS`` from the procedural world the model is trained on (prints it).
+"""``beliefscene lab derive-repeats``: ``composition.REPEATS``, from the procedural world the model is trained on
+(prints it).
 
 For every class: among the rooms of ``--buildings`` procedural buildings, domain-randomised as the
 training data is (``dataset.procedural_building``: sparse annotation, clusters of books, chairs and
@@ -6,18 +7,19 @@ plants), that hold at least one object of the class, the share that hold two or 
 rows, pairs of nightstands; curtains counted per window, see ``PANELS_PER_WINDOW``). No
 real data is read: real buildings only evaluate the rule (``scripts/proposals_real.py``).
 
-    python scripts/derive_repeats.py [--buildings 400] [--seed 123]
+    beliefscene lab derive-repeats [--buildings 400] [--seed 123]
 """
 
 from __future__ import annotations
 
-import argparse
+from collections.abc import Sequence
 
 import numpy as np
 
 from beliefscene.composition.proposals import NOT_PROPOSED
 from beliefscene.core.labels import CLASSES
 from beliefscene.data.dataset import procedural_building
+from beliefscene.lab.common import LabParser
 from beliefscene.ontology import scene_room_counts
 
 MIN_ROOMS = 100
@@ -45,16 +47,13 @@ def repeat_shares(buildings: int = 400, seed: int = 123) -> dict[str, float]:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = LabParser("derive-repeats", __doc__)
     parser.add_argument("--buildings", type=int, default=400)
     parser.add_argument("--seed", type=int, default=123)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     shares = repeat_shares(args.buildings, args.seed)
     print("REPEATS: dict[str, float] = {")
     print("    " + ", ".join(f'"{name}": {share}' for name, share in shares.items()))
     print("}")
-
-
-if __name__ == "__main__":
-    main()
+    return 0
