@@ -36,7 +36,7 @@ from beliefscene.pipeline.complete import complete_scene, figure_names
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "bench_figures.json"
 BENEVOLENCE = ROOT.parent / "shared" / "data" / "gibson3dsg" / "3DSceneGraph_Benevolence.npz"
-FIELD_TEST = ROOT / "examples" / "field_test.json"
+FIELD_TEST = ROOT / "src" / "beliefscene" / "resources" / "field_test.json"
 GOAL_S_PER_ROOM = 0.5
 
 

@@ -13,7 +13,7 @@ import beliefscene
 from beliefscene.io.scene_json import load_scene as load_scene_json
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "field_test.json"
+EXAMPLE = ROOT / "src" / "beliefscene" / "resources" / "field_test.json"
 
 
 def test_every_name_of_all_resolves_and_import_stays_light() -> None:

@@ -28,7 +28,7 @@ from beliefscene.io.dsg_writer import (  # noqa: E402
 from beliefscene.pipeline.complete import complete_dsg  # noqa: E402
 from dsg_graphs import L, S, hydra_graph, room_boxes, spark_json  # noqa: E402
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
+EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "field_test.json"
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,7 @@ from scenes import house
 
 SIZE = len(CLASSES) + 1
 KEY = "k" * 16
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
+EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "field_test.json"
 
 
 def _cache(path: Path, entries: dict[str, object], key: str = KEY) -> Path:

@@ -23,7 +23,7 @@ from beliefscene.learning.run import shipped_model_dir
 from scenes import house
 from test_checkpoints import crafted_checkpoint
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
+EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "field_test.json"
 
 
 @pytest.fixture

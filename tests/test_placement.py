@@ -215,7 +215,7 @@ def test_a_chair_is_neither_under_the_table_nor_inside_a_seen_chair() -> None:
 
 
 def test_no_node_of_the_example_is_inside_an_object_but_on_top() -> None:
-    """``examples/field_test.json`` completed as ``predict`` does it (proposals on): every placed node is
+    """``resources/field_test.json`` completed as ``predict`` does it (proposals on): every placed node is
     outside every observed object of a class, or a table-top node on a support at its top."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
     from placement_real import _inside_any, _on_top
@@ -223,7 +223,7 @@ def test_no_node_of_the_example_is_inside_an_object_but_on_top() -> None:
     from beliefscene.learning.inference import load_run
     from beliefscene.pipeline.complete import complete_scene
 
-    scene = load_scene(Path(__file__).resolve().parents[1] / "examples" / "field_test.json")
+    scene = load_scene(Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "field_test.json")
     completion = complete_scene(scene, load_run(None))
     nodes = [(node, room) for room in completion.completed.rooms for node in room.blind if node.position is not None]
     assert len(nodes) >= 3

@@ -17,7 +17,7 @@ from beliefscene.io import completion_file
 from beliefscene.io.scene_json import load_scene, save_scene
 from beliefscene.pipeline import complete as pipeline_complete
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "field_test.json"
+EXAMPLE = Path(__file__).resolve().parents[1] / "src" / "beliefscene" / "resources" / "field_test.json"
 
 
 @pytest.fixture

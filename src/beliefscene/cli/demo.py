@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import time
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -57,10 +58,14 @@ def _model(out: Path, retrain: bool) -> Predictor:
     return load_run(run)
 
 
-def _field_test() -> Path | None:
-    """The repository's hand-written field-test scene (present in a source checkout)."""
-    path = Path(__file__).resolve().parents[3] / "examples" / "field_test.json"
-    return path if path.is_file() else None
+FIELD_TEST = "resources/field_test.json"
+"""The hand-written field-test scene shipped in the package (read through ``importlib.resources``)."""
+
+
+def field_test_scene() -> SceneGraph:
+    """The shipped field-test scene (``FIELD_TEST``), as a scene graph."""
+    with resources.as_file(resources.files("beliefscene").joinpath(FIELD_TEST)) as path:
+        return load_scene(path)
 
 
 def example_building(index: int) -> tuple[SceneGraph, dict[str, tuple[ObjectNode, ...]]]:
@@ -99,11 +104,9 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     write_completion(completion, out / "example_completed.json")
     figures = write_figures(completion, out / "figures")
     written = [out / "report.json", out / "example_bsg.json", out / "example_completed.json", *figures]
-    field = _field_test()
-    if field is not None:
-        field_completion = complete_scene(load_scene(field), predictor, source=field)
-        write_completion(field_completion, out / "field_test_completed.json")
-        written += write_figures(field_completion, out / "figures" / "field_test")
+    field_completion = complete_scene(field_test_scene(), predictor, source=f"beliefscene/{FIELD_TEST}")
+    write_completion(field_completion, out / "field_test_completed.json")
+    written += write_figures(field_completion, out / "figures" / "field_test")
     model = report["methods"]["model"]["search_cost"]["mean"]
     best = report["best_baseline"]
     print(
