@@ -3,7 +3,7 @@ homes, and how large and how elongated rooms of each type are.
 
 Used by the room-type posterior of blind-node proposals (``composition.room_type_posterior``) when a
 plain scene graph gives no room type. The home figures are rounded from
-``python scripts/derive_room_stats.py`` on the 50 HM3D-Semantics homes of
+``beliefscene lab derive-room-stats`` on the 50 HM3D-Semantics homes of
 ``../shared/data/hm3d-rooms`` (712 rooms; HM3D's "utility room" is split evenly between our
 ``laundry_room`` and ``utility_room``, its "outdoor area" between ``porch`` and ``balcony``), the
 same source as the procedural generator's ``sources.procedural.stats``. Areas are of the room's

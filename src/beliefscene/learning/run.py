@@ -82,7 +82,7 @@ def shipped_model_dir() -> Path:
 
 SEARCH_PRIOR_SHARE = "search_prior_share"
 """Config key: the share of the class prior map mixed into the search distributions at prediction
-(``Predictor.predict_outputs``; chosen on procedural validation data by ``scripts/choose_prior_share.py``;
+(``Predictor.predict_outputs``; chosen on procedural validation data by ``beliefscene lab choose-prior-share``;
 absent: 0)."""
 
 

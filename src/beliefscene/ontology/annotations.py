@@ -1,6 +1,6 @@
 """A provider of Omega written by people: ProcTHOR's placement annotations of AI2-THOR objects.
 
-``resources/procthor/placement.tsv`` (derived by ``scripts/derive_procthor_table.py``; Apache-2.0,
+``resources/procthor/placement.tsv`` (derived by ``beliefscene lab derive-procthor-table``; Apache-2.0,
 licence and notice beside it) gives 24 of the 35 classes a weight in [0, 1] in four room types:
 kitchen, living room, bedroom, bathroom. Other room types are a fixed, hand-written mixture of
 these four (``ROOM_MIX``: a toilet is a bathroom, a TV room a living room, a dining room half a
