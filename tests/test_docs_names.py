@@ -26,7 +26,7 @@ FOREIGN = frozenset({"torch", "np", "numpy", "os", "sys", "dataclasses", "spark_
 FIELDS = frozenset({"provenance"})
 """First parts of field paths of the package's JSON files."""
 FILE_SUFFIXES = frozenset(
-    {"json", "npz", "pt", "png", "tsv", "yaml", "yml", "py", "md", "house", "sparkdsg", "txt", "toml", "csv"}
+    {"json", "npz", "pt", "png", "html", "tsv", "yaml", "yml", "py", "md", "house", "sparkdsg", "txt", "csv", "gguf"}
 )
 KEYS = frozenset({"beliefscene.presence"})
 """Metadata keys the package writes into Spark-DSG graphs."""
