@@ -4,10 +4,10 @@
         [--figure docs/images/reliability.png]
 
 Sources: the test split of the shipped model's procedural dataset (the map of
-``composition.calibration`` was fitted on its validation split, ``scripts/calibrate_presence.py``)
+``composition.calibration`` was fitted on its validation split, ``beliefscene lab calibrate-presence``)
 and the four real buildings in ``../shared/data`` (Gibson 3D Scene Graph Allensville, Benevolence,
 Collierville; Matterport3D 17DRP5sb8fy), which nothing was fitted on. Protocol and settings as
-``scripts/calibrate_presence.py`` (a third of the objects hidden, ``--seeds`` hidings per real
+``beliefscene lab calibrate-presence`` (a third of the objects hidden, ``--seeds`` hidings per real
 building; vocabulary from the whole building or the room alone; room type given or not).
 
 Per source, setting and raw/calibrated: expected calibration error over the claims >= 0.1 (10
@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from calibrate_presence import CLAIMED, SETTINGS, Claims, claims, joined, procedural_claims, scores
 from numpy.typing import NDArray
 
 from beliefscene.composition.calibration import (
@@ -41,6 +40,7 @@ from beliefscene.composition.calibration import (
 from beliefscene.composition.presence import aligned_matrix
 from beliefscene.core.files import atomic_save_figure, atomic_write_json
 from beliefscene.core.labels import CLASSES
+from beliefscene.lab.calibrate_presence import CLAIMED, SETTINGS, Claims, claims, joined, procedural_claims, scores
 from beliefscene.lab.common import default_data_dir
 from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.ontology import default_ontology

@@ -90,7 +90,8 @@ def main() -> int:
             "episodes": len(rows),
             "first_room_right": round(float(np.mean([r["first_room_right"] for r in rows])), 3) if rows else None,
             "likeliest_room_right": round(float(np.mean([r["likeliest_room_right"] for r in rows])), 3)
-            if rows else None,
+            if rows
+            else None,
             "area_chance": round(float(np.mean([r["area_chance"] for r in rows])), 3) if rows else None,
             "mean_rank": round(float(np.mean([r["rank"] for r in rows])), 2) if rows else None,
         }

@@ -4,9 +4,9 @@
 
 For each real building in ``../shared/data`` (Gibson 3D Scene Graph Allensville, Benevolence,
 Collierville; Matterport3D 17DRP5sb8fy) and each seed, a third of the building's objects (those
-whose label maps to a class; rounded up) is hidden at random. Every room then gets the blind
-nodes ``composition.propose_room`` proposes from its visible objects and its box: the room type is
-*not* given (a plain scene graph), it is inferred through the room-type posterior. Two settings:
+whose label maps to a class; rounded up) is hidden at random (``lab.protocol.hidden_split``). Every
+room then gets the blind nodes ``composition.propose_room`` proposes from its visible objects and its
+box: the room type is *not* given (a plain scene graph), it is inferred through the room-type posterior. Two settings:
 "single room" (a robot that has seen one room: the labeller's vocabulary is judged from the room's
 own labels) and "whole building" (from every visible label of the building); and, for reference, a
 single room whose type the scene graph gives (one-hot posterior). A proposal is right
@@ -30,30 +30,12 @@ from pathlib import Path
 from beliefscene.composition.proposals import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
 from beliefscene.core.labels import coco_labelled_probability, map_label
 from beliefscene.core.scene import SceneGraph
+from beliefscene.lab.protocol import hidden_split, visible_objects
 from beliefscene.lab.real import load_building, validation_buildings
 from beliefscene.ontology import Ontology, default_ontology, load_ontology
 
 BUILDINGS = validation_buildings()
 THRESHOLDS = tuple(sorted({0.1, 0.15, PROPOSAL_PROBABILITY, 0.25, 0.3, 0.4, 0.5}))
-
-
-def hidden_split(scene: SceneGraph, rng: random.Random) -> list[tuple[list[str], set[str]]]:
-    """Per room: (visible classes, hidden classes) after hiding a third of the building's mapped objects."""
-    mapped = [(k, i) for k, room in enumerate(scene.rooms) for i, o in enumerate(room.objects) if map_label(o.label)]
-    hide = set(rng.sample(mapped, -(-len(mapped) // 3)))
-    out = []
-    for k, room in enumerate(scene.rooms):
-        visible, hidden = [], set()
-        for i, obj in enumerate(room.objects):
-            name = map_label(obj.label)
-            if name is None:
-                continue
-            if (k, i) in hide:
-                hidden.add(name)
-            else:
-                visible.append(name)
-        out.append((visible, hidden - set(NOT_PROPOSED)))
-    return out
 
 
 def run(
@@ -104,10 +86,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def by_ontology(threshold: float, whole_building: bool, known_type: bool = False):
         def propose(name: str, scene: SceneGraph, k: int, split: list[tuple[list[str], set[str]]]) -> set[str]:
-            room = replace(scene.rooms[k], objects=tuple(_objects(scene.rooms[k], split[k][0])), blind=())
+            room = replace(scene.rooms[k], objects=tuple(visible_objects(scene.rooms[k], split[k][0])), blind=())
             coco = None  # the room's own labels: a single-room scene graph
             if whole_building:
-                seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in _objects(r, visible))
+                rooms = zip(scene.rooms, split, strict=True)
+                seen = (o for r, (visible, _) in rooms for o in visible_objects(r, visible))
                 coco = coco_labelled_probability(o.raw_label or o.label for o in seen)
             nodes = propose_room(
                 room, ontology, min_probability=threshold, use_room_type=known_type, coco_probability=coco
@@ -147,16 +130,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         Path(args.out).write_text(json.dumps(results, indent=1) + "\n", "utf-8")
         print(f"wrote {args.out}")
     return 0
-
-
-def _objects(room, visible: list[str]):
-    """The room's objects whose class is among ``visible`` (as many of each as are visible)."""
-    left = Counter(visible)
-    for obj in room.objects:
-        name = map_label(obj.label)
-        if name is not None and left[name] > 0:
-            left[name] -= 1
-            yield obj
 
 
 if __name__ == "__main__":

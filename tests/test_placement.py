@@ -171,18 +171,19 @@ def test_no_node_inside_another_object_on_the_validation_buildings(shared_data: 
     """``scripts/placement_real.py``'s counts, one seed: 0 placed nodes inside the footprint of any observed
     object of a class (its own and supports included) but table-top nodes on a support, at its top."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    from ontology_auc import BUILDINGS, load_building
     from placement_real import _inside_any, _on_top, hidden_scene
 
     from beliefscene.composition.compose import _supports
+    from beliefscene.lab.real import load_building, validation_buildings
     from beliefscene.learning.inference import load_run
     from beliefscene.pipeline.complete import complete_scene
 
-    if not all(path.is_file() for path in BUILDINGS.values()):
+    buildings = validation_buildings(shared_data)
+    if not all(path.is_file() for path in buildings.values()):
         pytest.skip("the validation buildings are not in ../shared/data")
     predictor = load_run(None)
     placed, on_top = 0, 0
-    for name, path in BUILDINGS.items():
+    for name, path in buildings.items():
         seen, _ = hidden_scene(load_building(path), np.random.default_rng([0, len(name)]))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -1,10 +1,11 @@
-"""Fit the calibration map of ``composition.presence.unseen_presence`` on procedural validation buildings.
+"""``beliefscene lab calibrate-presence``: the calibration map of ``composition.presence.unseen_presence``,
+fitted on procedural validation buildings.
 
-    python scripts/calibrate_presence.py [--hide-seeds 3] [--out src/beliefscene/resources/presence_calibration.json]
+    beliefscene lab calibrate-presence [--typed] [--hide-seeds 3] [--out FILE]
 
 No real data is read. The buildings are the validation split of the shipped model's procedural
 dataset (``beliefscene generate procedural --buildings 3000 --seed 1``: the same buildings, split
-by ``data.dataset.assign_splits``). Protocol (``scripts/proposals_real.py``): in each building,
+by ``data.dataset.assign_splits``). Protocol (``lab.protocol``, as ``scripts/proposals_real.py``): in each building,
 for every seed, a third of the objects whose label maps to a class is hidden; every room, holding
 only its visible objects, claims ``unseen_presence`` for every class but doors and windows (for a
 class it shows: that another one is there); the outcome is 1 when a hidden object of the class is
@@ -21,20 +22,13 @@ measures both maps on the test split and the real buildings.
 
 from __future__ import annotations
 
-import argparse
 import random
-import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from proposals_real import _objects, hidden_split
 
 from beliefscene.composition.calibration import (
     MIN_GROUP,
@@ -51,14 +45,16 @@ from beliefscene.core.files import atomic_write_json
 from beliefscene.core.labels import CLASSES, coco_labelled_probability
 from beliefscene.core.scene import Room, SceneGraph
 from beliefscene.data.dataset import SPLITS, assign_splits, procedural_building
+from beliefscene.lab.common import LabParser, resource_path
+from beliefscene.lab.protocol import hidden_split, visible_objects
 
-ROOT = Path(__file__).resolve().parents[1]
-TABLE = ROOT / "src" / "beliefscene" / "resources" / "presence_calibration.json"
-TABLE_TYPED = TABLE.with_name("presence_calibration_typed.json")
+TABLES = {False: "presence_calibration.json", True: "presence_calibration_typed.json"}
+"""The shipped table of the claims without and with the room type (``composition.calibration``)."""
+COMMAND = "beliefscene lab calibrate-presence"
 
 DATASET_BUILDINGS = 3000
 DATASET_SEED = 1
-"""The shipped model's procedural dataset (``scripts/export_model.py``): its validation and test
+"""The shipped model's procedural dataset (``beliefscene lab export-model``): its validation and test
 buildings are the ones the map is fitted and measured on."""
 
 HIDE_SEEDS = 3
@@ -104,10 +100,10 @@ def claims(
         split = hidden_split(scene, random.Random(seed))
         coco = None  # the room's own labels
         if whole_building:
-            seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in _objects(r, visible))
+            seen = (o for r, (visible, _) in zip(scene.rooms, split, strict=True) for o in visible_objects(r, visible))
             coco = coco_labelled_probability(o.raw_label or o.label for o in seen)
         for room, (visible, hidden) in zip(scene.rooms, split, strict=True):
-            plain = replace(room, objects=tuple(_objects(room, visible)), blind=())
+            plain = replace(room, objects=tuple(visible_objects(room, visible)), blind=())
             probabilities.append(raw_presence(plain, ontology, omega, known_type, coco)[CLAIMED])
             outcomes.append(np.array([CLASSES[j] in hidden for j in CLAIMED], np.float64))
     if not probabilities:
@@ -241,16 +237,16 @@ def choose(results: dict[str, dict[str, float]]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = LabParser("calibrate-presence", __doc__)
     parser.add_argument("--hide-seeds", type=int, default=HIDE_SEEDS)
     parser.add_argument("--typed", action="store_true", help="fit the map of the claims with the room type given")
-    parser.add_argument("--out", help=f"default {TABLE.name}, with --typed {TABLE_TYPED.name} (resources)")
+    parser.add_argument("--out", help=f"default: the shipped {TABLES[False]}, with --typed {TABLES[True]}")
     args = parser.parse_args(argv)
     from beliefscene.ontology import default_ontology
 
     ontology = default_ontology()
     settings = fitted_on(args.typed)
-    out = args.out or str(TABLE_TYPED if args.typed else TABLE)
+    out = args.out or str(resource_path(TABLES[args.typed]))
     started = time.perf_counter()
     data = procedural_claims("val", ontology, settings, args.hide_seeds)
     y, p, building = pooled(data, settings)
@@ -274,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             **({"min_group": int(group)} if group else {}),
         },
         "held_out_2_fold": held_out,
-        "command": "python scripts/calibrate_presence.py" + (" --typed" if args.typed else ""),
+        "command": COMMAND + (" --typed" if args.typed else ""),
     }
     table = table_json(knots, provenance)
     atomic_write_json(out, table)
@@ -290,7 +286,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _line(row: dict[str, float]) -> str:
     errors = f"ECE {row['ece']:.4f}  max bin {row['max_bin_error']:.4f}"
     return f"{errors}  Brier {row['brier']:.5f}  ({row['claims']} claims)"
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
