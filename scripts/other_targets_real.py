@@ -61,7 +61,7 @@ def main() -> int:
         scene = load_building(path)
         connectivity = connectivity_for(scene, None, path)
         areas = np.array([room.bounds.area for room in scene.rooms])
-        rows = []
+        rows: list[dict[str, Any]] = []
         for label in outside_labels(scene):
             holds = [any((o.raw_label or o.label) == label for o in room.objects) for room in scene.rooms]
             left = replace(scene, rooms=tuple(replace(room, objects=tuple(o for o in room.objects
