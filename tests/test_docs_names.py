@@ -21,10 +21,13 @@ DOCS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 FENCE = re.compile(r"^```.*?^```", re.M | re.S)
 SPAN = re.compile(r"`([^`\n]+)`")
 DOTTED = re.compile(r"[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+")
-FOREIGN = frozenset({"torch", "np", "numpy", "os", "sys", "dataclasses", "spark_dsg", "zmq", "scipy", "yaml"})
-"""First parts of names of other libraries."""
-FIELDS = frozenset({"provenance"})
-"""First parts of field paths of the package's JSON files."""
+FOREIGN = frozenset({
+    "dataclasses", "DynamicSceneGraph", "foxglove", "np", "numpy", "os", "scipy", "spark_dsg", "sys", "torch", "yaml",
+    "zmq",
+})  # fmt: skip
+"""First parts of names of other libraries (``DynamicSceneGraph``: spark_dsg's, named alone)."""
+FIELDS = frozenset({"provenance", "header"})
+"""First parts of field paths of the package's JSON files and of the ROS messages it writes."""
 FILE_SUFFIXES = frozenset(
     {"json", "npz", "pt", "png", "html", "tsv", "yaml", "yml", "py", "md", "house", "sparkdsg", "txt", "csv", "gguf"}
 )
