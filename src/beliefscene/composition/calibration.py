@@ -7,7 +7,7 @@ shows) through a strictly increasing piecewise-linear function whose knots are s
 (``x`` raw, ``y`` calibrated; ``x`` runs from 0 to 1, ``y`` from 0 up). Strictly increasing, so a
 threshold mapped through the same function selects the same claims and the order of the claims is kept.
 
-How the tables were fitted (``python scripts/calibrate_presence.py [--typed]``; never on real data): the
+How the tables were fitted (``beliefscene lab calibrate-presence [--typed]``; never on real data): the
 validation split (the 80/10/10 rule of ``data.dataset.assign_splits``) of the shipped model's
 procedural dataset (3 000 buildings, seed 1, domain-randomised as the training data); in every
 building, for 3 seeds, a third of the objects whose label maps to a class is hidden

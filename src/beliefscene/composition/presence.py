@@ -63,8 +63,8 @@ REPEATS: dict[str, float] = {
     "shelf": 0.17, "table": 0.23, "toilet": 0.06, "towel": 0.45, "tv": 0.08, "vase": 0.43,
 }  # fmt: skip
 """Objects that come in sets: the share of rooms holding one object of the class that hold two or
-more, in the domain-randomised procedural world the model is trained on (``python
-scripts/derive_repeats.py``; no real data; curtains counted per window). A seen class is proposed
+more, in the domain-randomised procedural world the model is trained on (``beliefscene
+lab derive-repeats``; no real data; curtains counted per window). A seen class is proposed
 once more when ``another_probability`` of its share reaches ``min_probability``."""
 
 SEEN_SHARE = 2 / 3

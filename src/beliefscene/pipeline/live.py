@@ -2,7 +2,7 @@
 
 Receives spark_dsg graphs on a ZMQ SUB socket that connects to ``--sub`` (Hydra's stream: the binary
 messages of ``spark_dsg.zmq.DsgSender``), completes each new version with the model loaded once
-(``dsg_write.complete_dsg``), and publishes the completed graph on a PUB socket bound to ``--pub`` in
+(``pipeline.complete.complete_dsg``), and publishes the completed graph on a PUB socket bound to ``--pub`` in
 ``DsgSender``'s wire format (one frame, ``graph.to_binary()``), so any ``spark_dsg.zmq.DsgReceiver``
 can read it. The PUB socket is pyzmq's own, not a ``DsgSender``, so that CURVE can be set before it binds.
 

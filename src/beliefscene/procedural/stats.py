@@ -1,6 +1,6 @@
 """Room statistics of the procedural buildings, with where each figure comes from.
 
-Home figures are rounded from ``scripts/derive_room_stats.py`` run on the 50 HM3D-Semantics homes
+Home figures are rounded from ``beliefscene lab derive-room-stats`` run on the 50 HM3D-Semantics homes
 of ``../shared/data/hm3d-rooms`` (712 rooms; a mixed label such as "kitchen/living room" counts as
 its first type, areas use single-type labels only; HM3D's "utility room" is our ``laundry_room``)
 and cross-checked with the Matterport3D house 17DRP5sb8fy (10 regions). Office and school figures come from published
