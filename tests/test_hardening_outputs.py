@@ -82,7 +82,7 @@ def test_a_cache_above_the_size_cap_is_not_read(tmp_path: Path, monkeypatch: pyt
     path = _cache(tmp_path / "c.json", {f"label {i}": _values() for i in range(20)})
     monkeypatch.setattr(vocabulary, "CACHE_MAX_BYTES", path.stat().st_size - 1)
     entries, message = read_cache_file(path, KEY, SIZE)
-    assert entries == {} and message is not None and "MB; not read" in message
+    assert entries == {} and message is not None and "larger than the limit of" in message and "; not read" in message
 
 
 def test_a_written_cache_keeps_the_newest_labels_up_to_the_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

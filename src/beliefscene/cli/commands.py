@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues, escape
-from beliefscene.core.files import atomic_write_text
+from beliefscene.core.files import atomic_write_text, staged_outputs
 
 if TYPE_CHECKING:
     from beliefscene.navigation.search import SearchPlan
@@ -182,18 +182,20 @@ def cli_predict(args: argparse.Namespace) -> int:
             why = f"no class is likely enough to propose (P >= {PROPOSAL_PROBABILITY})"
         message = f"the scene has no blind nodes and {why}: nothing to place; the heatmaps are written"
         warnings.warn(f"{args.scene}: {message}", BeliefSceneWarning, stacklevel=2)
-    if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
-        out, npz = write_dsg_completion(completion, args.out, graph)
-    else:
-        out, npz = write_completion(completion, args.out)
+    with staged_outputs():  # the completed scene, its heatmaps and the figures: all of them or none
+        if writes_dsg(args.out, args.scene):  # a completed spark_dsg graph (docs/dsg.md) instead of scene JSON
+            out, npz = write_dsg_completion(completion, args.out, graph)
+        else:
+            out, npz = write_completion(completion, args.out)
+        if args.figures:
+            limit = FIGURES_LIMIT if args.figures_limit is None else args.figures_limit
+            figures = write_figures(completion, args.figures, args.threshold, limit)
     placed, unplaced = count_placed(completion.completed)
     rooms = len(completion.completed.rooms)
     proposed = f" ({completion.proposed} proposed)" if completion.proposed else ""
     print(f"completed {rooms} rooms: placed {placed} blind nodes{proposed}, {unplaced} left unplaced")
     print(f"{'graph' if writes_dsg(args.out, args.scene) else 'scene'} -> {out}\nheatmaps -> {npz}")
     if args.figures:
-        limit = FIGURES_LIMIT if args.figures_limit is None else args.figures_limit
-        figures = write_figures(completion, args.figures, args.threshold, limit)
         print(f"figures -> {args.figures} ({len(figures)} files)")
     return 0
 
@@ -280,13 +282,15 @@ def cli_search(args: argparse.Namespace) -> int:
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     budget = TIME_BUDGET_MS if args.time_budget is None else args.time_budget
     result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget)
-    atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
+    with staged_outputs():  # the plan and its figure, both or neither: a failed figure keeps the old plan
+        atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
+        if args.figure:
+            from beliefscene.figures.plan import plot_plan
+
+            plot_plan(scene, result, args.figure)
     for line in search_summary(result):
         print(escape(line))
     if args.figure:
-        from beliefscene.figures.plan import plot_plan
-
-        plot_plan(scene, result, args.figure)
         print(f"figure -> {args.figure}")
     print(f"plan -> {args.out}")
     return 0

@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from beliefscene.cli.arguments import check_arguments
 from beliefscene.cli.ros import add_ros
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, escape
 from beliefscene.core.grid import DEFAULT_GRID, MAX_GRID, MIN_GRID
@@ -496,6 +497,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.simplefilter("default", BeliefSceneWarning)
     warnings.formatwarning = lambda message, category, *_rest, **_kw: f"warning: {escape(str(message))}\n"
     try:
+        check_arguments(args)
         check_outputs(args)
         handler = getattr(importlib.import_module(module_name), function_name)
         code = int(handler(args))

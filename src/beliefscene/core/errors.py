@@ -49,6 +49,10 @@ class BeliefSceneWarning(UserWarning):
         return escape(super().__str__())
 
 
+WARNINGS_PER_KIND = 5
+"""Problems of one kind warned one by one (``Issues.report``); the rest are counted in the summary."""
+
+
 @dataclass
 class Issues:
     """Collects skip-and-warn problems during a long job and summarises them at the end."""
@@ -59,13 +63,18 @@ class Issues:
     unknown_labels: Counter[str] = field(default_factory=Counter)
 
     def report(self, kind: str, message: str, path: str | Path | None = None, where: str | None = None) -> None:
-        """Record one problem; raise it instead when ``strict``."""
+        """Record one problem; raise it instead when ``strict``. The first ``WARNINGS_PER_KIND`` problems of
+        a kind are warned one by one, then one line says the rest are only counted (``summary``)."""
         error = BeliefSceneError(message, path, where)
         if self.strict:
             raise error
         self.counts[kind] += 1
         self.examples.setdefault(kind, str(error))
-        warnings.warn(str(error), BeliefSceneWarning, stacklevel=2)
+        if self.counts[kind] <= WARNINGS_PER_KIND:
+            warnings.warn(str(error), BeliefSceneWarning, stacklevel=2)
+        elif self.counts[kind] == WARNINGS_PER_KIND + 1:
+            more = f"more than {WARNINGS_PER_KIND} problems of the kind '{kind}'; the rest are counted, not shown"
+            warnings.warn(f"{path}: {more}" if path else more, BeliefSceneWarning, stacklevel=2)
 
     def summary(self) -> str:
         """One line per kind of problem (count and first example), then the unknown labels."""

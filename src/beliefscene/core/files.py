@@ -1,22 +1,30 @@
 """Atomic file output: every file is written to a temporary name beside it and renamed, so a
-crash or Ctrl-C never leaves a half-written output (DESIGN: never lose work). Outputs are checked
-before the work (``check_output_file``); JSON input is read with one clear error for any bad file
-(``read_json``)."""
+crash or Ctrl-C never leaves a half-written output (DESIGN: never lose work); inside
+``staged_outputs`` the renames wait until every output of the run is written, so a failed run leaves
+every existing output as it was. Outputs are checked before the work (``check_output_file``: name
+length, folder, writable). Input is read with one clear error for any bad file, never hanging or
+growing without bound: only regular files up to a stated size (``read_input_bytes``,
+``check_input_file``), JSON (``read_json``) and YAML (``load_yaml``: safe loader, aliases expanded
+at most to ``MAX_DATA_ITEMS`` items)."""
 
 from __future__ import annotations
 
 import codecs
+import contextlib
 import io
 import json
 import os
 import shutil
 import stat
 import tempfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 from beliefscene.core.errors import BeliefSceneError
+from beliefscene.core.limits import MAX_DATA_ITEMS, MAX_INPUT_BYTES, NAME_MAX_BYTES, OUTPUT_NAME_MAX_BYTES
 
 T = TypeVar("T")
 
@@ -63,8 +71,28 @@ def _refuse_special(path: Path) -> None:
         raise BeliefSceneError("is a device, FIFO or socket, not a regular file; refusing to write it", path)
 
 
+def _encoded_length(name: str, path: Path) -> int:
+    try:
+        return len(os.fsencode(name))
+    except UnicodeEncodeError:
+        raise BeliefSceneError("the name is not valid text (a lone surrogate); cannot write it", path) from None
+
+
+def _check_name_lengths(path: Path) -> None:
+    """Raise when a folder name of ``path`` is over ``NAME_MAX_BYTES`` or its own name over
+    ``OUTPUT_NAME_MAX_BYTES`` (room for the temporary name it is written under)."""
+    for part in path.parent.parts:
+        if (size := _encoded_length(part, path)) > NAME_MAX_BYTES:
+            raise BeliefSceneError(f"a folder name of {size} bytes, more than the limit of {NAME_MAX_BYTES}", path)
+    if (size := _encoded_length(path.name, path)) > OUTPUT_NAME_MAX_BYTES:
+        problem = (f"the name is {size} bytes long, more than the limit of {OUTPUT_NAME_MAX_BYTES} for an output "
+                   f"({NAME_MAX_BYTES} less room for its temporary name)")  # fmt: skip
+        raise BeliefSceneError(problem, path)
+
+
 def _check_file_target(path: Path) -> Path:
     """The checks of ``check_output_file`` short of the probe; returns the nearest existing folder."""
+    _check_name_lengths(path)
     _refuse_special(path)
     if path.is_dir():
         raise BeliefSceneError("is a folder; expected a file name to write", path)
@@ -83,6 +111,7 @@ def check_output_file(path: str | Path) -> Path:
 def check_output_folder(path: str | Path) -> Path:
     """Like ``check_output_file`` for an output folder: it may exist as a folder, never as a file."""
     path = Path(path)
+    _check_name_lengths(path)
     if path.exists() and not path.is_dir():
         raise BeliefSceneError("is a file; expected a folder to write", path)
     _probe(_nearest_folder(path, path), path)
@@ -102,6 +131,76 @@ def check_replaceable_folder(path: str | Path, owned: Iterable[str]) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class _Staged:
+    """A written output waiting for its rename: ``tmp`` (a file or a folder) becomes ``path``."""
+
+    tmp: Path
+    path: Path
+    folder: bool
+
+    def discard(self) -> None:
+        if self.folder:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
+
+_STAGE: ContextVar[list[_Staged] | None] = ContextVar("beliefscene_staged_outputs", default=None)
+
+
+def _put_in_place(item: _Staged) -> None:
+    """Rename ``item.tmp`` to ``item.path`` (a folder: the old one moved aside, then deleted)."""
+    if not item.folder:
+        os.replace(item.tmp, item.path)
+        return
+    old = None
+    if item.path.exists():
+        old = Path(tempfile.mkdtemp(dir=item.path.parent, prefix=f".{item.path.name}.old-"))
+        os.replace(item.path, old / item.path.name)
+    os.replace(item.tmp, item.path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _place(item: _Staged, staged: bool) -> None:
+    """Put ``item`` in place now, or, inside ``staged_outputs`` (and ``staged``), when the run succeeds."""
+    stage = _STAGE.get()
+    if stage is None or not staged:
+        _put_in_place(item)
+        return
+    for earlier in [e for e in stage if e.path == item.path]:  # written twice: the last one counts
+        earlier.discard()
+        stage.remove(earlier)
+    stage.append(item)
+
+
+@contextlib.contextmanager
+def staged_outputs() -> Iterator[None]:
+    """All outputs of a run, or none: every atomic write inside the block (``atomic_write_*``,
+    ``atomic_save*``, ``write_folder_atomically``) goes to its temporary name, and the renames into
+    place happen only when the block ends without an exception; otherwise every temporary is deleted
+    and every existing output stays as it was. (Writes made with ``staged=False``, e.g. caches, are put
+    in place at once.) The renames at the end are the only window in which a crash leaves a mix."""
+    stage: list[_Staged] = []
+    token = _STAGE.set(stage)
+    try:
+        yield
+    except BaseException:
+        for item in stage:
+            item.discard()
+        raise
+    finally:
+        _STAGE.reset(token)
+    for k, item in enumerate(stage):
+        try:
+            _put_in_place(item)
+        except OSError as error:
+            for rest in stage[k:]:
+                rest.discard()
+            raise BeliefSceneError(f"cannot write: {error.strerror or error}", item.path) from None
+
+
 def write_folder_atomically(path: str | Path, write: Callable[[Path], T]) -> T:
     """Run ``write(folder)`` on a new hidden folder beside ``path``, then put it in ``path``'s place:
     a crash or Ctrl-C leaves ``path`` as it was (old or absent), never a mix of old and new files.
@@ -116,24 +215,19 @@ def write_folder_atomically(path: str | Path, write: Callable[[Path], T]) -> T:
     try:
         result = write(fresh)
         os.chmod(fresh, 0o777 & ~_umask())
-        old = None
-        if path.exists():
-            old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
-            os.replace(path, old / path.name)
-        os.replace(fresh, path)
+        _place(_Staged(fresh, path, folder=True), staged=True)
     except OSError as error:
         shutil.rmtree(fresh, ignore_errors=True)
         raise BeliefSceneError(f"cannot write: {error.strerror or error}", path) from None
     except BaseException:
         shutil.rmtree(fresh, ignore_errors=True)
         raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
     return result
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically, with the usual permissions (mkstemp alone gives 0600).
+def atomic_write_bytes(path: str | Path, data: bytes, staged: bool = True) -> Path:
+    """Write ``data`` to ``path`` atomically, with the usual permissions (mkstemp alone gives 0600);
+    inside ``staged_outputs`` (unless not ``staged``) it is renamed into place when the run succeeds.
 
     A path that cannot be written (a folder, a device or FIFO, below a file, read-only, disk full) is one
     BeliefSceneError."""
@@ -148,7 +242,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
         os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+        _place(_Staged(Path(tmp), path, folder=False), staged)
     except OSError as error:
         Path(tmp).unlink(missing_ok=True)
         raise BeliefSceneError(f"cannot write: {error.strerror or error}", path) from None
@@ -158,9 +252,9 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
+def atomic_write_text(path: str | Path, text: str, staged: bool = True) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically (``staged``: see ``atomic_write_bytes``)."""
+    return atomic_write_bytes(path, text.encode("utf-8"), staged)
 
 
 def atomic_write_json(path: str | Path, data: Any, indent: int | None = 1) -> Path:
@@ -241,27 +335,56 @@ def _decode(raw: bytes, path: Path, what: str) -> str:
         raise BeliefSceneError(problem, path) from None
 
 
-def _read_bytes(path: Path, max_bytes: int | None) -> bytes:
-    """The file's bytes; a file above ``max_bytes`` is refused before it is read."""
-    if max_bytes is not None and path.is_file() and path.stat().st_size > max_bytes:
-        raise BeliefSceneError(f"larger than {max_bytes / 1e6:g} MB; not read", path)
-    return path.read_bytes()
-
-
-def read_json(path: str | Path, what: str = "JSON", max_bytes: int | None = None) -> Any:
-    """Parse a UTF-8 JSON file; every failure (missing, a folder, binary, UTF-16, too deep, above
-    ``max_bytes``) is one BeliefSceneError naming the file. ``what`` names the expected file in
-    messages."""
-    path = Path(path)
+def _input_stat(path: Path, what: str, max_bytes: int | None) -> os.stat_result:
+    """The ``stat`` of an input file; one BeliefSceneError unless it is a regular file of at most ``max_bytes``."""
     try:
-        raw = _read_bytes(path, max_bytes)
+        info = path.stat()
     except FileNotFoundError:
         raise BeliefSceneError("file not found", path) from None
-    except IsADirectoryError:
-        raise BeliefSceneError(f"is a folder, expected a {what} file", path) from None
     except OSError as error:
         raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
-    text = _decode(raw, path, what)
+    if stat.S_ISDIR(info.st_mode):
+        raise BeliefSceneError(f"is a folder, expected a {what} file", path)
+    if not stat.S_ISREG(info.st_mode):
+        raise BeliefSceneError(f"is a device, FIFO or socket, not a regular file; expected a {what} file", path)
+    if max_bytes is not None and info.st_size > max_bytes:
+        problem = f"larger than the limit of {max_bytes / 1e6:g} MB for a {what} file ({info.st_size} bytes)"
+        raise BeliefSceneError(f"{problem}; not read", path)
+    return info
+
+
+def check_input_file(path: str | Path, what: str = "input", max_bytes: int | None = MAX_INPUT_BYTES) -> Path:
+    """``path`` when it is a regular file of at most ``max_bytes`` (``MAX_INPUT_BYTES``); one BeliefSceneError
+    otherwise (missing, a folder, a device, FIFO or socket, too large), before anything reads it."""
+    path = Path(path)
+    _input_stat(path, what, max_bytes)
+    return path
+
+
+def read_input_bytes(path: str | Path, what: str = "input", max_bytes: int | None = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``: ``check_input_file``, then a read that never
+    blocks (a FIFO put in its place meanwhile) and stops past ``max_bytes`` (a file that grows meanwhile)."""
+    path = Path(path)
+    _input_stat(path, what, max_bytes)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                raise BeliefSceneError(f"is not a regular file; expected a {what} file", path)
+            data = handle.read() if max_bytes is None else handle.read(max_bytes + 1)
+    except OSError as error:
+        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    if max_bytes is not None and len(data) > max_bytes:
+        raise BeliefSceneError(f"larger than the limit of {max_bytes / 1e6:g} MB for a {what} file; not read", path)
+    return data
+
+
+def read_json(path: str | Path, what: str = "JSON", max_bytes: int | None = MAX_INPUT_BYTES) -> Any:
+    """Parse a UTF-8 JSON file; every failure (missing, a folder, a device or FIFO, binary, UTF-16, too
+    deep, above ``max_bytes``) is one BeliefSceneError naming the file. ``what`` names the expected file
+    in messages."""
+    path = Path(path)
+    text = _decode(read_input_bytes(path, what, max_bytes), path, what)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as error:
@@ -273,6 +396,67 @@ def read_json(path: str | Path, what: str = "JSON", max_bytes: int | None = None
     if _depth(data) > MAX_DEPTH:
         raise BeliefSceneError(f"JSON nested too deeply (more than {MAX_DEPTH} levels)", path)
     return data
+
+
+def expanded_items(root: Any, children: Callable[[Any], list[Any]], limit: int = MAX_DATA_ITEMS) -> int:
+    """How many items ``root`` (a tree of nodes; ``children(node)``: the nodes below it) holds with every
+    shared child counted once per reference (a "billion laughs" of aliases expands to 10**9), stopping past
+    ``limit``; a cycle (a list inside itself) counts as past it. Linear in the distinct nodes: each node's
+    expanded size is computed once (iterative, so deep nesting needs no recursion)."""
+    sizes: dict[int, int] = {}
+    open_: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if key in sizes:
+            continue
+        kids = children(node)
+        if not done:
+            if key in open_:
+                return limit + 1
+            open_.add(key)
+            stack.append((node, True))
+            stack.extend((kid, False) for kid in kids if id(kid) not in sizes)
+            continue
+        open_.discard(key)
+        sizes[key] = len(kids) + sum(sizes[id(kid)] for kid in kids)
+        if sizes[key] > limit:
+            return limit + 1
+    return sizes[id(root)]
+
+
+def _yaml_children(node: Any) -> list[Any]:
+    value = node.value
+    if isinstance(value, list):  # a sequence of nodes, or a mapping's (key, value) pairs
+        return [part for item in value for part in (item if isinstance(item, tuple) else (item,))]
+    return []
+
+
+def load_yaml(text: str, path: str | Path, max_items: int = MAX_DATA_ITEMS) -> Any:
+    """The plain data of a YAML text, by PyYAML's safe loader (tags that would build objects or run code
+    are errors). Aliases are allowed (real maps share lists) but the document, each alias expanded where
+    it is used, may hold at most ``max_items`` nodes: a "billion laughs" is refused before it is built."""
+    import yaml
+
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if expanded_items(node, _yaml_children, max_items) > max_items:
+            problem = f"its aliases expand to more than {max_items:,} values (the limit); a YAML bomb?"
+            raise BeliefSceneError(problem.replace(",", " "), path)
+        return loader.construct_document(node)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        problem = getattr(error, "problem", None) or str(error)
+        raise BeliefSceneError(f"not valid YAML: {one_line(str(problem))}", path, where) from None
+    except RecursionError:
+        raise BeliefSceneError("YAML nested too deeply", path) from None
+    finally:
+        loader.dispose()
 
 
 def user_cache_path(name: str) -> Path:

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from beliefscene.core.errors import BeliefSceneError, Issues
-from beliefscene.core.files import one_line
+from beliefscene.core.files import one_line, read_input_bytes
 from beliefscene.core.labels import map_label, map_room_type
+from beliefscene.core.limits import bounded_label
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges, canonical_yaw
 from beliefscene.io.dsg_guard import bounded_memory, check_json_depth
@@ -158,8 +159,8 @@ def _rooms(graph: Any, layer: Any, spark: Any, path: str | Path, issues: Issues)
             issues.report("room without extent", "room has no bounding box and no descendants", path,
                           f"room {_node_id(node.id)}")  # fmt: skip
             continue
-        raw_type = attrs.name or _category(names, attrs)
-        room_type = map_room_type(raw_type) or map_room_type(_category(names, attrs))
+        raw_type = bounded_label(attrs.name or _category(names, attrs) or "")
+        room_type = map_room_type(raw_type) or map_room_type(bounded_label(_category(names, attrs) or ""))
         level, polygon = _written_by_us(attrs)
         rooms[int(node.id.value)] = Room(_node_id(node.id), bounds, room_type, level, polygon=polygon)
     return rooms
@@ -187,7 +188,7 @@ def _written_by_us(attrs: Any) -> tuple[int, tuple[tuple[float, float], ...] | N
 
 def _object(names: dict[int, str], node: Any) -> ObjectNode:
     attrs = node.attributes
-    raw = _category(names, attrs) or attrs.name or f"class {attrs.semantic_label}"
+    raw = bounded_label(_category(names, attrs) or attrs.name or f"class {attrs.semantic_label}")
     size, yaw = _box_and_yaw(attrs.bounding_box)
     return ObjectNode(_node_id(node.id), map_label(raw) or raw, _vec3(attrs.position), size, yaw, raw_label=raw)
 
@@ -271,12 +272,7 @@ def load_graph(path: str | Path) -> Any:
     every failure is one clear error naming the file."""
     spark_dsg = spark()
     path = Path(path)
-    if not path.is_file():
-        raise BeliefSceneError("file not found" if not path.exists() else "not a file", path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    data = read_input_bytes(path, "Spark-DSG")
     check_json_depth(data, path)
     if problem := content_problem(data, path.suffix.lower() == ".json"):
         raise BeliefSceneError(problem, path)

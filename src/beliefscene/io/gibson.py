@@ -9,7 +9,10 @@ is axis aligned (yaw 0). ``floor_number`` is a letter (``"A"`` = level 0) or a n
 Reading runs no code of the file: the pickle is read by a restricted unpickler that builds only
 plain data (dicts, lists, tuples, sets, strings, bytes, numbers, numpy arrays, dtypes and scalars)
 and refuses every other global with one error (``np.load(allow_pickle=True)`` would run whatever
-the file asks for).
+the file asks for). Only a regular file of at most ``MAX_INPUT_BYTES`` is opened, an archive whose
+members declare more than ``MAX_ARCHIVE_BYTES`` uncompressed (a zip bomb) is refused before inflating
+it, and data whose shared (aliased) lists and object arrays expand to more than ``MAX_DATA_ITEMS``
+items is refused before anything walks it.
 """
 
 from __future__ import annotations
@@ -23,7 +26,9 @@ import numpy as np
 from numpy.lib import format as npy_format
 
 from beliefscene.core.errors import BeliefSceneError, Issues
+from beliefscene.core.files import check_input_file, expanded_items
 from beliefscene.core.labels import map_label, map_room_type
+from beliefscene.core.limits import MAX_ARCHIVE_BYTES, MAX_DATA_ITEMS, bounded_label
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges
 from beliefscene.io.scene_json import validate_scene
@@ -116,19 +121,40 @@ def _read_output(stream: IO[bytes], path: Path) -> Any:
     return value
 
 
+def _check_declared_sizes(archive: zipfile.ZipFile, path: Path) -> None:
+    """Raise when the members of the archive declare more than ``MAX_ARCHIVE_BYTES`` uncompressed (a zip
+    bomb), before any is inflated; zipfile stops every member at its declared size."""
+    declared = sum(info.file_size for info in archive.infolist())
+    if declared > MAX_ARCHIVE_BYTES:
+        problem = (f"its members declare {declared / 1e9:.1f} GB uncompressed, more than the limit of "
+                   f"{MAX_ARCHIVE_BYTES / 1e9:.2f} GB; not inflated")  # fmt: skip
+        raise BeliefSceneError(problem, path)
+
+
+def _children(node: Any) -> list[Any]:
+    """The items directly inside plain data: dict keys and values, list, tuple and set items, the
+    elements of an object array (``core.files.expanded_items``)."""
+    if isinstance(node, dict):
+        return [part for pair in node.items() for part in pair]
+    if isinstance(node, list | tuple | set | frozenset):
+        return list(node)
+    if isinstance(node, np.ndarray) and node.dtype.hasobject:
+        return list(node.ravel())
+    return []
+
+
 def _error_text(error: BaseException) -> str:
     return str(error) or type(error).__name__
 
 
 def read_npz(path: str | Path) -> dict[str, Any]:
     """The scene-graph dict of a 3DSG ``.npz``, read without running code; BeliefSceneError when not one."""
-    path = Path(path)
-    if not path.is_file():
-        raise BeliefSceneError("file not found" if not path.exists() else "not a file", path)
+    path = check_input_file(path, "Stanford 3D Scene Graph .npz")
     if not zipfile.is_zipfile(path):
         raise BeliefSceneError("not a Stanford 3D Scene Graph .npz file (not a zip archive)", path)
     try:
         with zipfile.ZipFile(path) as archive:
+            _check_declared_sizes(archive, path)
             names = archive.namelist()
             member = next((name for name in ("output.npy", "output") if name in names), None)
             if member is None:
@@ -140,6 +166,10 @@ def read_npz(path: str | Path) -> dict[str, Any]:
         raise
     except Exception as error:  # zip, .npy header or pickle damage: any exception the readers raise
         raise BeliefSceneError(f"not a Stanford 3D Scene Graph .npz file ({_error_text(error)})", path) from None
+    if expanded_items(data, _children, MAX_DATA_ITEMS) > MAX_DATA_ITEMS:
+        problem = (f"its object arrays and lists refer to each other, expanding to more than {MAX_DATA_ITEMS:_} "
+                   "items (the limit); refused").replace("_", " ")  # fmt: skip
+        raise BeliefSceneError(f"not a 3D Scene Graph .npz: {problem}", path)
     if not isinstance(data, dict) or not isinstance(data.get("room"), dict):
         raise BeliefSceneError("not a 3D Scene Graph .npz: 'output' is not a dict with a 'room' table", path)
     objects = data.get("object")
@@ -187,7 +217,7 @@ def _room(key: Any, record: dict[str, Any]) -> Room:
 
 def _object(key: Any, record: dict[str, Any]) -> ObjectNode:
     """An object from its 3DSG record (ValueError when its class or position is missing)."""
-    raw = str(record.get("class_") or "").strip()
+    raw = bounded_label(str(record.get("class_") or "").strip())
     if not raw:
         raise ValueError("object has no class_")
     position = _vec3(record.get("location"), "location")

@@ -7,6 +7,8 @@ key is Spark-DSG's header).
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from beliefscene.core.errors import BeliefSceneError
@@ -20,7 +22,9 @@ DSG_HEADER = "SPARK_DSG_header"
 
 def is_dsg_json(path: str | Path) -> bool:
     """Whether a ``.json`` file is a Spark-DSG graph (its header comes first) rather than scene JSON."""
-    try:
+    try:  # only a regular file is opened: a FIFO would block the open, a device never end
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return False
         with Path(path).open("rb") as handle:
             return DSG_HEADER.encode() in handle.read(4096)
     except OSError:

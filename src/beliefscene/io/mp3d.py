@@ -7,7 +7,9 @@ objects (oriented boxes). Panorama/portal ``P``, image ``I`` and segment ``E`` l
 An object's label is its class by the raw category, else by its mpcat40 name, else the raw name itself
 (unknown: kept, ignored by the model, counted). Objects without region or category are skipped with
 a warning; so is every malformed line (wrong field count, a value that is not a number), naming the
-file and line number. ``Issues(strict=True)`` raises instead.
+file and line number. ``R``, ``S`` and ``C`` lines that repeat an index are one warning per line type
+(the later line is kept). Only a regular file of at most ``MAX_INPUT_BYTES`` is read.
+``Issues(strict=True)`` raises instead.
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from beliefscene.core.errors import BeliefSceneError, Issues
+from beliefscene.core.files import read_input_bytes
 from beliefscene.core.labels import map_label_first, map_room_type
+from beliefscene.core.limits import bounded_label
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges, canonical_yaw
 from beliefscene.io.scene_json import validate_scene
@@ -81,8 +85,9 @@ def _numbers(tokens: list[str]) -> list[float]:
     return values
 
 
-def _parse_line(tokens: list[str], parsed: _Parsed, number: int) -> None:
-    """Store one tokenised line (``number``: its line number); raises ValueError when it is malformed."""
+def _parse_line(tokens: list[str], parsed: _Parsed, number: int, duplicates: dict[str, list[tuple[int, int]]]) -> None:
+    """Store one tokenised line (``number``: its line number); raises ValueError when it is malformed. An
+    ``R``, ``S`` or ``C`` line whose index an earlier one had goes to ``duplicates`` (and replaces it)."""
     tag = tokens[0]
     if tag == "H":
         parsed.name = tokens[1]
@@ -90,15 +95,21 @@ def _parse_line(tokens: list[str], parsed: _Parsed, number: int) -> None:
     elif tag == "R":
         index, level = int(tokens[1]), int(tokens[2])
         box = _numbers(tokens[9:15])
+        if index in parsed.regions:
+            duplicates[tag].append((index, number))
         parsed.regions[index] = (level, tokens[5], Bounds((box[0], box[1], box[2]), (box[3], box[4], box[5])))
     elif tag == "S":
+        if int(tokens[1]) in parsed.surfaces:
+            duplicates[tag].append((int(tokens[1]), number))
         parsed.surfaces[int(tokens[1])] = int(tokens[2])
     elif tag == "V":
         x, y = _numbers(tokens[4:6])
         parsed.vertices[int(tokens[2])].append((x, y))
     elif tag == "C":
         index, _mapping, _mpcat40 = (int(t) for t in (tokens[1], tokens[2], tokens[4]))
-        parsed.categories[index] = _Category(tokens[3].replace("#", " "), tokens[5])
+        if index in parsed.categories:
+            duplicates[tag].append((index, number))
+        parsed.categories[index] = _Category(bounded_label(tokens[3].replace("#", " ")), bounded_label(tokens[5]))
     elif tag == "O":
         parsed.objects.append((int(tokens[1]), int(tokens[2]), int(tokens[3]), _numbers(tokens[4:16]), number))
     elif tag == "L":
@@ -108,16 +119,11 @@ def _parse_line(tokens: list[str], parsed: _Parsed, number: int) -> None:
 def parse_house(path: str | Path, issues: Issues) -> _Parsed:
     """Read the lines of a ``.house`` file that the loader uses (malformed ones reported and skipped)."""
     path = Path(path)
-    try:
-        with path.open("r", encoding="utf-8", errors="replace") as handle:
-            lines = handle.read().splitlines()
-    except FileNotFoundError:
-        raise BeliefSceneError("file not found", path) from None
-    except IsADirectoryError:
-        raise BeliefSceneError("is a folder, expected a .house file", path) from None
+    lines = read_input_bytes(path, ".house").decode("utf-8", errors="replace").splitlines()
     if not lines or not lines[0].startswith("ASCII"):
         raise BeliefSceneError("not a Matterport3D .house file (the first line is not 'ASCII 1.1')", path, "line 1")
     parsed = _Parsed()
+    duplicates: dict[str, list[tuple[int, int]]] = defaultdict(list)  # tag -> (index, line number)
     for number, line in enumerate(lines[1:], start=2):
         tag = line[:1]
         if tag not in FIELDS:
@@ -130,11 +136,21 @@ def parse_house(path: str | Path, issues: Issues) -> _Parsed:
             issues.report("malformed line", f"{tag} line has {len(tokens)} fields, expected {expected}", path, where)
             continue
         try:
-            _parse_line(tokens, parsed, number)
+            _parse_line(tokens, parsed, number, duplicates)
         except ValueError as error:
             issues.report("malformed line", f"{tag} line: {error}", path, where)
     _check_counts(parsed, path, issues)
+    _report_duplicates(duplicates, path, issues)
     return parsed
+
+
+def _report_duplicates(duplicates: dict[str, list[tuple[int, int]]], path: Path, issues: Issues) -> None:
+    """One warning per line type whose indices repeat (the later line is the one kept)."""
+    for tag, repeats in duplicates.items():
+        first = ", ".join(f"{index} (line {number})" for index, number in repeats[:3])
+        more = ", ..." if len(repeats) > 3 else ""
+        problem = f"{len(repeats)} {tag} lines repeat an earlier line's index; the later ones are kept: {first}{more}"
+        issues.report("duplicate line", problem, path)
 
 
 def object_box(box: list[float]) -> tuple[Vec3, Vec3, float]:

@@ -10,6 +10,8 @@ Limits (documented numbers; past them a value is rejected with one line naming t
 - ``MAX_GRID``: a ``cell`` index lies in ``[0, MAX_GRID)``, and inside the grid of the model that places
   the scene (``check_cells``, an error).
 - ``MAX_DEPTH``: JSON nested deeper than 64 levels is refused (the format needs 6).
+- ``core.limits.MAX_LABEL_CHARS``: a longer label is cut to 200 characters (one warning for all of them),
+  so label parsing stays fast; ``core.limits.MAX_INPUT_BYTES``: a larger file is not read.
 
 A room id may appear once; a repeated room is skipped with a warning. Output JSON never holds NaN.
 """
@@ -22,7 +24,7 @@ from dataclasses import replace
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import jsonschema
 
@@ -30,6 +32,7 @@ from beliefscene.core.errors import BeliefSceneError, Issues
 from beliefscene.core.files import MAX_DEPTH, atomic_write_json, one_line, read_json
 from beliefscene.core.grid import MAX_GRID
 from beliefscene.core.labels import lookup_label
+from beliefscene.core.limits import MAX_LABEL_CHARS, cut_label
 from beliefscene.core.scene import BlindNode, Bounds, Candidate, ObjectNode, Room, SceneGraph
 
 FORMAT = "beliefscene.scene/1"
@@ -45,6 +48,8 @@ MAX_BLIND_COUNT = 100
 """Most instances one blind node may ask for; a larger ``count`` is capped with a warning."""
 MAX_BLIND_PER_ROOM = 256
 """Most blind instances (the sum of ``count``) of one room; the counts past it are capped with a warning."""
+
+_Labelled = TypeVar("_Labelled", ObjectNode, BlindNode)
 
 
 @lru_cache(maxsize=1)
@@ -177,6 +182,30 @@ def _cap_blind(blind: list[BlindNode], room: Room, path: str | Path, issues: Iss
     return tuple(kept)
 
 
+def _cut(node: _Labelled, cut: list[str]) -> _Labelled:
+    """``node`` with its ``label`` and ``raw_label`` cut to ``MAX_LABEL_CHARS`` (each cut one goes to ``cut``)."""
+    label, raw = node.label, node.raw_label
+    if len(label) <= MAX_LABEL_CHARS and (raw is None or len(raw) <= MAX_LABEL_CHARS):
+        return node
+    cut.append(label if len(label) > MAX_LABEL_CHARS else str(raw))
+    return replace(node, label=cut_label(label), raw_label=None if raw is None else cut_label(raw))
+
+
+def _cut_labels(scene: SceneGraph, path: str | Path, issues: Issues) -> SceneGraph:
+    """The scene with every label over ``MAX_LABEL_CHARS`` cut to it, with one warning for them all."""
+    cut: list[str] = []
+    rooms = tuple(
+        replace(room, objects=tuple(_cut(o, cut) for o in room.objects), blind=tuple(_cut(b, cut) for b in room.blind))
+        for room in scene.rooms
+    )
+    if not cut:
+        return scene
+    first = ", ".join(repr(label[:24] + "...") for label in cut[:3])
+    problem = f"{len(cut)} labels longer than the limit of {MAX_LABEL_CHARS} characters were cut to it ({first})"
+    issues.report("label cut", problem, path)
+    return replace(scene, rooms=rooms)
+
+
 def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = None) -> SceneGraph:
     """Check a scene's geometry and labels; drop what is bad with a warning (or raise when strict).
 
@@ -189,6 +218,7 @@ def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = 
     issues = issues or Issues()
     if len(scene.rooms) > MAX_ROOMS:
         raise BeliefSceneError(f"{len(scene.rooms)} rooms: more than the limit of {MAX_ROOMS} per building", path)
+    scene = _cut_labels(scene, path, issues)
     rooms: list[Room] = []
     seen: set[str] = set()
     for room in scene.rooms:

@@ -36,11 +36,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.core.files import one_line, read_json
+from beliefscene.core.files import load_yaml, one_line, read_input_bytes, read_json
 from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges
 
@@ -63,8 +62,6 @@ STAIRS_RISE_M = 1.0
 """A Matterport passage climbing more than this is a staircase."""
 DOOR_OBJECT_WALL_M = 0.1
 """A procedural door object this close to two rooms' shared wall is their door."""
-
-_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # safe: plain data only, never runs code
 
 Array = NDArray[np.float64]
 
@@ -160,7 +157,7 @@ def read_connectivity(
             house = _house_path(scene, scene_path, path)
             portals = _matterport_portals(scene, viewpoints, read_panoramas(house, issues), path, house)
             return Connectivity(portals, "mp3d-navigation", fallback=False)
-        floors, rooms = _gibson_map(_load_yaml(text, path))
+        floors, rooms = _gibson_map(load_yaml(text, path))
         _check_gibson_match(scene, rooms, path, issues)
         return Connectivity(_gibson_portals(scene, floors, rooms, path, issues), "gibson-map", fallback=False)
     except _Malformed as error:
@@ -171,32 +168,13 @@ def read_connectivity(
 
 
 def _read_text(path: Path) -> str:
-    """The UTF-8 text of a file; one BeliefSceneError when it is missing, a folder or binary."""
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise BeliefSceneError("file not found", path) from None
-    except IsADirectoryError:
-        raise BeliefSceneError("is a folder, expected a connectivity file", path) from None
-    except OSError as error:
-        raise BeliefSceneError(f"cannot read: {error.strerror or error}", path) from None
+    """The UTF-8 text of a file; one BeliefSceneError when it is missing, a folder, a device or FIFO, too
+    large (``MAX_INPUT_BYTES``) or binary."""
+    raw = read_input_bytes(path, "connectivity")
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise BeliefSceneError("not UTF-8 text, expected a building.yaml or a connectivity .json", path) from None
-
-
-def _load_yaml(text: str, path: Path) -> Any:
-    """The plain data of a YAML text (safe loader: tags that would build objects or run code are errors)."""
-    try:
-        return yaml.load(text, Loader=_YAML_LOADER)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else None
-        problem = getattr(error, "problem", None) or str(error)
-        raise BeliefSceneError(f"not valid YAML: {one_line(str(problem))}", path, where) from None
-    except RecursionError:
-        raise BeliefSceneError("YAML nested too deeply", path) from None
 
 
 def _field(record: Any, key: str, where: str) -> Any:
@@ -325,8 +303,13 @@ def _check_gibson_match(scene: SceneGraph, rooms: dict[str, _MapRoom], path: Pat
         if off > MATCH_TOLERANCE_M:
             problem = f"room {room.id} lies {off:.2f} m from the scene's (more than {MATCH_TOLERANCE_M} m)"
             raise BeliefSceneError(f"does not match scene {scene.id}: {problem}", path)
-    for room_id in sorted({*rooms, *(k for room in rooms.values() for k in room.linked)} - set(boxes)):
-        issues.report("room not in scene", f"room {room_id} is not in scene {scene.id}; its doors are skipped", path)
+    missing = sorted({*rooms, *(k for room in rooms.values() for k in room.linked)} - set(boxes))
+    if len(missing) == 1:
+        issues.report("room not in scene", f"room {missing[0]} is not in scene {scene.id}; its doors are skipped", path)
+    elif missing:  # one line for them all (a map of 200 000 foreign rooms is one warning)
+        first = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
+        problem = f"{len(missing)} rooms are not in scene {scene.id} ({first}); their doors are skipped"
+        issues.report("room not in scene", problem, path)
 
 
 def _gibson_stairs(scene: SceneGraph, floors: list[_Floor], rooms: dict[str, _MapRoom]) -> list[Portal]:
@@ -417,10 +400,7 @@ def read_panoramas(house: str | Path, issues: Issues | None = None) -> dict[str,
     ``.house`` file; malformed lines are reported to ``issues`` and skipped."""
     house = Path(house)
     issues = issues if issues is not None else Issues()
-    try:
-        lines = house.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError as error:
-        raise BeliefSceneError(f"cannot read the house file: {error.strerror or error}", house) from None
+    lines = read_input_bytes(house, "Matterport .house").decode("utf-8", errors="replace").splitlines()
     panoramas: dict[str, tuple[int, Vec3]] = {}
     for number, line in enumerate(lines, start=1):
         tokens = line.split()

@@ -1,19 +1,30 @@
 """A JSON cache of provider answers, keyed by a hash of (provider, model, prompt), written atomically.
 
 Every answer is stored as soon as it arrives, so an interrupted build resumes without repeating
-the queries it already made.
+the queries it already made. The file is untrusted: read with the safe reader up to ``CACHE_MAX_BYTES``,
+invalid entries dropped; a damaged file is one warning and is rebuilt.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
+import warnings
 from pathlib import Path
+from typing import Any
 
-from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.files import atomic_write_text, user_cache_path
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.files import atomic_write_text, read_json, user_cache_path
 
 CACHE_FORMAT = "beliefscene.ontology-cache/1"
+CACHE_MAX_BYTES = 64_000_000
+"""Largest ontology cache file read (bytes); a larger one is rebuilt."""
+
+
+def _valid(value: Any) -> bool:
+    """A list of finite numbers (not booleans)."""
+    return isinstance(value, list) and all(type(v) in (int, float) and math.isfinite(v) for v in value)
 
 
 def default_cache_path() -> Path:
@@ -36,18 +47,31 @@ class QueryCache:
         self.misses = 0
 
     def _read(self) -> dict[str, list[float]]:
+        """The valid entries of the file (a list of finite numbers under a text key); a damaged file
+        (unreadable, foreign, above ``CACHE_MAX_BYTES``, invalid entries) is one warning, and the next
+        ``put`` writes it anew with the valid entries only."""
         assert self.path is not None
         if not self.path.exists():
             return {}
         try:
-            data = json.loads(self.path.read_text("utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise BeliefSceneError(f"unreadable ontology cache ({exc}); delete it to start afresh", self.path) from None
-        if not isinstance(data, dict) or data.get("format") != CACHE_FORMAT:
-            raise BeliefSceneError(f"not a {CACHE_FORMAT} file; delete it to start afresh", self.path)
-        if not isinstance(data.get("entries"), dict):
-            raise BeliefSceneError(f"not a {CACHE_FORMAT} file; delete it to start afresh", self.path)
-        return {str(k): [float(x) for x in v] for k, v in data["entries"].items()}
+            data = read_json(self.path, "ontology cache", CACHE_MAX_BYTES)
+        except BeliefSceneError as error:
+            warnings.warn(f"{error} (unreadable ontology cache; rebuilt)", BeliefSceneWarning, stacklevel=3)
+            return {}
+        if (
+            not isinstance(data, dict)
+            or data.get("format") != CACHE_FORMAT
+            or not isinstance(data.get("entries"), dict)
+        ):
+            message = f"{self.path}: not a {CACHE_FORMAT} file (unreadable ontology cache; rebuilt)"
+            warnings.warn(message, BeliefSceneWarning, stacklevel=3)
+            return {}
+        entries = {key: [float(x) for x in value] for key, value in data["entries"].items() if _valid(value)}
+        if len(entries) < len(data["entries"]):
+            dropped = len(data["entries"]) - len(entries)
+            message = f"{self.path}: dropped {dropped} invalid ontology cache entries (not lists of finite numbers)"
+            warnings.warn(message, BeliefSceneWarning, stacklevel=3)
+        return entries
 
     def get(self, key: str) -> list[float] | None:
         """The cached answer, or None (counts hits and misses)."""
@@ -63,4 +87,5 @@ class QueryCache:
         self.entries[key] = [float(x) for x in value]
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(self.path, json.dumps({"format": CACHE_FORMAT, "entries": self.entries}) + "\n")
+            text = json.dumps({"format": CACHE_FORMAT, "entries": self.entries}) + "\n"
+            atomic_write_text(self.path, text, staged=False)

@@ -42,9 +42,12 @@ The model loads lazily, on the first phrase no cache knows; similarities are cac
 ``$XDG_CACHE_HOME/beliefscene/label-cache.json`` (per model, phrase template, class list and
 prototypes; one entry per embedded phrase), so a repeated run does not load the model at all. The
 cache is untrusted input: it is read with the safe reader up to ``CACHE_MAX_BYTES``, every entry is
-validated (invalid ones dropped with one warning), and it is written merged with the file's current
-content under a lock, atomically, with at most ``CACHE_MAX_LABELS`` phrases; a cache that cannot be
-written is a warning. Without the ``embedding`` extra the mapping is off with one warning, and
+validated (invalid ones dropped with one warning, and the file rewritten without them at once, so the
+warning comes once), and it is written merged with the file's current content under a lock, atomically,
+with at most ``CACHE_MAX_LABELS`` phrases, each a valid text of at most ``MAX_LABEL_CHARS`` characters
+without control characters (``core.limits.label_problem``); a cache that cannot be written is a warning.
+Parsing a label takes time linear in its length (``_compound_head`` tries only the cuts that leave two
+words of the model's word list). Without the ``embedding`` extra the mapping is off with one warning, and
 unknown labels are ignored as before.
 """
 
@@ -65,6 +68,7 @@ from typing import Any
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.files import atomic_write_text, read_json, user_cache_path
 from beliefscene.core.labels import CLASSES, OTHER, label_core, lookup_label
+from beliefscene.core.limits import MAX_LABEL_CHARS, label_problem
 from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology.core import with_article
 from beliefscene.ontology.sentence_model import MODEL_NAME, default_model_path, load_sentence_model
@@ -251,12 +255,20 @@ def _known_words(classes: tuple[str, ...]) -> frozenset[str]:
     return frozenset(w for p in phrases for w in p.lower().split())
 
 
+@lru_cache(maxsize=8)
+def _longest(lexicon: frozenset[str]) -> int:
+    """Letters of the longest word of a word list."""
+    return max(map(len, lexicon), default=0)
+
+
 def _compound_head(word: str, classes: tuple[str, ...], lexicon: frozenset[str]) -> str | None:
-    """The second part of a one-word compound (``doorframe`` -> ``frame``), or None."""
-    if not lexicon or word in lexicon or not word.isalpha():
+    """The second part of a one-word compound (``doorframe`` -> ``frame``), or None. Both parts are words
+    of ``lexicon``, so only the cuts that leave both at most its longest word are tried: constant time
+    whatever the word's length (every cut of a 2 MB word took minutes)."""
+    if not lexicon or word in lexicon or len(word) > 2 * _longest(lexicon) or not word.isalpha():
         return None
-    known = _known_words(classes)
-    for cut in range(_MIN_PART, len(word) - _MIN_PART + 1):
+    known, longest = _known_words(classes), _longest(lexicon)
+    for cut in range(max(_MIN_PART, len(word) - longest), min(len(word) - _MIN_PART, longest) + 1):
         first, second = word[:cut], word[cut:]
         if first in lexicon and second in lexicon and (first in known or second in known):
             return second
@@ -328,17 +340,17 @@ class OpenVocabulary:
         if self.cache_path is None:
             return
         entries, problem = read_cache_file(self.cache_path, self.cache_key, len(self.classes) + 1)
-        if problem:
-            warnings.warn(problem, BeliefSceneWarning, stacklevel=3)
         cached = entries.get(self.cache_key, {})
-        forged = {label for label, values in cached.items() if not self._possible(label, values)}
+        forged = frozenset(label for label, values in cached.items() if not self._possible(label, values))
         if forged:
-            message = (f"{self.cache_path}: dropped {len(forged)} label cache entries with a similarity of 1 to a "
+            problem = (f"{self.cache_path}: dropped {len(forged)} label cache entries with a similarity of 1 to a "
                        f"class whose phrase differs (first: {min(forged)!r}); they are embedded anew")  # fmt: skip
-            warnings.warn(message, BeliefSceneWarning, stacklevel=3)
         for label, values in cached.items():
             if label not in forged:
                 self._memory.setdefault(label, values)
+        if problem:  # a damaged cache: one warning, and rewritten at once with its valid entries only
+            warnings.warn(problem, BeliefSceneWarning, stacklevel=3)
+            self._write_cache(forged)
 
     def _possible(self, label: str, values: list[float]) -> bool:
         """False when a cached similarity is 1 (``IDENTICAL``) though the phrase is not that class's
@@ -349,11 +361,11 @@ class OpenVocabulary:
         words = [_class_words(self.classes[best])] if best < len(self.classes) else list(OTHER_PROTOTYPES)
         return self.phrase(label) in {self.phrase(w) for w in words}
 
-    def _write_cache(self) -> None:
+    def _write_cache(self, drop: frozenset[str] = frozenset()) -> None:
         if self.cache_path is None:
             return
         try:
-            save_cache_file(self.cache_path, self.cache_key, len(self.classes) + 1, self._memory)
+            save_cache_file(self.cache_path, self.cache_key, len(self.classes) + 1, self._memory, drop)
         except (OSError, BeliefSceneError) as error:
             reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
             message = f"{self.cache_path}: cannot write the label cache ({reason}); labels are embedded again next run"
@@ -460,7 +472,8 @@ def _valid_entries(entries: Any, size: int | None) -> tuple[dict[str, list[float
     if not isinstance(entries, dict):
         return {}, 1
     kept = {label: [float(v) for v in values] for label, values in entries.items()
-            if label and _valid_similarities(values, size)}  # fmt: skip
+            if isinstance(label, str) and label and label_problem(label) is None
+            and _valid_similarities(values, size)}  # fmt: skip
     return kept, len(entries) - len(kept)
 
 
@@ -483,8 +496,8 @@ def read_cache_file(path: Path, key: str, size: int) -> tuple[Entries, str | Non
         dropped += bad
     if not dropped:
         return entries, None
-    rule = f"{size} finite numbers in [-1, 1] a label"
-    return entries, f"{path}: dropped {dropped} invalid label cache entries (similarities must be {rule})"
+    rule = f"{size} finite numbers in [-1, 1] a label; labels of at most {MAX_LABEL_CHARS} characters, no controls"
+    return entries, f"{path}: dropped {dropped} invalid label cache entries ({rule}); the cache is rewritten"
 
 
 def _capped(entries: Entries, key: str) -> Entries:
@@ -500,16 +513,22 @@ def _capped(entries: Entries, key: str) -> Entries:
     return kept
 
 
-def save_cache_file(path: Path, key: str, size: int, labels: dict[str, list[float]]) -> None:
-    """Merge ``labels`` (under ``key``) into the cache file and write it atomically, holding an
-    exclusive ``fcntl.flock`` on ``NAME.lock`` beside it, so concurrent runs keep every label.
+def save_cache_file(
+    path: Path, key: str, size: int, labels: dict[str, list[float]], drop: frozenset[str] = frozenset()
+) -> None:
+    """Merge ``labels`` (under ``key``; only those that pass ``label_problem``) into the cache file, less
+    the labels ``drop`` of ``key``, and write it atomically (never staged: the cache is no output of a run),
+    holding an exclusive ``fcntl.flock`` on ``NAME.lock`` beside it, so concurrent runs keep every label.
     Raises OSError or BeliefSceneError when the folder cannot be written."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_name(path.name + ".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         entries, _problem = read_cache_file(path, key, size)  # the reader of the run warned already
-        entries[key] = {**entries.get(key, {}), **labels}
-        atomic_write_text(path, json.dumps({"format": CACHE_FORMAT, "entries": _capped(entries, key)}) + "\n")
+        fresh = {label: values for label, values in labels.items() if label_problem(label) is None}
+        merged = {**entries.get(key, {}), **fresh}
+        entries[key] = {label: values for label, values in merged.items() if label not in drop}
+        text = json.dumps({"format": CACHE_FORMAT, "entries": _capped(entries, key)}) + "\n"
+        atomic_write_text(path, text, staged=False)
 
 
 def _warn_missing(source: str | Path | None) -> None:
