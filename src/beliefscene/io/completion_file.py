@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.core.completion import Completion
-from beliefscene.core.files import atomic_savez, atomic_write_text
+from beliefscene.core.files import atomic_savez, atomic_write_text, check_input_file
 from beliefscene.core.scene import SceneGraph
 from beliefscene.io.kinds import DSG_SUFFIX
 from beliefscene.io.scene_json import scene_to_dict
@@ -56,8 +56,9 @@ def save_heatmaps(
 
 
 def load_heatmaps(path: str | Path) -> tuple[NDArray[np.float32], tuple[str, ...], tuple[str, ...]]:
-    """Read a heatmap file: heatmaps ``[rooms, C, S, S]`` (float32), room ids, class names."""
-    with np.load(path, allow_pickle=False) as data:
+    """Read a heatmap file: heatmaps ``[rooms, C, S, S]`` (float32), room ids, class names (a regular file
+    of at most ``MAX_INPUT_BYTES`` only)."""
+    with np.load(check_input_file(path, "heatmap .npz"), allow_pickle=False) as data:
         return (
             np.asarray(data["heatmaps"], np.float32),
             tuple(str(r) for r in data["room_ids"]),
