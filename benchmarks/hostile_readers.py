@@ -205,7 +205,7 @@ def run(args: list[str], timeout: int, env: dict[str, str], extra: list[str] | N
     done = subprocess.run(command, capture_output=True, env=env, stdin=subprocess.DEVNULL)
     seconds = time.monotonic() - start
     stderr = done.stderr.decode("utf-8", "replace")
-    peak = re.search(r"Maximum resident set size \(kbytes\): (\d+)", timing.read_text())
+    peak = re.search(r"Maximum resident set size \(kbytes\): (\d+)", timing.read_text("utf-8", "replace"))
     timing.unlink()
     lines = [line for line in stderr.splitlines() if line.strip()]
     stdout = done.stdout.decode("utf-8", "replace").splitlines()

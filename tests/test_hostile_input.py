@@ -142,7 +142,7 @@ def test_the_cli_refuses_a_fifo_connectivity_before_any_work(
     for special in (str(fifo), "/dev/zero"):
         assert main([*args, special]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert err == [f"error: {special}: --connectivity: is a device, FIFO or socket, not a regular file; refusing "
+        assert err == [f"error: --connectivity: {special} is a device, FIFO or socket, not a regular file; refusing "
                        "to read it"]  # fmt: skip
     assert not (tmp_path / "plan.json").exists()
 

@@ -86,5 +86,5 @@ def check_arguments(args: argparse.Namespace) -> None:
             if problem := argument_problem(argument, text):
                 raise BeliefSceneError(f"{_name(argument, command)}: {problem}")
             if argument in INPUTS and _special(text):
-                problem = "is a device, FIFO or socket, not a regular file; refusing to read it"
-                raise BeliefSceneError(f"{_name(argument, command)}: {problem}", text)
+                problem = f"{text} is a device, FIFO or socket, not a regular file; refusing to read it"
+                raise BeliefSceneError(f"{_name(argument, command)}: {problem}")

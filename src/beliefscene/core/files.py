@@ -405,19 +405,22 @@ def expanded_items(root: Any, children: Callable[[Any], list[Any]], limit: int =
     expanded size is computed once (iterative, so deep nesting needs no recursion)."""
     sizes: dict[int, int] = {}
     open_: set[int] = set()
-    stack: list[tuple[Any, bool]] = [(root, False)]
+    stack: list[tuple[Any, list[Any] | None]] = [(root, None)]  # (node, its children once they are pushed)
     while stack:
-        node, done = stack.pop()
+        node, kids = stack.pop()
         key = id(node)
-        if key in sizes:
-            continue
-        kids = children(node)
-        if not done:
+        if kids is None:  # first visit
+            if key in sizes:
+                continue
+            kids = children(node)
+            if not kids:
+                sizes[key] = 0
+                continue
             if key in open_:
                 return limit + 1
             open_.add(key)
-            stack.append((node, True))
-            stack.extend((kid, False) for kid in kids if id(kid) not in sizes)
+            stack.append((node, kids))
+            stack.extend((kid, None) for kid in kids if id(kid) not in sizes)
             continue
         open_.discard(key)
         sizes[key] = len(kids) + sum(sizes[id(kid)] for kid in kids)
@@ -428,9 +431,11 @@ def expanded_items(root: Any, children: Callable[[Any], list[Any]], limit: int =
 
 def _yaml_children(node: Any) -> list[Any]:
     value = node.value
-    if isinstance(value, list):  # a sequence of nodes, or a mapping's (key, value) pairs
-        return [part for item in value for part in (item if isinstance(item, tuple) else (item,))]
-    return []
+    if isinstance(value, str):  # a scalar
+        return []
+    if value and isinstance(value[0], tuple):  # a mapping's (key, value) pairs
+        return [part for pair in value for part in pair]
+    return value  # a sequence of nodes
 
 
 def load_yaml(text: str, path: str | Path, max_items: int = MAX_DATA_ITEMS) -> Any:
