@@ -23,13 +23,13 @@ from beliefscene.core.limits import (
 )
 
 PATHS = frozenset({"scene", "input", "inputs", "out", "figure", "figures", "connectivity", "data", "run", "cache",
-                   "ontology", "init", "model", "curve_keys"})  # fmt: skip
+                   "ontology", "init", "model", "curve_keys", "bag_in"})  # fmt: skip
 """Arguments that name files or folders."""
 LABELS = frozenset({"target"})
 """Arguments that are labels (what to find)."""
-INPUTS = frozenset({"scene", "input", "inputs", "connectivity", "data"})
+INPUTS = frozenset({"scene", "input", "inputs", "connectivity", "data", "bag_in"})
 """Arguments that name files or folders to read."""
-POSITIONAL = frozenset({"scene", "input", "inputs", "source"})
+POSITIONAL = frozenset({"scene", "input", "inputs", "source", "bag_in"})
 """Arguments given without a flag (``info``'s ``data`` too)."""
 
 
