@@ -10,6 +10,7 @@ stay under a length limit (``text_problem``); a label over ``MAX_LABEL_CHARS`` i
 from __future__ import annotations
 
 import unicodedata
+from collections.abc import Callable
 
 MAX_INPUT_BYTES = 256_000_000
 """Largest input file read (bytes): scene JSON, ``.house``, connectivity files, Spark-DSG graphs, ``.npz``."""
@@ -42,8 +43,9 @@ OUTPUT_NAME_MAX_BYTES = NAME_MAX_BYTES - 32
 (``.NAME.XXXXXXXX.tmp``) and for the heatmap file named after ``predict --out`` (``STEM.heatmaps.npz``)."""
 
 
-def _first(text: str, test: object) -> int | None:
-    return next((i for i, ch in enumerate(text) if test(ch)), None)  # type: ignore[operator]
+def _first(text: str, test: Callable[[str], bool]) -> int | None:
+    """The index of the first character that passes ``test``, or None."""
+    return next((i for i, ch in enumerate(text) if test(ch)), None)
 
 
 def _is_surrogate(ch: str) -> bool:
@@ -54,13 +56,13 @@ def _is_control(ch: str) -> bool:
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp")
 
 
-def text_problem(text: str, max_chars: int | None = None, controls: bool = False) -> str | None:
+def text_problem(text: str, max_chars: int | None = None) -> str | None:
     """What makes ``text`` unusable, or None: a lone surrogate (not valid Unicode: undecodable bytes of a
-    command line), a control character (C0, DEL, C1, line and paragraph separators; allowed when
-    ``controls``), or more than ``max_chars`` characters."""
+    command line), a control character (C0, DEL, C1, line and paragraph separators) or more than
+    ``max_chars`` characters."""
     if (at := _first(text, _is_surrogate)) is not None:
         return f"is not valid text: a lone surrogate {text[at]!r} at character {at} (undecodable bytes?)"
-    if not controls and not text.isprintable() and (at := _first(text, _is_control)) is not None:
+    if not text.isprintable() and (at := _first(text, _is_control)) is not None:
         return f"holds a control character {text[at]!r} at character {at}"
     if max_chars is not None and len(text) > max_chars:
         return f"is {len(text)} characters long, more than the limit of {max_chars}"
