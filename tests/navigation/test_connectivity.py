@@ -17,16 +17,23 @@ import pytest
 import yaml
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
-from beliefscene.core.scene import Bounds, SceneGraph
+from beliefscene.core.scene import Bounds, Room, SceneGraph
 from beliefscene.io.mp3d import load_house
+from beliefscene.io.registry import load_any
 from beliefscene.navigation.connectivity import (
+    GAP_M,
+    JOIN_RULES,
+    STAIRS_M_PER_RISE,
     Connectivity,
     Portal,
     connectivity_file_beside,
     connectivity_for,
+    join_components,
     read_panoramas,
 )
 from beliefscene.procedural import generate_building
+
+from .conftest import SHARED_DATA, box
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 
@@ -191,9 +198,17 @@ def test_tiny_matterport_graph_gives_passages_between_viewpoints_of_two_rooms(tm
     assert read_panoramas(house) == {name: (region, xyz) for name, region, xyz in PANORAMAS}
     graph = _graph(tmp_path)
     assert connectivity_file_beside(house) == graph
-    c = connectivity_for(scene)
-    assert (c.source, c.fallback) == ("mp3d-navigation", False)
-    assert c.portals == (Portal(("r0", "r1"), ((2.0, 2.0, 0.0), (6.0, 2.0, 0.0)), "passage", 4.0),)
+    with pytest.warns(BeliefSceneWarning, match="1 portal guessed, rooms holding no viewpoint .* r2-r0"):
+        c = connectivity_for(scene)
+    assert (c.source, c.fallback, c.rules) == ("mp3d-navigation", False, ("nearest-viewpoint",))
+    passage = Portal(("r0", "r1"), ((2.0, 2.0, 0.0), (6.0, 2.0, 0.0)), "passage", 4.0, "mp3d-navigation")
+    r2 = scene.room("r2").bounds  # its one viewpoint is excluded: it joins the nearest included one, p0 of r0
+    entry = (min(max(2.0, r2.min[0]), r2.max[0]), min(max(2.0, r2.min[1]), r2.max[1]), r2.min[2])
+    assert c.portals[0] == passage and len(c.portals) == 2
+    guessed = c.portals[1]
+    assert (guessed.rooms, guessed.source) == (("r2", "r0"), "nearest-viewpoint")
+    assert guessed.ends == (entry, (2.0, 2.0, 0.0))
+    assert guessed.cost == pytest.approx(math.dist(entry[:2], (2.0, 2.0)))
 
 
 @pytest.mark.parametrize(
@@ -238,20 +253,25 @@ def test_touching_boxes_fallback_warns_once_and_puts_doors_mid_wall(tiny: SceneG
         c = connectivity_for(tiny)
     assert [str(w.message) for w in caught if w.category is BeliefSceneWarning] == [
         "scene tiny: no connectivity file and no known doors; 3 doors guessed from touching room boxes "
-        "(every shared wall becomes a door)"
-    ]
-    assert (c.source, c.fallback) == ("touching-boxes", True)
+        "(every shared wall becomes a door)",
+        "scene tiny: 1 portal guessed, levels joined through a stairs room spanning them: r5-r4",
+    ]  # r6 lies 8 m from every room (more than GAP_M): it stays apart
+    assert (c.source, c.fallback, c.rules) == ("touching-boxes", True, ("stairs-room",))
     portals = by_rooms(c)
-    assert set(portals) == {frozenset(p) for p in (("r1", "r2"), ("r2", "r3"), ("r1", "r5"))}
+    assert set(portals) == {frozenset(p) for p in (("r1", "r2"), ("r2", "r3"), ("r1", "r5"), ("r5", "r4"))}
     assert portals[frozenset(("r1", "r2"))].ends == ((4.0, 2.0, 0.0), (4.0, 2.0, 0.0))
     assert portals[frozenset(("r1", "r5"))].ends[0] == (0.5, 3.5, 0.0)  # r5 lies inside r1: the middle of r5
-    assert {p.kind for p in c.portals} == {"touching"}
+    assert {p.kind for p in c.portals if p.source == "touching-boxes"} == {"touching"}
+    stairs = portals[frozenset(("r5", "r4"))]  # r5's box (0 to 5.5 m) reaches above r4's floor (3 m)
+    assert (stairs.kind, stairs.source, stairs.ends) == ("stairs", "stairs-room", ((0.5, 3.5, 0.0), (0.5, 3.5, 3.0)))
+    assert stairs.cost == pytest.approx(STAIRS_M_PER_RISE * 3.0)
 
 
 def test_scene_edges_between_levels_become_stairs(tiny: SceneGraph):
     scene = replace(tiny, edges=(("r1", "r4"),))
     with pytest.warns(BeliefSceneWarning, match="1 doors guessed"):
-        (portal,) = connectivity_for(scene).portals
+        portal, *guessed = connectivity_for(scene).portals
+    assert {p.source for p in guessed} == {"nearby-boxes"}  # r2, r3 and r5 touch r1's component
     assert (portal.rooms, portal.ends, portal.kind) == (("r1", "r4"), ((2.0, 2.0, 0.0), (2.0, 2.0, 3.0)), "stairs")
     assert portal.cost == pytest.approx(1.7 * 3.0)
 
@@ -260,20 +280,24 @@ def test_dsg_room_edges_are_passages_without_a_warning(tiny: SceneGraph):
     scene = replace(tiny, source="dsg", edges=(("r2", "r3"),))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        c = connectivity_for(scene)
-    assert c == Connectivity((Portal(("r2", "r3"), ((8.0, 2.0, 0.0), (8.0, 2.0, 0.0)), "passage"),), "dsg", False)
+        c = connectivity_for(replace(scene, rooms=scene.rooms[1:3]))
+    assert c == Connectivity((Portal(("r2", "r3"), ((8.0, 2.0, 0.0), (8.0, 2.0, 0.0)), "passage", 0.0, "dsg"),), "dsg",
+                             False)  # fmt: skip
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_procedural_doors_are_the_generator_door_objects(seed: int):
     scene = generate_building(seed)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         c = connectivity_for(scene)
-    assert (c.source, c.fallback, len(c.portals)) == ("procedural", False, len(scene.edges))
+    given = [p for p in c.portals if p.source == "procedural"]
+    assert (c.source, c.fallback, len(given)) == ("procedural", False, len(scene.edges))
+    assert all("guessed, rooms joined where their boxes touch" in str(w.message) for w in caught)  # doorless rooms
+    assert len(caught) == len(c.rules) <= 1 and (len(c.portals) > len(given)) == bool(c.rules)
     rooms = {room.id: room for room in scene.rooms}
     doors = [o.position[:2] for room in scene.rooms for o in room.objects if o.label == "door"]
-    for portal in c.portals:
+    for portal in given:
         a, b = (rooms[r] for r in portal.rooms)
         if portal.kind == "stairs":
             assert a.level != b.level and portal.cost > 3.0
@@ -323,7 +347,8 @@ def test_real_matterport_graph(mp3d_data: Path):
     house = mp3d_data / "17DRP5sb8fy.house"
     scene = _load(house)
     c = connectivity_for(scene)
-    assert (c.source, c.fallback, len(c.portals)) == ("mp3d-navigation", False, 36)
+    pairs = {frozenset(p.rooms) for p in c.portals}  # 36 unobstructed lines over 14 room pairs: one per pair
+    assert (c.source, c.fallback, c.rules, len(c.portals), len(pairs)) == ("mp3d-navigation", False, (), 14, 14)
     panoramas = read_panoramas(house)
     graph = json.loads((mp3d_data / "17DRP5sb8fy_connectivity.json").read_text())
     offsets = [math.dist(np.array(v["pose"])[[3, 7, 11]], panoramas[v["image_id"]][1]) for v in graph]
@@ -354,3 +379,101 @@ def test_real_matterport_graph_shifted_is_an_error(mp3d_data: Path, tmp_path: Pa
 def test_real_gibson_map_of_another_building_is_an_error(gibson_scene: Callable[[str], SceneGraph], gibson_data: Path):
     with pytest.raises(BeliefSceneError, match="does not match scene Allensville"):
         connectivity_for(gibson_scene("Allensville"), gibson_data / "Benevolence" / "building.yaml")
+
+
+# --- joining what the source leaves apart ----------------------------------------------------------------------
+
+
+def _apart() -> SceneGraph:
+    """Level 0: A (0-4 m), B 2 m east of it, C 10 m east of B; level 1 (3 m up): D above A. No stairs room."""
+    rooms = (
+        Room("A", box(0, 0, 4, 4), "bedroom"),
+        Room("B", box(6, 0, 10, 4), "kitchen"),
+        Room("C", box(20, 0, 24, 4), "bathroom"),
+        Room("D", box(0, 0, 4, 4, z0=3.0), "office", level=1),
+    )
+    return SceneGraph("apart", rooms, source="test")
+
+
+def test_rooms_left_apart_are_joined_rule_by_rule_each_warned_once():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        c = join_components(_apart(), Connectivity((), "test", False))
+    assert [str(w.message) for w in caught] == [
+        f"scene apart: 1 portal guessed, rooms joined where their boxes touch or lie within {GAP_M:g} m (a wall, "
+        "a missing room): A-B",
+        "scene apart: 1 portal guessed, levels joined at their nearest rooms (stairs guessed, 1.7 m per metre "
+        "climbed): A-D",
+    ]
+    assert c.rules == ("nearby-boxes", "nearest-level")
+    gap, climb = by_rooms(c)[frozenset("AB")], by_rooms(c)[frozenset("AD")]
+    assert (gap.ends, gap.cost, gap.kind, gap.source) == (((4.0, 2.0, 0.0), (6.0, 2.0, 0.0)), 2.0, "passage",
+                                                          "nearby-boxes")  # fmt: skip
+    assert (climb.kind, climb.source, climb.ends) == ("stairs", "nearest-level", ((2.0, 2.0, 0.0), (2.0, 2.0, 3.0)))
+    assert climb.cost == pytest.approx(STAIRS_M_PER_RISE * 3.0)
+    assert frozenset("BC") not in by_rooms(c) and all("C" not in p.rooms for p in c.portals)  # 10 m: stays apart
+
+
+def test_a_stairs_room_joins_its_levels_before_any_guess():
+    scene = _apart()
+    stairs = Room("S", Bounds((4.0, 3.0, 0.0), (5.0, 4.0, 5.5)), "staircase")  # between A and B, 5.5 m tall
+    upper = Room("E", box(6, 0, 10, 4, z0=3.0), "bedroom", level=1)  # above B, 1 m from the stairs
+    scene = replace(scene, rooms=(*scene.rooms[:3], stairs, upper))
+    with pytest.warns(BeliefSceneWarning):
+        c = join_components(scene, Connectivity((), "test", False))
+    assert c.rules == ("nearby-boxes", "stairs-room")
+    (flight,) = [p for p in c.portals if p.source == "stairs-room"]
+    assert flight.rooms == ("S", "E") and flight.cost == pytest.approx(1.0 + STAIRS_M_PER_RISE * 3.0)
+
+
+def test_a_building_in_one_piece_is_left_as_it_is(tiny: SceneGraph):
+    given = Connectivity((Portal(("r1", "r2"), ((4.0, 2.0, 0.0), (4.0, 2.0, 0.0)), "door"),), "test", False)
+    two = replace(tiny, rooms=tiny.rooms[:2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert join_components(two, given) is given
+
+
+def test_a_navigation_graph_gives_each_room_pair_a_bounded_number_of_passages(tmp_path: Path):
+    """40 viewpoints in two rooms, all mutually walkable (400 lines between the rooms): two passages, the
+    shortest line and one through an opening more than 2 m away."""
+    left = [(f"a{k}", 0, (0.5 + 0.75 * (k % 4), 0.5 + 0.7 * (k // 4), 1.5)) for k in range(20)]
+    right = [(f"b{k}", 1, (4.5 + 0.75 * (k % 4), 0.5 + 0.7 * (k // 4), 1.5)) for k in range(20)]
+    house = _house(tmp_path, left + right)
+    everyone = [_viewpoint(name, xyz, True, [True] * 40) for name, _, xyz in left + right]
+    (tmp_path / "tiny_connectivity.json").write_text(json.dumps(everyone))
+    with pytest.warns(BeliefSceneWarning, match="r2-r0"):  # r2 holds no viewpoint
+        c = connectivity_for(_load(house))
+    passages = [p for p in c.portals if p.source == "mp3d-navigation"]
+    assert len(passages) == 2 and all(p.rooms == ("r0", "r1") for p in passages)
+    assert passages[0].cost == pytest.approx(4.5 - 2.75)  # the shortest line between the rooms
+    middles = [np.mean([p.ends[0][:2], p.ends[1][:2]], axis=0) for p in passages]
+    assert math.dist(*middles) >= 2.0
+
+
+def _components(scene: SceneGraph, c: Connectivity) -> int:
+    parent = {room.id: room.id for room in scene.rooms}
+
+    def find(k: str) -> str:
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    for portal in c.portals:
+        parent[find(portal.rooms[0])] = find(portal.rooms[1])
+    return len({find(room.id) for room in scene.rooms})
+
+
+def test_every_given_building_without_its_doors_is_one_piece(gibson_scene: Callable[[str], SceneGraph], tmp_path: Path):
+    """The 16 door-less Gibson homes, and Benevolence and Collierville without their building.yaml (11 and 8
+    rooms were cut off before the joining rules)."""
+    homes = sorted((SHARED_DATA / "gibson3dsg-buildings").glob("gibson-b*.json"))
+    if not homes:
+        pytest.skip("../shared/data/gibson3dsg-buildings is not present")
+    scenes = [load_any(path) for path in homes] + [gibson_scene(b) for b in ("Benevolence", "Collierville")]
+    for scene in scenes:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BeliefSceneWarning)
+            c = connectivity_for(scene, scene_path=tmp_path / f"3DSceneGraph_{scene.id}.npz")  # no map beside it
+        assert c.source == "touching-boxes" and _components(scene, c) == 1, (scene.id, c.rules)
+        assert all(p.source in ("touching-boxes", *JOIN_RULES) for p in c.portals)

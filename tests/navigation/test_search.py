@@ -115,7 +115,8 @@ def test_search_on_a_validation_building(
     assert all("no category" in m for m in problems), problems  # the house's one object: no guess, no gap
     plan = json.loads(out.read_text())
     assert (plan["target"], plan["class"], plan["start_room"]) == (target, target, scene.rooms[0].id)
-    assert plan["connectivity"] == {"source": source, "fallback": False} and plan["unreachable"] == []
+    assert plan["connectivity"] == {"source": source, "fallback": False, "rules": [], "guessed_portals": 0}
+    assert plan["unreachable"] == plan["unreachable_rooms"] == [] and plan["reachable_probability"] == 1.0
     _check_plan(plan, scene)
 
 
@@ -156,7 +157,7 @@ def test_a_spark_dsg_graph_is_planned_through_its_room_edges(tmp_path: Path, cap
     code, stdout, _ = _search([str(graph), "--target", "towel", "--out", str(out)], capsys)
     assert code == 0 and "connectivity: dsg" in stdout
     plan = json.loads(out.read_text())
-    assert plan["connectivity"] == {"source": "dsg", "fallback": False}
+    assert plan["connectivity"] == {"source": "dsg", "fallback": False, "rules": [], "guessed_portals": 0}
     _check_plan(plan, load_any(graph))
     code, _, _ = _search([str(graph), "--target", "fridge", "--start", "R2", "--out", str(out)], capsys)
     plan = json.loads(out.read_text())  # every room holds a fridge: the one in the start room is nearest
@@ -192,7 +193,8 @@ def test_a_scene_without_connectivity_warns_and_guesses_doors(
     with pytest.warns(BeliefSceneWarning, match="doors guessed"):
         code, stdout, _ = _search([str(path), "--target", "towel", "--out", str(out)], capsys)
     assert code == 0 and "connectivity: touching-boxes (guessed: touching boxes)" in stdout
-    assert json.loads(out.read_text())["connectivity"] == {"source": "touching-boxes", "fallback": True}
+    connectivity = {"source": "touching-boxes", "fallback": True, "rules": [], "guessed_portals": 0}
+    assert json.loads(out.read_text())["connectivity"] == connectivity
 
 
 def test_rooms_no_path_reaches_are_named_and_the_rest_is_planned(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
@@ -202,16 +204,23 @@ def test_rooms_no_path_reaches_are_named_and_the_rest_is_planned(tmp_path: Path,
     out = tmp_path / "plan.json"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        code, _, err = _search([str(path), "--target", "towel", "--out", str(out)], capsys)
+        code, stdout, err = _search([str(path), "--target", "towel", "--out", str(out)], capsys)
     assert code == 0 and "error" not in err
     messages = [str(w.message) for w in caught if issubclass(w.category, BeliefSceneWarning)]
-    assert messages == [  # the edge's door is put mid-wall, as for touching boxes
+    plan = json.loads(out.read_text())
+    q = {r["id"]: r["probability"] for r in plan["rooms"]}
+    held = (1 - (1 - q["r0"]) * (1 - q["r1"])) / (1 - (1 - q["r0"]) * (1 - q["r1"]) * (1 - q["r9"]))
+    assert messages == [  # the edge's door is put mid-wall, as for touching boxes; r9 is 46 m from the others
         "scene isolated: no connectivity file and no known doors; 1 doors guessed from touching room boxes "
         "(every shared wall becomes a door)",
-        "scene isolated: no path from r0 reaches rooms r9; the reachable part is planned",
+        f"scene isolated: no path from r0 reaches 1 of 3 rooms (r9); the reachable part, which holds P = {held:.2f}, "
+        "is planned",
     ]
-    plan = json.loads(out.read_text())
     assert plan["unreachable"] == ["r9"] and plan["rooms"][-1]["id"] == "r9"
+    assert plan["unreachable_rooms"] == [{"id": "r9", "probability": q["r9"]}] and q["r9"] > 0.5  # a bathroom
+    assert plan["reachable_probability"] == pytest.approx(held, abs=1e-6) and 0.0 < held < 1.0
+    assert f"for the reachable part, which holds P = {held:.2f}" in stdout
+    assert f"unreachable from r0: 1 rooms (r9 {q['r9']:.2f})" in stdout
     _check_plan(plan, load_any(path), reachable={"r0", "r1"})
 
 
@@ -237,7 +246,7 @@ def test_the_tiny_building_climbs_the_stairs_and_leaves_out_the_far_room(tiny: S
     doors = [Portal((a, b), ((x, y, 0.0), (x, y, 0.0)), "door") for a, b, x, y in
              [("r1", "r2", 4, 1), ("r2", "r3", 8, 3), ("r1", "r5", 0.5, 3)]]  # fmt: skip
     connectivity = Connectivity((*doors, stairs), "test", False)
-    with pytest.warns(BeliefSceneWarning, match="reaches rooms r6"):
+    with pytest.warns(BeliefSceneWarning, match=r"reaches 1 of 6 rooms \(r6\)"):
         result = plan_search(tiny, "towel", start=(1.0, 1.0, 0.0), connectivity=connectivity, predictor=predictor)
     assert result.start_room == "r1" and set(result.plan.room_order) == {"r1", "r2", "r3", "r4", "r5"}
     up = next(w for w in result.plan.waypoints if w.room == "r4")
@@ -354,3 +363,35 @@ def test_the_figure_of_an_observed_target(tmp_path: Path):
     assert result.observed and result.plan.waypoints[0].room == "r1"
     path = plot_plan(scene, result, tmp_path / "observed.png")
     assert path.read_bytes()[:8] == PNG and path.stat().st_size > 5_000
+
+
+@pytest.mark.parametrize("target", ["submarine", "xqzzv", "wall"])
+def test_a_target_nothing_reads_gets_the_uninformed_sweep_and_a_warning(
+    target: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
+    from beliefscene.ontology.vocabulary import OpenVocabulary
+
+    if target != "wall" and not OpenVocabulary().available:
+        pytest.skip("the embedding extra is not installed: such targets are an unknown-target error")
+    rooms = (bedroom("r0", 0.0), kitchen("r1", 4.0), bedroom("r2", 7.0))
+    path = tmp_path / "row.json"
+    save_scene(SceneGraph("row", rooms, source="test", edges=(("r0", "r1"), ("r1", "r2"))), path)
+    out = tmp_path / "plan.json"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code, stdout, err = _search([str(path), "--target", target, "--start", "r2", "--out", str(out)], capsys)
+    assert code == 0 and "error" not in err
+    messages = [str(w.message) for w in caught if issubclass(w.category, BeliefSceneWarning)]
+    why = (
+        "a part of the building, not an object (the label table ignores it)"
+        if target == "wall"
+        else "no class, annotated object type or meaning matches it"
+    )
+    assert [m for m in messages if m.startswith(f"target {target!r}")] == [
+        f"target {target!r}: {why}; no room is likelier than another, so the plan is the uninformed nearest-room sweep"
+    ]
+    plan = json.loads(out.read_text())
+    assert (plan["class"], plan["informed"], plan["order"]) == ("other", False, "nearest-sweep")
+    assert {r["probability"] for r in plan["rooms"]} == {round(1 / 3, 6)}  # no room likelier than another
+    assert [r["id"] for r in plan["rooms"]] == ["r2", "r1", "r0"]  # nearest first, not the other bedroom first
+    assert "most likely rooms" not in stdout and "uninformed sweep, nearest room first" in stdout

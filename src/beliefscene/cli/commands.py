@@ -297,22 +297,36 @@ def cli_search(args: argparse.Namespace) -> int:
 
 
 def search_summary(result: SearchPlan) -> list[str]:
-    """The lines ``search`` prints: target, connectivity, where to look first, the expected distance."""
+    """The lines ``search`` prints: target, connectivity, where to look first, the expected distance, and the
+    rooms no path reaches with the probability they hold."""
     plan = result.plan
     source = result.connectivity.source + (" (guessed: touching boxes)" if result.connectivity.fallback else "")
+    if result.connectivity.rules:
+        source += "; rooms it leaves apart joined by " + ", ".join(result.connectivity.rules)
     lines = [f"target {result.target!r} -> class {result.target_class}; connectivity: {source}"]
     if result.observed:
         lines.append(f"a {result.target_class} is in the graph: {plan.waypoints[0].distance:.1f} m away in room "
                      f"{plan.waypoints[0].room}")  # fmt: skip
         return lines
-    ranked = sorted(result.room_probabilities.items(), key=lambda kv: -kv[1])[:5]
-    lines.append("most likely rooms: " + ", ".join(f"{room} {p:.2f}" for room, p in ranked))
+    if result.informed:
+        ranked = sorted(result.room_probabilities.items(), key=lambda kv: -kv[1])[:5]
+        lines.append("most likely rooms: " + ", ".join(f"{room} {p:.2f}" for room, p in ranked))
+    else:
+        lines.append(f"nothing reads {result.target!r}: no room is likelier than another; uninformed sweep, "
+                     "nearest room first")  # fmt: skip
     lines.append(f"visit order: {' -> '.join(plan.room_order)}")
     total = plan.waypoints[-1].distance if plan.waypoints else 0.0
-    kind = "exact" if plan.exact else "local-search"
+    kind = "exact" if plan.exact else "local-search" if result.informed else "nearest-room sweep"
     method = f"{kind} order in {plan.planning_ms:.0f} ms, budget {plan.time_budget_ms:g} ms"
-    lines.append(f"expected distance until found {plan.expected_distance:.1f} m ({method}); "
+    part = ""
+    if plan.unreachable:
+        part = f" for the reachable part, which holds P = {result.reachable_probability:.2f}"
+    lines.append(f"expected distance until found {plan.expected_distance:.1f} m{part} ({method}); "
                  f"{len(plan.waypoints)} waypoints, {total:.1f} m to cover every reachable room")  # fmt: skip
+    if plan.unreachable:
+        held = ", ".join(f"{r} {result.room_probabilities.get(r, 0.0):.2f}" for r in plan.unreachable[:8])
+        more = f" and {len(plan.unreachable) - 8} more" if len(plan.unreachable) > 8 else ""
+        lines.append(f"unreachable from {result.start_room}: {len(plan.unreachable)} rooms ({held}{more})")
     return lines
 
 

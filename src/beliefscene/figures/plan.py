@@ -1,4 +1,5 @@
-"""The building search on the floor plan: rooms shaded by P(target in room), doors, the path and its waypoints.
+"""The building search on the floor plan: rooms shaded by P(target in room), doors, the path and its waypoints;
+rooms no path reaches from the start hatched grey.
 
 Laid out like the floor plan (``figures.floorplan``): one panel per level at one scale in inches per metre,
 side by side or stacked, so that labels are placed where their estimated boxes overlap no other label (room
@@ -30,6 +31,8 @@ from beliefscene.navigation.travel import LEVEL_TOLERANCE_M, TravelModel
 NUMBERED = 12
 """The first waypoints carry their visiting number."""
 
+_UNREACHABLE, _HATCH = "#d9d9d9", "////"
+"""Fill and hatch of the rooms no path reaches."""
 _GAP_IN, _TOP_IN, _BAR_IN, _LEGEND_IN = 0.15, 0.35, 1.0, 0.35
 _ROOM_PT, _NUMBER_PT, _MARKER_PT = 6.5, 6.5, 5.0
 
@@ -96,13 +99,19 @@ def plan_figure(scene: SceneGraph, result: SearchPlan) -> Figure:
         Line2D([], [], marker="s", ls="", ms=5, mfc="#8c564b", mec="white", label="door / passage"),
         Line2D([], [], marker="^", ls="", ms=5, mfc="#8c564b", mec="white", label="stairs"),
     ]
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.02 / height), ncol=4, frameon=False,
-               fontsize=7)  # fmt: skip
+    if result.plan.unreachable:
+        handles.append(Rectangle((0, 0), 1, 1, fc=_UNREACHABLE, ec="black", hatch=_HATCH, label="unreachable"))
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.02 / height), ncol=len(handles),
+               frameon=False, fontsize=7)  # fmt: skip
     found = (
         "observed in the graph"
         if result.observed
         else f"expected distance until found {result.plan.expected_distance:.1f} m"
     )
+    if not result.informed:
+        found += " (uninformed sweep: nothing reads the target)"
+    if result.plan.unreachable and not result.observed:
+        found += f" for the reachable part (P = {result.reachable_probability:.2f})"
     title = f"search for {result.target!r} ({result.target_class}) in {scene.id}: {found}"
     fig.text(0.5, 1 - 0.08 / height, title, ha="center", va="top", fontsize=9)
     return fig
@@ -120,6 +129,7 @@ def _draw_level(
     shades, order = colormaps["Blues"], colormaps["plasma"]
     count = max(len(result.plan.waypoints), 1)
     ids = {room.id for room in panel.rooms}
+    unreachable = set(result.plan.unreachable)
     marker = _MARKER_PT / 72 / scale / 2  # half a waypoint marker, metres
     spots = [(i, w) for i, w in enumerate(result.plan.waypoints) if w.room in ids]
     start_here = result.start_room in ids
@@ -130,7 +140,11 @@ def _draw_level(
     for room in panel.rooms:
         (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
         p = result.room_probabilities.get(room.id, 0.0)
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=shades(norm(p) * 0.85), ec="black", lw=1.0, zorder=1))
+        if room.id in unreachable:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=_UNREACHABLE, ec="black", lw=1.0, hatch=_HATCH,
+                                   zorder=1))  # fmt: skip
+        else:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=shades(norm(p) * 0.85), ec="black", lw=1.0, zorder=1))
         pad = 0.04 / scale
         found = text.in_corner((f"{room.type or room.id} {p:.2f}", f"{p:.2f}"), _ROOM_PT, (x0, y0, x1, y1), pad)
         if found is not None:

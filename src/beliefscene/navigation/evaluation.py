@@ -236,63 +236,117 @@ def evaluate_building(
 
 
 def _interval(values: NDArray[np.float64], rng: np.random.Generator) -> list[float]:
-    """95 % bootstrap interval of the mean."""
+    """95 % bootstrap interval of the mean (of paired differences, when ``values`` are)."""
     if len(values) < 2:
         return [float(values.mean()), float(values.mean())] if len(values) else [math.nan, math.nan]
     means = rng.choice(values, (BOOTSTRAP, len(values)), replace=True).mean(axis=1)
     return [float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))]
 
 
+def _walked(outcomes: Sequence[Outcome]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Metres walked ``[episodes]`` (a miss counted at the longest distance found among the reachable
+    episodes) and which episodes are reachable (the oracle reaches an instance) ``[episodes]``."""
+    distance = np.array([o.distance for o in outcomes], np.float64)
+    reachable = np.isfinite(np.array([o.oracle for o in outcomes], np.float64))
+    found = np.isfinite(distance) & reachable
+    cap = float(distance[found].max()) if found.any() else CURVE_MAX_M
+    return np.where(found, distance, cap), reachable
+
+
 def summarise(outcomes: Sequence[Outcome], seed: int = 0) -> dict[str, Any]:
-    """The report entry of one method's outcomes (metres; not-found episodes counted at the longest
-    distance any of them needed, and in ``not_found``)."""
+    """The report entry of one method's outcomes (metres). Episodes whose target no path reaches from the start
+    (the oracle's distance is infinite) are counted apart (``unreachable``, their share) and left out of every
+    other metric but ``not_found`` (the share of all episodes not found, as before); among the reachable ones
+    a miss is counted at the longest distance any of them needed, and in ``not_found_reachable``."""
     if not outcomes:
         return {"episodes": 0}
+    walked_all, reachable = _walked(outcomes)
     distance = np.array([o.distance for o in outcomes], np.float64)
-    oracle = np.array([o.oracle for o in outcomes], np.float64)
-    found = np.isfinite(distance)
-    cap = float(distance[found].max()) if found.any() else CURVE_MAX_M
-    walked = np.where(found, distance, cap)
+    not_found = float(1.0 - (np.isfinite(distance) & reachable).mean())
+    kept = [o for o, r in zip(outcomes, reachable, strict=True) if r]
+    base = {"episodes": len(outcomes), "unreachable": float(1.0 - reachable.mean()), "not_found": not_found}
+    if not kept:
+        return {**base, "not_found_reachable": math.nan}
+    walked, oracle = walked_all[reachable], np.array([o.oracle for o in kept], np.float64)
+    found = np.isfinite(distance[reachable])
     ratio = np.divide(oracle, np.maximum(walked, oracle), out=np.ones_like(walked), where=walked > 0)
     spl = np.where(found, ratio, 0.0)
     grid = np.linspace(0.0, CURVE_MAX_M, 241)
     curve = ((walked[None, :] <= grid[:, None]) & found[None, :]).mean(axis=1)  # P(found within d metres)
     return {
-        "episodes": len(outcomes),
+        **base,
         "distance": {"mean": float(walked.mean()), "median": float(np.median(walked)),
                      "p90": float(np.percentile(walked, 90)),
                      "interval95": _interval(walked, np.random.default_rng(seed))},
-        "oracle_ratio": float(walked.mean() / oracle.mean()) if oracle.mean() > 0 else math.nan,
+        "oracle_ratio": float(walked.mean() / oracle.mean()) if oracle.mean() > 0 else 1.0,
         "spl": float(spl.mean()),
-        "rooms_entered": float(np.mean([o.rooms_entered for o in outcomes])),
-        "first_room_right": float(np.mean([o.first_room_right for o in outcomes])),
+        "rooms_entered": float(np.mean([o.rooms_entered for o in kept])),
+        "first_room_right": float(np.mean([o.first_room_right for o in kept])),
         "success_auc": float(((curve[1:] + curve[:-1]) / 2 * np.diff(grid)).sum() / CURVE_MAX_M),
-        "not_found": float(1.0 - found.mean()),
+        "not_found_reachable": float(1.0 - found.mean()),
         "planning_ms": float(np.mean([o.planning_ms for o in outcomes])),
     }  # fmt: skip
+
+
+def paired_difference(method: Sequence[Outcome], baseline: Sequence[Outcome], seed: int = 0) -> dict[str, Any]:
+    """Planner minus baseline on the same episodes (metres, misses as in ``summarise``; reachable episodes only):
+    the mean difference, its 95 % bootstrap interval, the ratio of the means and the episodes paired."""
+    if [(o.target, o.start_room) for o in method] != [(o.target, o.start_room) for o in baseline]:
+        raise ValueError("paired_difference needs the same episodes, in the same order, for both methods")
+    walked, reachable = _walked(method)
+    other, _ = _walked(baseline)
+    if not reachable.any():
+        return {"difference": math.nan, "interval95": [math.nan, math.nan], "ratio": math.nan, "episodes": 0}
+    diff = walked[reachable] - other[reachable]
+    mean = float(other[reachable].mean())
+    return {
+        "difference": float(diff.mean()),
+        "interval95": _interval(diff, np.random.default_rng(seed)),
+        "ratio": float(walked[reachable].mean() / mean) if mean > 0 else math.nan,
+        "episodes": int(reachable.sum()),
+    }
 
 
 def report(
     per_building: dict[str, dict[str, list[Outcome]]], sensing_radius: float, seeds: Sequence[int]
 ) -> dict[str, Any]:
     """The ``evaluate-search`` report: per method, per building and over all buildings (``all``: the mean
-    of the per-building means, so every building weighs the same), and the best baseline."""
+    of the per-building means, so every building weighs the same), the best baseline, and per building the
+    planner's paired difference to the best baseline over buildings and to the building's own best
+    (``planner_vs_best``)."""
     methods: dict[str, Any] = {}
     for name in METHODS:
         buildings = {b: summarise(outcomes[name]) for b, outcomes in per_building.items()}
-        means = [s["distance"]["mean"] for s in buildings.values() if s.get("episodes")]
+        means = [s["distance"]["mean"] for s in buildings.values() if "distance" in s]
         pooled = summarise([o for outcomes in per_building.values() for o in outcomes[name]])
-        pooled["distance"]["mean_of_buildings"] = float(np.mean(means)) if means else math.nan
+        if "distance" in pooled:
+            pooled["distance"]["mean_of_buildings"] = float(np.mean(means)) if means else math.nan
         methods[name] = {"all": pooled, "buildings": buildings}
     baselines = [m for m in METHODS if m not in ("planner", "oracle", *ABLATIONS)]
-    best = min(baselines, key=lambda m: methods[m]["all"]["distance"]["mean_of_buildings"])
+
+    def overall(m: str) -> float:
+        return float(methods[m]["all"].get("distance", {}).get("mean_of_buildings", math.inf))
+
+    best = min(baselines, key=overall)
+    versus: dict[str, Any] = {}
+    for building, outcomes in per_building.items():
+
+        def mean(m: str, b: str = building) -> float:
+            return float(methods[m]["buildings"][b].get("distance", {}).get("mean", math.inf))
+
+        own = min(baselines, key=mean)
+        versus[building] = {
+            "best_baseline": {"name": best, **paired_difference(outcomes["planner"], outcomes[best])},
+            "building_best": {"name": own, **paired_difference(outcomes["planner"], outcomes[own])},
+        }
     return {
         "format": "beliefscene.search-report/1",
         "sensing_radius": sensing_radius,
         "seeds": list(seeds),
         "buildings": sorted(per_building),
         "methods": methods,
-        "best_baseline": {"name": best, "distance": methods[best]["all"]["distance"]["mean_of_buildings"]},
+        "best_baseline": {"name": best, "distance": overall(best)},
+        "planner_vs_best": versus,
     }
 
 
@@ -301,27 +355,64 @@ def _cells(row: list[str], widths: list[int]) -> list[str]:
 
 
 def format_report(result: dict[str, Any]) -> str:
-    """The report as a text table: mean metres until found per building and over buildings, and more."""
+    """The report as text: per method the mean metres until found per building and over buildings (reachable
+    episodes), and more; then per building the planner against the best baseline, paired."""
     buildings = result["buildings"]
     head = ["method", *buildings, "mean", "p90", "SPL", "1st room", "not found", "ms"]
     rows = [head]
     for name, entry in result["methods"].items():
         pooled = entry["all"]
+        if "distance" not in pooled:
+            continue
         rows.append([
             name,
-            *(f"{entry['buildings'][b]['distance']['mean']:.2f}" for b in buildings),
+            *(f"{entry['buildings'][b].get('distance', {}).get('mean', math.nan):.2f}" for b in buildings),
             f"{pooled['distance']['mean_of_buildings']:.2f}",
             f"{pooled['distance']['p90']:.2f}",
             f"{pooled['spl']:.3f}",
             f"{pooled['first_room_right']:.2f}",
-            f"{pooled['not_found']:.3f}",
+            f"{pooled['not_found_reachable']:.3f}",
             f"{pooled['planning_ms']:.1f}",
         ])  # fmt: skip
     widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
     lines = ["  ".join(_cells(row, widths)) for row in rows]
     best = result["best_baseline"]
-    planner = result["methods"]["planner"]["all"]["distance"]["mean_of_buildings"]
+    planner = result["methods"]["planner"]["all"].get("distance", {}).get("mean_of_buildings", math.nan)
+    unreachable = result["methods"]["oracle"]["all"].get("unreachable", 0.0)
     lines.insert(1, "-" * len(lines[0]))
-    lines.append(f"\nmetres until found (mean of the buildings' means); best baseline {best['name']} "
+    lines.append(f"\nmetres until found (mean of the buildings' means, reachable episodes; not found: of those); "
+                 f"{unreachable:.1%} of the episodes no path reaches, counted apart; best baseline {best['name']} "
                  f"{best['distance']:.2f} m; planner / best = {planner / best['distance']:.3f}")  # fmt: skip
+    lines.append("")
+    lines.extend(_paired_lines(result))
     return "\n".join(lines)
+
+
+def _paired_lines(result: dict[str, Any]) -> list[str]:
+    """Per building: the planner, the best baseline over buildings and the building's own best, the paired
+    difference with its 95 % interval, the planner's misses and the unreachable episodes."""
+    head = ["building", "planner", "best baseline", "planner / best", "paired difference [95 %]",
+            "building's best", "planner / it", "not found", "unreachable"]  # fmt: skip
+    rows = [head]
+    planner, oracle = result["methods"]["planner"]["buildings"], result["methods"]["oracle"]["buildings"]
+    for building in result["buildings"]:
+        versus = result["planner_vs_best"][building]
+        best, own = versus["best_baseline"], versus["building_best"]
+        mine = planner[building]
+        low, high = best["interval95"]
+        base = result["methods"][best["name"]]["buildings"][building].get("distance", {}).get("mean", math.nan)
+        rows.append([
+            building,
+            f"{mine.get('distance', {}).get('mean', math.nan):.2f}",
+            f"{best['name']} {base:.2f}",
+            f"{best['ratio']:.3f}",
+            f"{best['difference']:+.2f} [{low:+.2f}, {high:+.2f}]",
+            own["name"],
+            f"{own['ratio']:.3f}",
+            f"{mine.get('not_found_reachable', math.nan):.3f}",
+            f"{oracle[building].get('unreachable', 0.0):.3f}",
+        ])  # fmt: skip
+    widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
+    lines = ["  ".join(_cells(row, widths)) for row in rows]
+    lines.insert(1, "-" * len(lines[0]))
+    return lines

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ import numpy as np
 
 from beliefscene.core.classes import OPENINGS
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.core.labels import CLASSES, OTHER, map_label
+from beliefscene.core.labels import CLASSES, OTHER, lookup_label, map_label
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.beliefs import (
     OntologyLike,
@@ -31,8 +32,8 @@ from beliefscene.navigation.beliefs import (
     search_maps,
     with_presence,
 )
-from beliefscene.navigation.connectivity import Connectivity, connectivity_for
-from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent
+from beliefscene.navigation.connectivity import JOIN_RULES, Connectivity, connectivity_for
+from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent, plan_rooms
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology.presence import outside_presence
 
@@ -45,7 +46,9 @@ NOT_TARGETS = OPENINGS
 
 @dataclass(frozen=True)
 class SearchPlan:
-    """A building search: the target as asked and as mapped, the start, the plan and P(target in room)."""
+    """A building search: the target as asked and as mapped, the start, the plan and P(target in room).
+    ``informed`` False: nothing reads the target (``unread_reason``), the plan is the nearest-room sweep and the
+    room probabilities are even."""
 
     target: str
     target_class: str
@@ -57,6 +60,39 @@ class SearchPlan:
     connectivity: Connectivity
     observed: bool
     planning_ms: float
+    informed: bool = True
+
+    @property
+    def reachable_probability(self) -> float:
+        """P(a target is in a room the start reaches | one is in the building): ``reachable_probability``."""
+        return reachable_probability(self.room_probabilities, self.plan.unreachable)
+
+
+def reachable_probability(probabilities: dict[str, float], unreachable: Sequence[str]) -> float:
+    """P(at least one target lies in a reachable room | at least one lies in the building), rooms holding one
+    independently with ``probabilities`` (room id -> q_r): ``(1 - prod_reachable (1 - q)) / (1 - prod_all
+    (1 - q))``. (``Plan.reachable_probability`` of ``plan_independent`` sums the q_r: not a probability.)
+    With no mass anywhere, the share of rooms reached."""
+    left_out = set(unreachable)
+    q = np.clip(np.array(list(probabilities.values()), np.float64), 0.0, 1.0)
+    reached = np.array([room not in left_out for room in probabilities], bool)
+    anywhere = 1.0 - float(np.prod(1.0 - q))
+    if anywhere <= 0.0:
+        return float(reached.mean()) if len(reached) else 1.0
+    return min(max((1.0 - float(np.prod(1.0 - q[reached]))) / anywhere, 0.0), 1.0)
+
+
+def unread_reason(label: str) -> str | None:
+    """Why no class, annotated object type or meaning reads ``label`` (a label of the ``other`` class), or
+    None when one does: a part of the building the label table ignores (``wall``, ``floor``), or a label
+    no annotated object type fits (``submarine``, ``xqzzv``)."""
+    if lookup_label(label.strip()) == "-":
+        return "a part of the building, not an object (the label table ignores it)"
+    from beliefscene.ontology.annotations import match_object_type
+
+    if match_object_type(label.strip()) is None:
+        return "no class, annotated object type or meaning matches it"
+    return None
 
 
 def target_class(label: str) -> str:
@@ -148,8 +184,18 @@ def plan_search(
     point, start_room = resolve_start(scene, travel, start)
     began = time.perf_counter()
     plan = _observed_plan(scene, mapped, point, start_room, travel)
-    observed = plan is not None
-    if plan is None:
+    observed, informed = plan is not None, True
+    reason = unread_reason(target) if plan is None and mapped == OTHER else None
+    if reason is not None:
+        warnings.warn(f"target {target!r}: {reason}; no room is likelier than another, so the plan is the "
+                      "uninformed nearest-room sweep", BeliefSceneWarning, stacklevel=2)  # fmt: skip
+        began = time.perf_counter()
+        even = np.full(len(scene.rooms), 1.0 / len(scene.rooms))
+        beliefs = room_beliefs(scene, even, None, sensing_radius, object_half_size=half_size(OTHER))
+        plan = plan_rooms(point, start_room, beliefs, travel, time_budget_ms, order="nearest")
+        probabilities = {b.room: float(q) for b, q in zip(beliefs, even, strict=True)}
+        informed = False
+    elif plan is None:
         if ontology is None:
             from beliefscene.ontology import default_ontology
 
@@ -170,15 +216,22 @@ def plan_search(
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
     if plan.unreachable:
+        held = reachable_probability(probabilities, plan.unreachable)
         warnings.warn(
-            f"scene {scene.id}: no path from {start_room} reaches rooms {', '.join(plan.unreachable)}; "
-            "the reachable part is planned",
+            f"scene {scene.id}: no path from {start_room} reaches {len(plan.unreachable)} of {len(scene.rooms)} "
+            f"rooms ({_listed(plan.unreachable)}); the reachable part, which holds P = {held:.2f}, is planned",
             BeliefSceneWarning,
             stacklevel=2,
         )
     elapsed = (time.perf_counter() - began) * 1000.0
     return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
-                      elapsed)  # fmt: skip
+                      elapsed, informed)  # fmt: skip
+
+
+def _listed(rooms: Sequence[str], shown: int = 8) -> str:
+    """``r1, r2, r3`` (the first ``shown``, then a count)."""
+    more = f" and {len(rooms) - shown} more" if len(rooms) > shown else ""
+    return ", ".join(rooms[:shown]) + more
 
 
 def _rounded(values: Any) -> list[float]:
@@ -203,9 +256,20 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
             "time_budget_ms": result.plan.time_budget_ms,
             "planning_ms": round(result.plan.planning_ms, 3),
         },
-        "connectivity": {"source": result.connectivity.source, "fallback": result.connectivity.fallback},
+        "informed": result.informed,
+        "order": "observed" if result.observed else "minimum-latency" if result.informed else "nearest-sweep",
+        "connectivity": {
+            "source": result.connectivity.source,
+            "fallback": result.connectivity.fallback,
+            "rules": list(result.connectivity.rules),
+            "guessed_portals": sum(p.source in JOIN_RULES for p in result.connectivity.portals),
+        },
         "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
         "unreachable": list(result.plan.unreachable),
+        "unreachable_rooms": [
+            {"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in result.plan.unreachable
+        ],
+        "reachable_probability": round(result.reachable_probability, 6),
         "waypoints": [
             {
                 "room": w.room,
