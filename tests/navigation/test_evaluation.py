@@ -28,6 +28,7 @@ from beliefscene.navigation.evaluation import (
     _score,
     episode_count,
     episode_scene,
+    paired_difference,
     summarise,
 )
 from beliefscene.navigation.planner import Plan, Waypoint
@@ -37,7 +38,7 @@ from .conftest import SHARED_DATA
 
 ALLENSVILLE = SHARED_DATA / "gibson3dsg" / "3DSceneGraph_Allensville.npz"
 ENTRY_KEYS = {"distance", "oracle_ratio", "spl", "rooms_entered", "first_room_right", "not_found", "planning_ms",
-              "episodes"}  # fmt: skip
+              "episodes", "unreachable", "not_found_reachable"}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -84,6 +85,14 @@ def test_the_report_has_every_method_and_metric(evaluated: tuple[dict[str, Any],
     assert best["name"] in baselines and best["name"] not in ("planner", "oracle", *ABLATIONS)
     means = {m: result["methods"][m]["all"]["distance"]["mean_of_buildings"] for m in baselines}
     assert best["distance"] == min(means.values()) == means[best["name"]]
+    versus = result["planner_vs_best"]["Allensville"]
+    assert versus["best_baseline"]["name"] == best["name"] and versus["building_best"]["name"] in baselines
+    for entry in versus.values():
+        means = {m: result["methods"][m]["buildings"]["Allensville"]["distance"]["mean"] for m in METHODS}
+        planner, other = means["planner"], means[entry["name"]]
+        assert entry["difference"] == pytest.approx(planner - other) and entry["episodes"] == 22
+        assert entry["interval95"][0] <= entry["difference"] <= entry["interval95"][1]
+        assert entry["ratio"] == pytest.approx(planner / other)
 
 
 def test_the_oracle_walks_no_more_than_any_method(evaluated: tuple[dict[str, Any], dict[str, list[Outcome]]]):
@@ -133,6 +142,31 @@ def test_summarise_counts_a_miss_at_the_longest_distance_found():
     assert s["spl"] == pytest.approx((1.0 + 0.0 + 0.5) / 3)  # a miss scores 0
     assert s["oracle_ratio"] == pytest.approx((7 / 3) / 1.5)
     assert summarise([]) == {"episodes": 0}
+
+
+def test_episodes_no_path_reaches_are_counted_apart():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no inf / inf
+        s = summarise(_outcomes([1.0, math.inf, 3.0, math.inf], [1.0, math.inf, 1.5, 2.0]))
+    assert (s["episodes"], s["unreachable"], s["not_found"]) == (4, 0.25, 0.5)  # the unreachable one is not found
+    assert s["not_found_reachable"] == pytest.approx(1 / 3)  # of the three reachable episodes, one missed
+    assert s["distance"]["mean"] == pytest.approx(7 / 3)  # 1, 3 and the miss at 3: the unreachable one left out
+    assert s["oracle_ratio"] == pytest.approx((7 / 3) / 1.5) and math.isfinite(s["oracle_ratio"])
+    nowhere = summarise(_outcomes([math.inf], [math.inf]))
+    assert (nowhere["unreachable"], nowhere["not_found"]) == (1.0, 1.0) and "distance" not in nowhere
+
+
+def test_the_paired_difference_by_hand():
+    planner = _outcomes([1.0, 2.0, math.inf, 5.0], [1.0, 1.0, 1.0, math.inf])
+    baseline = _outcomes([2.0, 4.0, 3.0, 9.0], [1.0, 1.0, 1.0, math.inf])
+    paired = paired_difference(planner, baseline)
+    assert paired["episodes"] == 3  # the last episode is unreachable
+    assert paired["difference"] == pytest.approx(((1 - 2) + (2 - 4) + (2 - 3)) / 3)  # the miss at the longest found, 2
+    assert paired["ratio"] == pytest.approx((5 / 3) / 3.0)
+    low, high = paired["interval95"]
+    assert -2.0 <= low <= paired["difference"] <= high <= -1.0
+    with pytest.raises(ValueError, match="same episodes"):
+        paired_difference(planner, baseline[::-1])
 
 
 # --- seeing the target, the oracle ----------------------------------------------------------------------------
