@@ -365,6 +365,21 @@ def test_the_figure_of_an_observed_target(tmp_path: Path):
     assert path.read_bytes()[:8] == PNG and path.stat().st_size > 5_000
 
 
+def test_the_figure_hatches_the_rooms_no_path_reaches(predictor: Predictor):
+    from beliefscene.figures.plan import plan_figure
+
+    far = Room("r9", Bounds((50.0, 50.0, 0.0), (53.0, 53.0, 2.5)), "bathroom")
+    scene = SceneGraph("isolated", (*house().rooms, far), source="test")
+    door = Portal(("r0", "r1"), ((4.0, 1.5, 0.0), (4.0, 1.5, 0.0)), "door")
+    with pytest.warns(BeliefSceneWarning, match="reaches 1 of 3 rooms"):
+        result = plan_search(scene, "towel", "r0", predictor=predictor, connectivity=Connectivity((door,), "t", False))
+    fig = plan_figure(scene, result)
+    hatched = [p for ax in fig.axes for p in ax.patches if p.get_hatch()]
+    assert len(hatched) == 1 and hatched[0].get_xy() == (50.0, 50.0)  # r9, and only r9
+    assert f"for the reachable part (P = {result.reachable_probability:.2f})" in fig.texts[-1].get_text()
+    assert "unreachable" in [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+
+
 @pytest.mark.parametrize("target", ["submarine", "xqzzv", "wall"])
 def test_a_target_nothing_reads_gets_the_uninformed_sweep_and_a_warning(
     target: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
