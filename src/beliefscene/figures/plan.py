@@ -79,7 +79,8 @@ def plan_figure(scene: SceneGraph, result: SearchPlan) -> Figure:
 
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
-    norm = Normalize(0.0, max(max(result.room_probabilities.values(), default=0.0), 1e-9))
+    top = max(result.room_probabilities.values(), default=0.0) if result.informed else 1.0  # even: pale, not dark
+    norm = Normalize(0.0, max(top, 1e-9))
     legs = _route(scene, travel, result)
     for panel, rect in zip(panels, grid.rects(0.0, height - _TOP_IN, (width, height)), strict=True):
         ax = fig.add_axes(rect)
