@@ -6,7 +6,11 @@
    "Optimal Scene Graph Planning" (``3DSceneGraph_<B>.npz`` -> ``<B>/building.yaml``) or the Matterport3D
    simulator's navigation graph (``<house>.house`` -> ``<house>_connectivity.json``);
 2. what the scene carries: the room edges of a Spark-DSG (Hydra) scene, the doors of a procedural one;
-3. else the rooms whose boxes touch, every shared wall taken for a door (``fallback=True``, one warning).
+3. else the rooms whose boxes touch, every shared wall taken for a door (``fallback=True``, one warning);
+
+then the rooms that source leaves apart are joined, rule by rule (``join_components``, ``JOIN_RULES``: the
+nearest viewpoints of a navigation graph, boxes within ``GAP_M``, a stairs room spanning two levels, the
+nearest rooms of consecutive levels), each rule warned once; every portal records its ``source``.
 
 Gibson maps: pixel ``(i, j)`` of a floor is the point ``grid_map_origin + (i + 0.5, j + 0.5) *
 grid_map_resolution`` (x from i, y from j; the room grids reach 3 cm past the 3DSG room boxes on every
@@ -17,12 +21,13 @@ them is enough: Benevolence's utility room lists none of the cells its corridor 
 3-D distance between the two points).
 
 Matterport: an unobstructed line between included viewpoints of two rooms is a passage from one
-viewpoint to the other (ends on the rooms' floors, cost the viewpoints' 3-D distance). A viewpoint's
+viewpoint to the other (ends on the rooms' floors, cost the viewpoints' 3-D distance): per room pair the
+shortest, and one more through another opening (``PASSAGES_PER_PAIR``). A viewpoint's
 room is the region of its panorama (the house's ``P name index region 0 x y z`` lines); every viewpoint
 must be a panorama of the house lying within ``MATCH_TOLERANCE_M`` of it.
 
 Files are read as data only (YAML by a safe loader); a malformed or mismatching file is one
-BeliefSceneError naming it. Rooms that no portal reaches are kept.
+BeliefSceneError naming it. Rooms that no rule reaches are kept (the planner lists them as unreachable).
 """
 
 from __future__ import annotations
@@ -46,11 +51,14 @@ from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges
 
 __all__ = [
+    "GAP_M",
+    "JOIN_RULES",
     "Connectivity",
     "Portal",
     "box_portal",
     "connectivity_file_beside",
     "connectivity_for",
+    "join_components",
     "read_connectivity",
     "read_panoramas",
     "shared_point",
