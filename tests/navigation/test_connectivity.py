@@ -269,8 +269,10 @@ def test_touching_boxes_fallback_warns_once_and_puts_doors_mid_wall(tiny: SceneG
 
 def test_scene_edges_between_levels_become_stairs(tiny: SceneGraph):
     scene = replace(tiny, edges=(("r1", "r4"),))
-    with pytest.warns(BeliefSceneWarning, match="1 doors guessed"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         portal, *guessed = connectivity_for(scene).portals
+    assert ["1 doors guessed" in str(w.message) for w in caught] == [True, False]  # then the joining rule's
     assert {p.source for p in guessed} == {"nearby-boxes"}  # r2, r3 and r5 touch r1's component
     assert (portal.rooms, portal.ends, portal.kind) == (("r1", "r4"), ((2.0, 2.0, 0.0), (2.0, 2.0, 3.0)), "stairs")
     assert portal.cost == pytest.approx(1.7 * 3.0)
