@@ -95,6 +95,12 @@ def test_the_report_has_every_method_and_metric(evaluated: tuple[dict[str, Any],
         assert entry["ratio"] == pytest.approx(planner / other)
 
 
+def test_the_report_measures_room_calibration(evaluated: tuple[dict[str, Any], dict[str, list[Outcome]]]):
+    calibration = evaluated[0]["room_calibration"]  # navigation.room_calibration: every room of every episode
+    assert calibration["raw"]["all"]["claims"] == calibration["calibrated"]["all"]["claims"] == 11 * 11
+    assert 0.0 <= calibration["calibrated"]["all"]["ece"] <= 1.0 and "kitchen" in calibration["raw"]["room_types"]
+
+
 def test_the_oracle_walks_no_more_than_any_method(evaluated: tuple[dict[str, Any], dict[str, list[Outcome]]]):
     _, outcomes = evaluated
     episodes = [(o.target, o.start_room) for o in outcomes["oracle"]]

@@ -361,6 +361,7 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
         report,
         target_classes,
     )
+    from beliefscene.navigation.room_calibration import RoomClaims, calibration_line, calibration_summary, room_claims
     from beliefscene.navigation.search import SENSING_RADIUS_M
     from beliefscene.ontology import default_ontology
     from beliefscene.ontology.vocabulary import resolve_labels
@@ -390,7 +391,10 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
                 building, predictor, ontology, seeds, radius, args.starts, progress=bar.update
             )
     result = report(per_building, radius, seeds)
+    claims = RoomClaims.joined([room_claims(b.scene, ontology, seeds) for b in buildings])
+    result["room_calibration"] = calibration_summary(claims)  # P(target in room) against the episodes' rooms
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
     print(format_report(result))
+    print(calibration_line(result["room_calibration"]))
     print(f"\nreport written to {args.out}")
     return 0

@@ -26,6 +26,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -45,6 +46,7 @@ from beliefscene.navigation.beliefs import (
     with_shares,
 )
 from beliefscene.navigation.connectivity import Connectivity
+from beliefscene.navigation.hedging import hedge
 from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent, plan_rooms
 from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M
 from beliefscene.navigation.travel import TravelModel
@@ -190,8 +192,9 @@ def evaluate_building(
             seen = episode_scene(scene, target, rng)
             instances = [(o, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
             began = time.perf_counter()
-            evidence = presence_probabilities(seen, target, ontology)
-            maps = search_maps(seen, target, predictor)
+            presence_of = partial(presence_probabilities, target=target, ontology=ontology)
+            hedged = hedge(seen, presence_of, search_maps(seen, target, predictor), ontology)  # navigation.hedging
+            evidence, maps = hedged.planning, hedged.maps
             model_beliefs = room_beliefs(seen, evidence, maps, sensing_radius, predictor.grid, half_size(target))
             belief_ms = (time.perf_counter() - began) * 1000.0
             even = room_beliefs(seen, evidence, None, sensing_radius, predictor.grid, half_size(target))

@@ -13,7 +13,7 @@ import math
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from beliefscene.navigation.beliefs import (
     with_presence,
 )
 from beliefscene.navigation.connectivity import JOIN_RULES, Connectivity, connectivity_for
+from beliefscene.navigation.hedging import hedge
 from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent, plan_rooms
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology.presence import outside_presence
@@ -61,6 +62,8 @@ class SearchPlan:
     observed: bool
     planning_ms: float
     informed: bool = True
+    in_building: dict[str, float] = field(default_factory=dict)
+    """Calibrated P(target in room | it is in the building) (``navigation.hedging``)."""
 
     @property
     def reachable_probability(self) -> float:
@@ -194,6 +197,7 @@ def plan_search(
         beliefs = room_beliefs(scene, even, None, sensing_radius, object_half_size=half_size(OTHER))
         plan = plan_rooms(point, start_room, beliefs, travel, time_budget_ms, order="nearest")
         probabilities = {b.room: float(q) for b, q in zip(beliefs, even, strict=True)}
+        in_building = probabilities
         informed = False
     elif plan is None:
         if ontology is None:
@@ -205,16 +209,21 @@ def plan_search(
 
             predictor = load_run(None)
         began = time.perf_counter()  # planning time: beliefs and order, not loading the model
-        outside = outside_presence(scene, target, ontology) if mapped == OTHER else None
-        presence = presence_probabilities(scene, mapped, ontology) if outside is None else outside
-        maps = search_maps(scene, mapped, predictor)
-        beliefs = room_beliefs(scene, presence, maps, sensing_radius, predictor.grid, half_size(mapped))
+
+        def evidence(graph: SceneGraph) -> np.ndarray:
+            outside = outside_presence(graph, target, ontology) if mapped == OTHER else None
+            return presence_probabilities(graph, mapped, ontology) if outside is None else outside
+
+        hedged = hedge(scene, evidence, search_maps(scene, mapped, predictor), ontology)  # navigation.hedging
+        beliefs = room_beliefs(scene, hedged.planning, hedged.maps, sensing_radius, predictor.grid, half_size(mapped))
         plan = plan_independent(
-            point, start_room, with_presence(beliefs, presence), travel, time_budget_ms=time_budget_ms
+            point, start_room, with_presence(beliefs, hedged.planning), travel, time_budget_ms=time_budget_ms
         )
-        probabilities = {b.room: float(q) for b, q in zip(beliefs, presence, strict=True)}
+        probabilities = {b.room: float(q) for b, q in zip(beliefs, hedged.evidence, strict=True)}
+        in_building = {b.room: float(c) for b, c in zip(beliefs, hedged.calibrated, strict=True)}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
+        in_building = probabilities
     if plan.unreachable:
         held = reachable_probability(probabilities, plan.unreachable)
         warnings.warn(
@@ -225,7 +234,7 @@ def plan_search(
         )
     elapsed = (time.perf_counter() - began) * 1000.0
     return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
-                      elapsed, informed)  # fmt: skip
+                      elapsed, informed, in_building)  # fmt: skip
 
 
 def _listed(rooms: Sequence[str], shown: int = 8) -> str:
@@ -265,6 +274,7 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
             "guessed_portals": sum(p.source in JOIN_RULES for p in result.connectivity.portals),
         },
         "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
+        "in_building": {r: round(result.in_building.get(r, 0.0), 6) for r in order},
         "unreachable": list(result.plan.unreachable),
         "unreachable_rooms": [
             {"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in result.plan.unreachable
