@@ -26,11 +26,8 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from room_calibration import PROCEDURAL_SEED, ROOT, buildings, load
-
 from beliefscene.core.scene import SceneGraph
+from beliefscene.lab.given import PROCEDURAL_SEED, given_buildings, load_given
 from beliefscene.navigation.beliefs import OntologyLike, SearchMapPredictor
 
 ROOM_MIX = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -38,6 +35,7 @@ SPOT_MIX = (0.0, 0.5, 1.0)
 TEMPER = (0.5, 1.0, 1.5, 2.5)
 PRIOR_MIX = (0.25, 0.5)
 GRID = "mix"
+ROOT = Path(__file__).resolve().parents[1]
 BASELINES = ("ontology", "nearest", "greedy", "latency-ontology")
 
 
@@ -59,10 +57,10 @@ def episodes(
     )
     from beliefscene.navigation.connectivity import connectivity_for
     from beliefscene.navigation.hedging import calibrated_presence, mixed_maps, room_groups, trusted_types
-    from beliefscene.navigation.planner import plan_independent, plan_search
+    from beliefscene.navigation.planner import plan_independent, plan_rooms
     from beliefscene.navigation.travel import TravelModel
 
-    scene = path if isinstance(path, SceneGraph) else load(path)
+    scene = path if isinstance(path, SceneGraph) else load_given(path)
     connectivity = connectivity_for(scene, None, None if isinstance(path, SceneGraph) else path)
     travel = TravelModel(scene, connectivity)
     groups = room_groups(scene, ontology)
@@ -92,7 +90,7 @@ def episodes(
                     continue
                 episode = ev._episode_seed(seed, target, scene.rooms.index(room))
                 for name, order in zip(BASELINES, ("probability", "nearest", "greedy", "optimal"), strict=True):
-                    plan = plan_search(start, room.id, prior, travel, order=order, seed=episode)
+                    plan = plan_rooms(start, room.id, prior, travel, order=order, seed=episode)
                     out.setdefault(name, []).append(ev._score(plan, instances, radius)[0])
                 omega = ontology_probabilities(seen, target, ontology)
                 for name, (q, beta) in variants(raw, cal, omega).items():
@@ -157,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.raw is not None:
         data = json.loads(args.raw.read_text())["episodes"]
     else:
-        paths: list[Path | SceneGraph] = list(buildings())
+        paths: list[Path | SceneGraph] = list(given_buildings())
         if args.procedural:
             from beliefscene.data.dataset import procedural_building
 

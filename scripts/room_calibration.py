@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,29 +26,9 @@ from numpy.typing import NDArray
 
 from beliefscene.core.scene import SceneGraph
 from beliefscene.data.dataset import procedural_building
+from beliefscene.lab.given import PROCEDURAL_SEED, given_buildings, load_given
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
-PROCEDURAL_SEED = 7
-"""Master seed of the procedural buildings the map is fitted on (domain-randomised as the training data;
-not the training dataset's seed 1)."""
-
-
-def buildings() -> list[Path]:
-    """The 20 given buildings' scene files (those present)."""
-    four = [DATA / "gibson3dsg" / f"3DSceneGraph_{b}.npz" for b in ("Allensville", "Benevolence", "Collierville")]
-    four.append(DATA / "mp3d" / "17DRP5sb8fy.house")
-    return [p for p in four if p.is_file()] + sorted((DATA / "gibson3dsg-buildings").glob("gibson-*.json"))
-
-
-def load(path: Path) -> SceneGraph:
-    from beliefscene.core.errors import Issues
-    from beliefscene.io.registry import load_any
-    from beliefscene.ontology.vocabulary import resolve_labels
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return resolve_labels(load_any(path, Issues()), source=path)[0]
 
 
 def figure(summaries: dict[str, dict], path: Path, buildings: int) -> None:
@@ -90,9 +69,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--procedural", type=int, default=300, help="procedural buildings the map is fitted on")
     parser.add_argument("--table", type=Path, default=None, help="write the map fitted on all buildings here")
     args = parser.parse_args(argv)
-    paths = buildings()
+    paths = given_buildings()
     if not paths:
-        print(f"real data not found under {DATA}")
+        print("real data not found (lab.common.default_data_dir)")
         return 0
     from beliefscene.navigation.hedging import FORMAT, shipped_table
     from beliefscene.navigation.room_calibration import (
@@ -107,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     from beliefscene.ontology import default_ontology
 
     ontology = default_ontology()
-    scenes = [load(p) for p in paths]
+    scenes = [load_given(p) for p in paths]
     seeds = range(args.seeds)
 
     def claims_of(graphs: list[SceneGraph]) -> tuple[RoomClaims, NDArray[np.bool_]]:
