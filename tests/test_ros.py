@@ -33,6 +33,7 @@ from scenes import house
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
+FIELD_TEST = REPO / "src" / "beliefscene" / "resources" / "field_test.json"
 GRAPH_TOPIC = "/hydra/backend/dsg"
 TIMES_NS = (1_700_000_010_000_000_000, 1_700_000_011_500_000_000, 1_700_000_013_000_000_000)
 
@@ -40,7 +41,7 @@ TIMES_NS = (1_700_000_010_000_000_000, 1_700_000_011_500_000_000, 1_700_000_013_
 def _building() -> SceneGraph:
     """A real building when ../shared is there (a Gibson home, 4 rooms kept), else the shipped example."""
     gibson = SHARED_DATA / "gibson3dsg-buildings" / "gibson-b01.json"
-    scene = load_any(gibson if gibson.is_file() else REPO / "examples" / "field_test.json", Issues())
+    scene = load_any(gibson if gibson.is_file() else FIELD_TEST, Issues())
     return replace(scene, rooms=scene.rooms[:4])
 
 
@@ -310,7 +311,7 @@ def _ws_send_text(sock: socket.socket, text: str) -> None:
 def completion(predictor: Any) -> Any:
     from beliefscene.pipeline.complete import complete_scene
 
-    scene = load_any(REPO / "examples" / "field_test.json", Issues())
+    scene = load_any(FIELD_TEST, Issues())
     return complete_scene(scene, predictor, open_vocabulary=False)  # the labels' meaning is not under test
 
 
