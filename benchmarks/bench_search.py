@@ -3,7 +3,7 @@ and the connectivity of Matterport navigation graphs of 50 / 200 / 1 000 viewpoi
 
 The generator's largest buildings have about 25 rooms, so the 50-room building is two procedural offices
 side by side (the second 60 m east, its room ids prefixed ``b``), with a door mid-wall between every two
-touching rooms (``connectivity.box_portal``: the generator leaves some rooms without a door, and a timing
+touching rooms (``portals.box_portal``: the generator leaves some rooms without a door, and a timing
 wants every room reachable) and one walkway joining the two buildings' hallways. The target is a class the
 building does not show (or the least common one). Prints the median and max over ``--runs`` and writes
 ``benchmarks/results/bench_search.json`` (with the planner's expected distance, so that a faster planner
@@ -43,8 +43,9 @@ from beliefscene.navigation.beliefs import (
     search_maps,
     with_presence,
 )
-from beliefscene.navigation.connectivity import Connectivity, Portal, box_portal, connectivity_for
+from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.planner import plan_independent
+from beliefscene.navigation.portals import Connectivity, Portal, box_portal
 from beliefscene.navigation.search import plan_search
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology import default_ontology

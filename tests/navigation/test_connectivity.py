@@ -20,17 +20,9 @@ from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.scene import Bounds, Room, SceneGraph
 from beliefscene.io.mp3d import load_house
 from beliefscene.io.registry import load_any
-from beliefscene.navigation.connectivity import (
-    GAP_M,
-    JOIN_RULES,
-    STAIRS_M_PER_RISE,
-    Connectivity,
-    Portal,
-    connectivity_file_beside,
-    connectivity_for,
-    join_components,
-    read_panoramas,
-)
+from beliefscene.navigation.connectivity import connectivity_file_beside, connectivity_for, read_panoramas
+from beliefscene.navigation.joining import GAP_M, JOIN_RULES, join_components
+from beliefscene.navigation.portals import STAIRS_M_PER_RISE, Connectivity, Portal
 from beliefscene.procedural import generate_building
 
 from .conftest import SHARED_DATA, box

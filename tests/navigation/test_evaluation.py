@@ -18,7 +18,6 @@ from beliefscene.core.labels import CLASSES, map_label
 from beliefscene.core.scene import Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.io.scene_json import save_scene
 from beliefscene.navigation import evaluation
-from beliefscene.navigation.connectivity import Connectivity, Portal
 from beliefscene.navigation.evaluation import (
     ABLATIONS,
     METHODS,
@@ -32,6 +31,7 @@ from beliefscene.navigation.evaluation import (
     summarise,
 )
 from beliefscene.navigation.planner import Plan, Waypoint
+from beliefscene.navigation.portals import Connectivity, Portal
 from beliefscene.navigation.travel import TravelModel
 
 from .conftest import SHARED_DATA

@@ -22,7 +22,7 @@ from beliefscene.figures.plan import _route, plot_plan
 from beliefscene.io.registry import load_any
 from beliefscene.io.scene_json import save_scene
 from beliefscene.learning.inference import Predictor, load_run
-from beliefscene.navigation.connectivity import Connectivity, Portal
+from beliefscene.navigation.portals import Connectivity, Portal
 from beliefscene.navigation.search import PLAN_FORMAT, plan_search, plan_to_dict
 from beliefscene.navigation.travel import TravelModel
 from scenes import bedroom, house, kitchen

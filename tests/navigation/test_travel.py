@@ -16,7 +16,8 @@ from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
 from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
 from beliefscene.io.mp3d import load_house
-from beliefscene.navigation.connectivity import Connectivity, Portal, connectivity_for
+from beliefscene.navigation.connectivity import connectivity_for
+from beliefscene.navigation.portals import Connectivity, Portal
 from beliefscene.navigation.travel import TravelModel
 
 SQRT = math.sqrt

@@ -32,80 +32,40 @@ BeliefSceneError naming it. Rooms that no rule reaches are kept (the planner lis
 
 from __future__ import annotations
 
-import itertools
 import math
-import warnings
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
-from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
+from beliefscene.core.errors import BeliefSceneError, Issues
 from beliefscene.core.files import load_yaml, one_line, read_input_bytes, read_json
-from beliefscene.core.labels import map_room_type
-from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
-from beliefscene.io.common import adjacency_edges
+from beliefscene.core.scene import Room, SceneGraph, Vec3
+from beliefscene.navigation.joining import join_components
+from beliefscene.navigation.portals import (
+    STAIRS_RISE_M,
+    Connectivity,
+    Portal,
+    edge_portals,
+    on_floor,
+    procedural_portals,
+    shared_point,
+    touching_boxes,
+)
 
-__all__ = [
-    "GAP_M",
-    "JOIN_RULES",
-    "Connectivity",
-    "Portal",
-    "box_portal",
-    "connectivity_file_beside",
-    "connectivity_for",
-    "join_components",
-    "read_connectivity",
-    "read_panoramas",
-    "shared_point",
-]
+__all__ = ["connectivity_file_beside", "connectivity_for", "read_connectivity", "read_panoramas"]
 
 MATCH_TOLERANCE_M = 0.1
 """A file matches the scene when its room centres (Gibson) or viewpoints (Matterport) lie this close to the scene's."""
-STAIRS_M_PER_RISE = 1.7
-"""Walking metres per metre climbed, for stairs of unknown length (Gibson's: 4.2-4.6 m for 2.6-2.7 m floors)."""
-STAIRS_RISE_M = 1.0
-"""A Matterport passage climbing more than this is a staircase."""
 PASSAGES_PER_PAIR = 2
 """Most passages a navigation graph gives one pair of rooms (the shortest line, and one through another opening)."""
 OPENING_APART_M = 2.0
 """Two passages of one room pair are two openings when their middles lie this far apart (wider than a door,
 about the spacing of Matterport panoramas)."""
-DOOR_OBJECT_WALL_M = 0.1
-"""A procedural door object this close to two rooms' shared wall is their door."""
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class Portal:
-    """A way from one room to another: ``ends[i]`` is the point (metres) on the side of ``rooms[i]``;
-    ``cost`` the metres to go from one end to the other (0 for a door, the stairs' length for stairs);
-    ``source`` what says it is there: a connectivity source (``Connectivity.source``), a joining rule
-    (``JOIN_RULES``), or "given" (made by hand)."""
-
-    rooms: tuple[str, str]
-    ends: tuple[Vec3, Vec3]
-    kind: str  # "door" | "stairs" | "passage" | "touching"
-    cost: float = 0.0
-    source: str = "given"
-
-
-@dataclass(frozen=True)
-class Connectivity:
-    """The portals of a building, where they come from, and whether they are guessed from touching boxes.
-    ``rules``: the joining rules (``JOIN_RULES``) that added portals after the source's own; ``viewpoints``:
-    (room id, position in metres) of a navigation graph's included viewpoints, for ``join_components``."""
-
-    portals: tuple[Portal, ...]
-    source: str  # "gibson-map" | "mp3d-navigation" | "dsg" | "procedural" | "touching-boxes"
-    fallback: bool  # True when guessed from touching room boxes (walls become doors)
-    rules: tuple[str, ...] = ()
-    viewpoints: tuple[tuple[str, Vec3], ...] = ()
 
 
 class _Malformed(ValueError):
@@ -143,9 +103,9 @@ def connectivity_for(
     elif scene.source == "procedural":
         given = Connectivity(procedural_portals(scene), "procedural", fallback=False)
     elif scene.source == "dsg" and scene.edges:
-        given = Connectivity(_edge_portals(scene, scene.edges, "passage", "dsg"), "dsg", fallback=False)
+        given = Connectivity(edge_portals(scene, scene.edges, "passage", "dsg"), "dsg", fallback=False)
     else:
-        given = _touching_boxes(scene)
+        given = touching_boxes(scene)
     return join_components(scene, given)
 
 
@@ -491,272 +451,6 @@ def _passages(viewpoints: list[_Viewpoint], rooms: list[Room | None]) -> tuple[P
             a, b = by_index[int(label[i[k]])], by_index[int(label[j[k]])]
             u, v = xyz[i[k]], xyz[j[k]]
             kind = "stairs" if abs(u[2] - v[2]) > STAIRS_RISE_M else "passage"
-            ends = (_on_floor(u, a), _on_floor(v, b))
+            ends = (on_floor(u, a), on_floor(v, b))
             portals.append(Portal((a.id, b.id), ends, kind, float(length[k]), "mp3d-navigation"))
     return tuple(portals)
-
-
-def _on_floor(position: Array, room: Room) -> Vec3:
-    """``position`` [3] brought down to the floor of ``room``."""
-    return (float(position[0]), float(position[1]), room.bounds.min[2])
-
-
-# --- from the scene itself -------------------------------------------------------------------------------------
-
-
-def shared_point(a: Bounds, b: Bounds) -> tuple[float, float]:
-    """XY middle (metres) of where two boxes meet: on each axis the middle of their overlap (or of their gap)."""
-    return (
-        (max(a.min[0], b.min[0]) + min(a.max[0], b.max[0])) / 2,
-        (max(a.min[1], b.min[1]) + min(a.max[1], b.max[1])) / 2,
-    )
-
-
-def box_portal(a: Room, b: Room, kind: str, xy: tuple[float, float] | None = None, source: str = "given") -> Portal:
-    """A portal at ``xy`` (default: ``shared_point`` of the boxes), each end on its room's floor; rooms of two
-    levels are joined by stairs of ``STAIRS_M_PER_RISE`` metres per metre between their floors."""
-    x, y = xy if xy is not None else shared_point(a.bounds, b.bounds)
-    za, zb = a.bounds.min[2], b.bounds.min[2]
-    ends = ((x, y, za), (x, y, zb))
-    if a.level != b.level:
-        return Portal((a.id, b.id), ends, "stairs", STAIRS_M_PER_RISE * abs(zb - za), source)
-    return Portal((a.id, b.id), ends, kind, source=source)
-
-
-def _edge_portals(scene: SceneGraph, edges: Iterable[tuple[str, str]], kind: str, source: str) -> tuple[Portal, ...]:
-    rooms = {room.id: room for room in scene.rooms}
-    pairs = [(a, b) for a, b in edges if a in rooms and b in rooms and a != b]
-    return tuple(box_portal(rooms[a], rooms[b], kind, source=source) for a, b in pairs)
-
-
-def _touching_boxes(scene: SceneGraph) -> Connectivity:
-    """Every pair of touching room boxes (the scene's edges, else computed) joined by a door mid-wall; warns once."""
-    edges = scene.edges or adjacency_edges(scene.rooms)
-    guess = f"{len(edges)} doors guessed from touching room boxes (every shared wall becomes a door)"
-    warnings.warn(f"scene {scene.id}: no connectivity file and no known doors; {guess}", BeliefSceneWarning, 3)
-    return Connectivity(_edge_portals(scene, edges, "touching", "touching-boxes"), "touching-boxes", fallback=True)
-
-
-def _door_on_wall(a: Room, b: Room) -> tuple[float, float] | None:
-    """XY of a door object of ``a`` or ``b`` standing on their shared wall; None when none does."""
-    lo = np.maximum(a.bounds.min[:2], b.bounds.min[:2])
-    hi = np.minimum(a.bounds.max[:2], b.bounds.max[:2])
-    across = int(np.argmin(hi - lo))  # the wall is the line where the boxes meet on this axis
-    along, line = 1 - across, float(lo[across] + hi[across]) / 2
-    for obj in (*a.objects, *b.objects):
-        p = obj.position
-        if obj.label == "door" and abs(p[across] - line) <= DOOR_OBJECT_WALL_M and lo[along] < p[along] < hi[along]:
-            return (line, p[1]) if across == 0 else (p[0], line)
-    return None
-
-
-def procedural_portals(scene: SceneGraph) -> tuple[Portal, ...]:
-    """Portals of a procedural building's edges: the door object on the rooms' shared wall ("door"), else an
-    open passage mid-wall ("passage"); an edge between levels is the stairs between the two hallways."""
-    rooms = {room.id: room for room in scene.rooms}
-    portals = []
-    for a_id, b_id in scene.edges:
-        if a_id not in rooms or b_id not in rooms:
-            continue
-        a, b = rooms[a_id], rooms[b_id]
-        door = _door_on_wall(a, b) if a.level == b.level else None
-        if door is None:
-            portals.append(box_portal(a, b, "passage", source="procedural"))
-        else:
-            portals.append(box_portal(a, b, "door", door, "procedural"))
-    return tuple(portals)
-
-
-# --- joining what the source leaves apart ----------------------------------------------------------------------
-
-GAP_M = 4.0
-"""Rooms whose boxes lie at most this far apart (XY, metres) may be neighbours through something the graph lacks.
-Physical reasoning, not a fit to the given buildings: scene graphs drop rooms without annotated objects, mostly
-corridors, closets, bathrooms and utility rooms, and walls are 0.1-0.3 m thick. On the 50 HM3D homes of
-``../shared/data/hm3d-rooms`` (a source not used for evaluation) the smaller side of those rooms has a median
-of 1.4-2.2 m and a 90th percentile of 2.9 m (closets), 3.1 m (bathrooms), 3.5 m (utility rooms), 3.8 m
-(hallways): one missing room of that kind and its two walls fit in 4 m."""
-JOIN_RULES = ("nearest-viewpoint", "nearby-boxes", "stairs-room", "nearest-level")
-"""The rules that join rooms the source leaves apart, in the order they are tried (``join_components``)."""
-_RULE_TEXT = {
-    "nearest-viewpoint": "rooms holding no viewpoint of the navigation graph joined at its nearest viewpoints",
-    "nearby-boxes": f"rooms joined where their boxes touch or lie within {GAP_M:g} m (a wall, a missing room)",
-    "stairs-room": "levels joined through a stairs room spanning them",
-    "nearest-level": f"levels joined at their nearest rooms (stairs guessed, {STAIRS_M_PER_RISE:g} m per metre "
-    "climbed)",
-}
-_LEVEL_MARGIN_M = 0.3
-"""A stairs room spans a level when its box reaches at least this far above that level's floor."""
-_SHOWN = 4
-"""Room pairs a joining warning names (then a count)."""
-_NEIGHBOURS = 8
-"""Nearest rooms of the next level a room is tried with by ``nearest-level`` (box centres, a KD-tree)."""
-
-_Candidate = tuple[float, int, int, Portal]  # (metres apart, room index, room index, the portal if taken)
-
-
-class _Components:
-    """Union-find over room indices: which rooms a set of portals joins."""
-
-    def __init__(self, n: int) -> None:
-        self.parent = list(range(n))
-
-    def find(self, k: int) -> int:
-        while self.parent[k] != k:
-            self.parent[k] = self.parent[self.parent[k]]
-            k = self.parent[k]
-        return k
-
-    def join(self, a: int, b: int) -> bool:
-        """Join the components of ``a`` and ``b``; False when they were one already."""
-        ra, rb = self.find(a), self.find(b)
-        if ra == rb:
-            return False
-        self.parent[max(ra, rb)] = min(ra, rb)
-        return True
-
-    def count(self) -> int:
-        return len({self.find(k) for k in range(len(self.parent))})
-
-
-def join_components(scene: SceneGraph, connectivity: Connectivity) -> Connectivity:
-    """``connectivity`` with the rooms it leaves apart joined, rule by rule (``JOIN_RULES``): each rule's
-    candidate portals, nearest first, are taken where they join two components of the portals so far (a
-    spanning forest: the fewest guesses). Each rule used is warned once. What no rule reaches stays apart."""
-    rooms = list(scene.rooms)
-    if len(rooms) < 2:
-        return connectivity
-    index = {room.id: k for k, room in enumerate(rooms)}
-    parts = _Components(len(rooms))
-    for portal in connectivity.portals:
-        if all(r in index for r in portal.rooms):
-            parts.join(index[portal.rooms[0]], index[portal.rooms[1]])
-    added: list[Portal] = []
-    used: list[str] = []
-    floors = _level_floors(rooms)
-    makers = {
-        "nearest-viewpoint": lambda: _viewpoint_candidates(rooms, connectivity.viewpoints),
-        "nearby-boxes": lambda: _nearby_candidates(rooms),
-        "stairs-room": lambda: _stairs_room_candidates(rooms, floors),
-        "nearest-level": lambda: _level_candidates(rooms, floors),
-    }
-    for rule in JOIN_RULES:
-        if parts.count() == 1:
-            break
-        taken = [portal for _, a, b, portal in sorted(makers[rule](), key=lambda c: c[:3]) if parts.join(a, b)]
-        if taken:
-            added.extend(taken)
-            used.append(rule)
-            pairs = ", ".join("-".join(p.rooms) for p in taken[:_SHOWN]) + (
-                f" and {len(taken) - _SHOWN} more" if len(taken) > _SHOWN else ""
-            )
-            count = f"{len(taken)} portal{'s' if len(taken) != 1 else ''}"
-            message = f"scene {scene.id}: {count} guessed, {_RULE_TEXT[rule]}: {pairs}"
-            warnings.warn(message, BeliefSceneWarning, 3)
-    if not added:
-        return connectivity
-    return replace(connectivity, portals=(*connectivity.portals, *added), rules=(*connectivity.rules, *used))
-
-
-def _level_floors(rooms: Sequence[Room]) -> dict[int, float]:
-    """Each level's floor height (metres): the median of its rooms' box bottoms."""
-    heights: dict[int, list[float]] = {}
-    for room in rooms:
-        heights.setdefault(room.level, []).append(room.bounds.min[2])
-    return {level: float(np.median(values)) for level, values in heights.items()}
-
-
-def _box_gap(a: Bounds, b: Bounds) -> float:
-    """XY distance (metres) between two boxes; 0 where they touch or overlap."""
-    gx = max(a.min[0] - b.max[0], b.min[0] - a.max[0], 0.0)
-    gy = max(a.min[1] - b.max[1], b.min[1] - a.max[1], 0.0)
-    return math.hypot(gx, gy)
-
-
-def _clamped(xy: tuple[float, float], box: Bounds) -> tuple[float, float]:
-    """``xy`` moved into ``box`` (XY)."""
-    return (min(max(xy[0], box.min[0]), box.max[0]), min(max(xy[1], box.min[1]), box.max[1]))
-
-
-def _gap_portal(a: Room, b: Room, rule: str, climb: float = 0.0) -> Portal:
-    """A guessed portal across the gap between two boxes: each end the point of its box nearest the middle of
-    the gap (``shared_point``), on its floor; cost the walk across the gap plus ``climb`` metres of stairs."""
-    middle = shared_point(a.bounds, b.bounds)
-    (xa, ya), (xb, yb) = _clamped(middle, a.bounds), _clamped(middle, b.bounds)
-    across = math.hypot(xa - xb, ya - yb)
-    kind = "stairs" if climb > 0 else "passage"
-    ends = ((xa, ya, a.bounds.min[2]), (xb, yb, b.bounds.min[2]))
-    return Portal((a.id, b.id), ends, kind, across + climb, rule)
-
-
-def _nearby_candidates(rooms: Sequence[Room]) -> list[_Candidate]:
-    """Rooms of one level whose boxes lie within ``GAP_M`` along a stretch of wall (``adjacency_edges``)."""
-    index = {room.id: k for k, room in enumerate(rooms)}
-    out = []
-    for a_id, b_id in adjacency_edges(rooms, gap=GAP_M):
-        a, b = rooms[index[a_id]], rooms[index[b_id]]
-        out.append((_box_gap(a.bounds, b.bounds), index[a_id], index[b_id], _gap_portal(a, b, "nearby-boxes")))
-    return out
-
-
-def _viewpoint_candidates(rooms: Sequence[Room], viewpoints: Sequence[tuple[str, Vec3]]) -> list[_Candidate]:
-    """Each room holding no viewpoint, to the viewpoints of other rooms within ``GAP_M`` of its box (at its
-    height): a passage from the box's point nearest the viewpoint to the viewpoint."""
-    index = {room.id: k for k, room in enumerate(rooms)}
-    points = [(index[r], p) for r, p in viewpoints if r in index]
-    if not points:
-        return []
-    holding = {k for k, _ in points}
-    owner = np.array([k for k, _ in points], np.intp)
-    xyz = np.array([p for _, p in points], np.float64)  # [V, 3]
-    out = []
-    for k, room in enumerate(rooms):
-        if k in holding:
-            continue
-        low, high = np.asarray(room.bounds.min), np.asarray(room.bounds.max)
-        inside = np.clip(xyz[:, :2], low[:2], high[:2])  # [V, 2]
-        gap = np.linalg.norm(xyz[:, :2] - inside, axis=1)
-        level = (xyz[:, 2] >= low[2] - STAIRS_RISE_M) & (xyz[:, 2] <= high[2] + STAIRS_RISE_M)
-        for v in np.flatnonzero(level & (gap <= GAP_M)):
-            other = rooms[int(owner[v])]
-            ends = ((float(inside[v, 0]), float(inside[v, 1]), room.bounds.min[2]), _on_floor(xyz[v], other))
-            portal = Portal((room.id, other.id), ends, "passage", float(gap[v]), "nearest-viewpoint")
-            out.append((float(gap[v]), k, int(owner[v]), portal))
-    return out
-
-
-def _stairs_room_candidates(rooms: Sequence[Room], floors: dict[int, float]) -> list[_Candidate]:
-    """A stairs room (type ``stairs``/``staircase``) whose box reaches above another level's floor, to the rooms
-    of that level within ``GAP_M`` of it (XY), climbing ``STAIRS_M_PER_RISE`` metres per metre."""
-    out = []
-    for k, stairs in enumerate(rooms):
-        if map_room_type(stairs.type) != "stairs":
-            continue
-        bottom, top = stairs.bounds.min[2], stairs.bounds.max[2]
-        spanned = {v for v, z in floors.items() if v != stairs.level and bottom < z <= top - _LEVEL_MARGIN_M}
-        for j, room in enumerate(rooms):
-            if room.level in spanned and (gap := _box_gap(stairs.bounds, room.bounds)) <= GAP_M:
-                climb = STAIRS_M_PER_RISE * abs(room.bounds.min[2] - stairs.bounds.min[2])
-                out.append((gap, k, j, _gap_portal(stairs, room, "stairs-room", climb)))
-    return out
-
-
-def _level_candidates(rooms: Sequence[Room], floors: dict[int, float]) -> list[_Candidate]:
-    """The rooms of each two consecutive levels (by floor height) nearest each other in XY (each room with its
-    ``_NEIGHBOURS`` nearest box centres of the other level), within ``GAP_M`` (a flight of stairs rises inside
-    the building's footprint), climbing ``STAIRS_M_PER_RISE`` metres per metre."""
-    levels = sorted(floors, key=floors.__getitem__)
-    centre = np.array([[(r.bounds.min[i] + r.bounds.max[i]) / 2 for i in (0, 1)] for r in rooms], np.float64)
-    members = {v: np.flatnonzero([r.level == v for r in rooms]) for v in levels}
-    out = []
-    for lower, upper in itertools.pairwise(levels):
-        climb = STAIRS_M_PER_RISE * abs(floors[upper] - floors[lower])
-        for here, there in ((members[lower], members[upper]), (members[upper], members[lower])):
-            tree = cKDTree(centre[there])
-            _, near = tree.query(centre[here], k=min(_NEIGHBOURS, len(there)))
-            for k, row in zip(here, np.asarray(near).reshape(len(here), -1), strict=True):
-                for j in there[row]:
-                    a, b = rooms[int(k)], rooms[int(j)]
-                    if (gap := _box_gap(a.bounds, b.bounds)) <= GAP_M:
-                        out.append((gap, int(k), int(j), _gap_portal(a, b, "nearest-level", climb)))
-    return out

@@ -45,9 +45,9 @@ from beliefscene.navigation.beliefs import (
     with_presence,
     with_shares,
 )
-from beliefscene.navigation.connectivity import Connectivity
 from beliefscene.navigation.hedging import hedge
 from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent, plan_rooms
+from beliefscene.navigation.portals import Connectivity
 from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M
 from beliefscene.navigation.travel import TravelModel
 

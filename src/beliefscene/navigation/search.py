@@ -32,9 +32,11 @@ from beliefscene.navigation.beliefs import (
     search_maps,
     with_presence,
 )
-from beliefscene.navigation.connectivity import JOIN_RULES, Connectivity, connectivity_for
+from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.hedging import hedge
+from beliefscene.navigation.joining import JOIN_RULES
 from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent, plan_rooms
+from beliefscene.navigation.portals import Connectivity
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology.presence import outside_presence
 

@@ -23,7 +23,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from beliefscene.core.scene import SceneGraph, Vec3
-from beliefscene.navigation.connectivity import Connectivity
+from beliefscene.navigation.portals import Connectivity
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
