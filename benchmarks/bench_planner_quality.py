@@ -39,7 +39,7 @@ from beliefscene.navigation.planner import TIME_BUDGET_MS, plan_independent
 from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M, resolve_start
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology import Ontology, default_ontology
-from beliefscene.ontology.vocabulary import resolve_labels
+from beliefscene.ontology.resolve import resolve_labels
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_planner_quality.json"

@@ -361,7 +361,7 @@ def building_labels(
     there is no truth or no class)."""
     from beliefscene.core.errors import Issues
     from beliefscene.io.registry import load_any
-    from beliefscene.ontology.vocabulary import resolve_labels
+    from beliefscene.ontology.resolve import resolve_labels
 
     out: list[dict[str, Any]] = []
     for path in paths:

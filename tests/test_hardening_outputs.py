@@ -23,9 +23,10 @@ from beliefscene.core.files import atomic_write_text, check_output_file, check_o
 from beliefscene.core.labels import CLASSES
 from beliefscene.figures.floorplan import plot_floorplan
 from beliefscene.io.scene_json import save_scene
-from beliefscene.ontology import vocabulary
+from beliefscene.ontology import label_cache
 from beliefscene.ontology.core import default_ontology, load_ontology, ontology_to_json
-from beliefscene.ontology.vocabulary import CACHE_FORMAT, OpenVocabulary, read_cache_file, save_cache_file
+from beliefscene.ontology.label_cache import CACHE_FORMAT, read_cache_file, save_cache_file
+from beliefscene.ontology.vocabulary import OpenVocabulary
 from beliefscene.pipeline.complete import figure_names, write_figures
 from scenes import house
 
@@ -80,13 +81,13 @@ def test_invalid_entries_are_dropped_with_one_warning_naming_the_file(tmp_path: 
 
 def test_a_cache_above_the_size_cap_is_not_read(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = _cache(tmp_path / "c.json", {f"label {i}": _values() for i in range(20)})
-    monkeypatch.setattr(vocabulary, "CACHE_MAX_BYTES", path.stat().st_size - 1)
+    monkeypatch.setattr(label_cache, "CACHE_MAX_BYTES", path.stat().st_size - 1)
     entries, message = read_cache_file(path, KEY, SIZE)
     assert entries == {} and message is not None and "larger than the limit of" in message and "; not read" in message
 
 
 def test_a_written_cache_keeps_the_newest_labels_up_to_the_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(vocabulary, "CACHE_MAX_LABELS", 10)
+    monkeypatch.setattr(label_cache, "CACHE_MAX_LABELS", 10)
     path = _cache(tmp_path / "c.json", {"old": _values()}, key="other-key")
     save_cache_file(path, KEY, SIZE, {f"label {i:02d}": _values() for i in range(25)})
     data = json.loads(path.read_text())

@@ -39,14 +39,8 @@ from beliefscene.io.mp3d import load_house
 from beliefscene.io.scene_json import load_scene, save_scene
 from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.ontology.cache import QueryCache
-from beliefscene.ontology.vocabulary import (
-    CACHE_FORMAT,
-    OpenVocabulary,
-    _compound_head,
-    parse_label,
-    read_cache_file,
-    save_cache_file,
-)
+from beliefscene.ontology.label_cache import CACHE_FORMAT, read_cache_file, save_cache_file
+from beliefscene.ontology.vocabulary import OpenVocabulary, _compound_head, parse_label
 from scenes import house
 
 TINY = Path(__file__).resolve().parent / "fixtures" / "tiny.house"

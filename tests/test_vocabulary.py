@@ -18,7 +18,8 @@ from beliefscene.core.classes import OTHER_CLASSES
 from beliefscene.core.labels import CLASSES, lookup_label, map_label
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.io.scene_json import load_scene, save_scene, scene_from_dict, scene_to_dict
-from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary, parse_label, report_lines, resolve_labels
+from beliefscene.ontology.resolve import report_lines, resolve_labels
+from beliefscene.ontology.vocabulary import OTHER, OpenVocabulary, parse_label
 
 PHRASES = Path(__file__).resolve().parent / "fixtures" / "free_form_labels.tsv"
 TARGETS = {*CLASSES, OTHER}

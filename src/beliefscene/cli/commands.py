@@ -274,7 +274,7 @@ def cli_search(args: argparse.Namespace) -> int:
     from beliefscene.learning.inference import load_run
     from beliefscene.navigation.planner import TIME_BUDGET_MS
     from beliefscene.navigation.search import SENSING_RADIUS_M, plan_search, plan_to_dict
-    from beliefscene.ontology.vocabulary import resolve_labels
+    from beliefscene.ontology.resolve import resolve_labels
 
     scene = load_any(args.scene, Issues())
     scene, _matches = resolve_labels(scene, source=args.scene)
@@ -364,7 +364,7 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
     from beliefscene.navigation.room_calibration import RoomClaims, calibration_line, calibration_summary, room_claims
     from beliefscene.navigation.search import SENSING_RADIUS_M
     from beliefscene.ontology import default_ontology
-    from beliefscene.ontology.vocabulary import resolve_labels
+    from beliefscene.ontology.resolve import resolve_labels
 
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     files = list(args.connectivity or [])

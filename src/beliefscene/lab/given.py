@@ -13,7 +13,7 @@ from beliefscene.core.scene import SceneGraph
 from beliefscene.io.registry import load_any
 from beliefscene.lab.common import default_data_dir
 from beliefscene.lab.real import validation_buildings
-from beliefscene.ontology.vocabulary import resolve_labels
+from beliefscene.ontology.resolve import resolve_labels
 
 PROCEDURAL_SEED = 7
 """Master seed of the procedural buildings the room calibration is fitted on (domain-randomised as the

@@ -53,24 +53,20 @@ unknown labels are ignored as before.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
-import math
 import re
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.core.files import atomic_write_text, read_json, user_cache_path
-from beliefscene.core.labels import CLASSES, OTHER, label_core, lookup_label
-from beliefscene.core.limits import MAX_LABEL_CHARS, label_problem
-from beliefscene.core.scene import SceneGraph
+from beliefscene.core.labels import CLASSES, OTHER, label_core
 from beliefscene.ontology.core import with_article
+from beliefscene.ontology.label_cache import default_cache_path, read_cache_file, save_cache_file
 from beliefscene.ontology.sentence_model import MODEL_NAME, default_model_path, load_sentence_model
 
 THRESHOLD = 0.7
@@ -150,26 +146,9 @@ _PLURAL_ENDINGS = ("s", "es")
 _MIN_PART = 3
 """Fewest letters of each part of a split one-word compound."""
 
-CACHE_FORMAT = "beliefscene.label-cache/1"
-
-CACHE_MAX_BYTES = 8_000_000
-"""Largest label cache file read (bytes); a larger one is ignored with a warning and rewritten small."""
-
-CACHE_MAX_LABELS = 5_000
-"""Most phrases a written cache holds, over all its keys (about 3.8 MB at 36 similarities a phrase, read
-in 0.3-0.5 s)."""
-
-_SLACK = 1e-6
-"""Rounding allowed beyond [-1, 1] in a cached cosine similarity."""
 
 IDENTICAL = 0.9999
 """A cached similarity this high says the phrase is the class's own (checked on read)."""
-
-Entries = dict[str, dict[str, list[float]]]
-"""A label cache's content: cache key -> phrase -> similarities (one per class, then the nearest
-non-class prototype)."""
-
-_EXTRA = "pip install 'beliefscene[embedding]'"
 
 
 @dataclass(frozen=True)
@@ -273,11 +252,6 @@ def _compound_head(word: str, classes: tuple[str, ...], lexicon: frozenset[str])
         if first in lexicon and second in lexicon and (first in known or second in known):
             return second
     return None
-
-
-def default_cache_path() -> Path:
-    """``$XDG_CACHE_HOME/beliefscene/label-cache.json`` (default ``~/.cache/...``)."""
-    return user_cache_path("label-cache.json")
 
 
 class OpenVocabulary:
@@ -458,140 +432,3 @@ class OpenVocabulary:
     def match(self, label: str) -> LabelMatch | None:
         """The match of one label, or None when the embedding model is not available."""
         return self.match_many([label]).get(label)
-
-
-def _valid_similarities(values: Any, size: int | None) -> bool:
-    """A list of ``size`` (None: two or more) finite numbers in [-1, 1] (not strings, not booleans)."""
-    if not isinstance(values, list) or (len(values) != size if size is not None else len(values) < 2):
-        return False
-    return all(type(v) in (int, float) and math.isfinite(v) and abs(v) <= 1 + _SLACK for v in values)
-
-
-def _valid_entries(entries: Any, size: int | None) -> tuple[dict[str, list[float]], int]:
-    """The valid ``label -> similarities`` pairs of one cache key, and how many were dropped."""
-    if not isinstance(entries, dict):
-        return {}, 1
-    kept = {label: [float(v) for v in values] for label, values in entries.items()
-            if isinstance(label, str) and label and label_problem(label) is None
-            and _valid_similarities(values, size)}  # fmt: skip
-    return kept, len(entries) - len(kept)
-
-
-def read_cache_file(path: Path, key: str, size: int) -> tuple[Entries, str | None]:
-    """The valid entries of a label cache file (``size`` similarities a label under ``key``, any
-    two or more under other keys) and the problem to warn about (None: none). A missing file is
-    empty; an unreadable, foreign or too large one (``CACHE_MAX_BYTES``) is empty with a problem."""
-    if not path.exists():
-        return {}, None
-    try:
-        data = read_json(path, "label cache", CACHE_MAX_BYTES)
-    except BeliefSceneError as error:
-        return {}, f"{error} (unreadable label cache; ignored)"
-    if not isinstance(data, dict) or data.get("format") != CACHE_FORMAT or not isinstance(data.get("entries"), dict):
-        return {}, f"{path}: not a {CACHE_FORMAT} file (unreadable label cache; ignored)"
-    entries: Entries = {}
-    dropped = 0
-    for name, values in data["entries"].items():
-        entries[name], bad = _valid_entries(values, size if name == key else None)
-        dropped += bad
-    if not dropped:
-        return entries, None
-    rule = f"{size} finite numbers in [-1, 1] a label; labels of at most {MAX_LABEL_CHARS} characters, no controls"
-    return entries, f"{path}: dropped {dropped} invalid label cache entries ({rule}); the cache is rewritten"
-
-
-def _capped(entries: Entries, key: str) -> Entries:
-    """At most ``CACHE_MAX_LABELS`` labels in all: the newest of ``key`` first, then the other keys'."""
-    room = CACHE_MAX_LABELS
-    kept: Entries = {}
-    for name in [key, *(other for other in entries if other != key)]:
-        labels = list(entries.get(name, {}).items())
-        chosen = labels[max(0, len(labels) - room) :] if name == key else labels[:room]
-        if chosen:
-            kept[name] = dict(chosen)
-        room -= len(chosen)
-    return kept
-
-
-def save_cache_file(
-    path: Path, key: str, size: int, labels: dict[str, list[float]], drop: frozenset[str] = frozenset()
-) -> None:
-    """Merge ``labels`` (under ``key``; only those that pass ``label_problem``) into the cache file, less
-    the labels ``drop`` of ``key``, and write it atomically (never staged: the cache is no output of a run),
-    holding an exclusive ``fcntl.flock`` on ``NAME.lock`` beside it, so concurrent runs keep every label.
-    Raises OSError or BeliefSceneError when the folder cannot be written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_name(path.name + ".lock"), "a") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        entries, _problem = read_cache_file(path, key, size)  # the reader of the run warned already
-        fresh = {label: values for label, values in labels.items() if label_problem(label) is None}
-        merged = {**entries.get(key, {}), **fresh}
-        entries[key] = {label: values for label, values in merged.items() if label not in drop}
-        text = json.dumps({"format": CACHE_FORMAT, "entries": _capped(entries, key)}) + "\n"
-        atomic_write_text(path, text, staged=False)
-
-
-def _warn_missing(source: str | Path | None) -> None:
-    where = f"{source}: " if source is not None else ""
-    message = (
-        f"{where}labels outside the synonym table are ignored: mapping them by meaning needs the "
-        f"embedding model ({_EXTRA})"
-    )
-    warnings.warn(message, BeliefSceneWarning, stacklevel=3)
-
-
-def unknown_labels(scene: SceneGraph) -> list[str]:
-    """Labels of the scene's objects and blind nodes that the synonym table does not know, in order."""
-    labels = [o.label for room in scene.rooms for o in room.objects]
-    labels += [b.label for room in scene.rooms for b in room.blind]
-    return [label for label in dict.fromkeys(labels) if lookup_label(label) is None and label != OTHER]
-
-
-def resolve_labels(
-    scene: SceneGraph, vocabulary: OpenVocabulary | None = None, source: str | Path | None = None
-) -> tuple[SceneGraph, list[LabelMatch]]:
-    """A new scene whose unknown labels are mapped by meaning, and the matches made (each label once).
-
-    A mapped object or blind node gets ``label = class`` (``OTHER`` below the rule), ``raw_label`` =
-    the label as given and ``class_similarity``; scene JSON writes it back as ``label`` (as given),
-    ``class`` and ``class_similarity``. Blind nodes whose label the table deliberately ignores (``-``,
-    e.g. "light") become ``OTHER`` too, so every blind node is placed. Without the embedding model
-    (``vocabulary.available`` False) the scene comes back unchanged with one warning.
-    """
-    vocabulary = vocabulary if vocabulary is not None else OpenVocabulary()
-    labels = unknown_labels(scene)
-    ignored_blind = any(lookup_label(b.label) == "-" for room in scene.rooms for b in room.blind)
-    if not labels and not ignored_blind:
-        return scene, []
-    if not vocabulary.available:
-        if labels:
-            _warn_missing(source)
-        return scene, []
-    matches = vocabulary.match_many(labels)
-    rooms = []
-    for room in scene.rooms:
-        objects = tuple(
-            replace(o, label=m.target, raw_label=o.label, class_similarity=round(m.similarity, 4))
-            if (m := matches.get(o.label)) is not None
-            else o
-            for o in room.objects
-        )
-        blind = []
-        for b in room.blind:
-            if (m := matches.get(b.label)) is not None:
-                blind.append(replace(b, label=m.target, raw_label=b.label, class_similarity=round(m.similarity, 4)))
-            elif lookup_label(b.label) == "-":
-                blind.append(replace(b, label=OTHER, raw_label=b.label))
-            else:
-                blind.append(b)
-        rooms.append(replace(room, objects=objects, blind=tuple(blind)))
-    return replace(scene, rooms=tuple(rooms)), list(matches.values())
-
-
-def report_lines(matches: Sequence[LabelMatch]) -> list[str]:
-    """The run's report: one line per label mapped by meaning, mapped ones first."""
-    if not matches:
-        return []
-    ordered = sorted(matches, key=lambda m: (not m.mapped, -m.similarity, m.label))
-    head = f"{len(matches)} labels outside the synonym table, mapped by meaning (--strict-labels turns it off):"
-    return [head, *(f"  {m.line()}" for m in ordered)]

@@ -83,7 +83,7 @@ def complete_scene(
     source: str | Path | None = None,
     open_vocabulary: bool = True,
 ) -> Completion:
-    """Map unknown labels by meaning (``open_vocabulary``; ``ontology.vocabulary.resolve_labels``), propose
+    """Map unknown labels by meaning (``open_vocabulary``; ``ontology.resolve.resolve_labels``), propose
     blind nodes (``auto``: only when the scene has none; ``always``; ``never``), predict the heatmaps from
     the scene with its blind nodes, place every blind node, and state every room's presence probabilities
     (``source``: the scene's file, named in warnings; ``predictor`` / ``ontology`` None: the shipped ones).
@@ -93,7 +93,7 @@ def complete_scene(
         raise ValueError(f"propose must be {', '.join(PROPOSE_MODES)}, not {propose!r}")
     report: tuple[str, ...] = ()
     if open_vocabulary:
-        from beliefscene.ontology.vocabulary import report_lines, resolve_labels
+        from beliefscene.ontology.resolve import report_lines, resolve_labels
 
         scene, matches = resolve_labels(scene, source=source)
         report = tuple(report_lines(matches))
