@@ -210,7 +210,7 @@ def test_building_the_parser_imports_no_registry() -> None:
     import subprocess
     import sys
 
-    code = "import sys; from beliefscene.cli.main import build_parser; build_parser(); print('torch' in sys.modules)"
+    code = "import sys; from beliefscene.cli.parser import build_parser; build_parser(); print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 

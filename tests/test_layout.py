@@ -113,7 +113,7 @@ def test_every_cli_handler_resolves() -> None:
 
 
 def test_every_cli_registry_resolves() -> None:
-    text = (PACKAGE / "cli" / "main.py").read_text("utf-8")
+    text = (PACKAGE / "cli" / "parser.py").read_text("utf-8")
     paths = re.findall(r'"(beliefscene\.[a-z_.]+:[A-Z_]+)"', text)
     assert len(paths) >= 8
     for path in paths:

@@ -1,5 +1,5 @@
 """``beliefscene bag`` and ``beliefscene view``: ROS 2 bags in and out, and the Foxglove view (``docs/ros2.md``).
-Their parsers are added by ``add_ros`` (``cli.main``); the handlers import the ``[ros]`` extra lazily."""
+Their parsers are added by ``add_ros`` (``cli.parser``); the handlers import the ``[ros]`` extra lazily."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def add_ros(
     positive_float: Callable[[str], float],
     unit_float: Callable[[str], float],
 ) -> None:
-    """``beliefscene`` subcommands: ``bag`` and ``view`` (the argparse types are ``cli.main``'s)."""
+    """``beliefscene`` subcommands: ``bag`` and ``view`` (the argparse types are ``cli.parser``'s)."""
     bag = sub.add_parser("bag", help="complete the scene graphs of a Hydra-ROS bag into a new ROS 2 bag")
     bag.add_argument("bag_in", metavar="IN", help="rosbag2 folder (MCAP or SQLite) with hydra_msgs/msg/DsgUpdate")
     bag.add_argument("--out", required=True, help="rosbag2 folder to write (new, empty or an earlier output)")
