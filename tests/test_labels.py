@@ -191,3 +191,18 @@ def test_real_house_object_share(shared_data: Path):
     # measured: 101/186 (54.3%) of all objects, 101/139 (72.7%) of the non-structural ones (the rest: ceiling
     # lights, "unknown", bottles, toilet paper, baskets, ...)
     assert share > 0.5 and share_ns > 0.7
+
+
+def test_nodes_carry_their_class_outside_their_fields():
+    """``class_name`` is ``map_label(label)``, resolved once; equality, hashing and ``replace`` see the fields only."""
+    import dataclasses
+
+    from beliefscene.core.scene import BlindNode, ObjectNode
+
+    node = ObjectNode("o1", "kitchen upper cabinet", (0.0, 0.0, 0.0))
+    same = ObjectNode("o1", "kitchen upper cabinet", (0.0, 0.0, 0.0))
+    assert node.class_name == map_label(node.label) == "cabinet" and "class_name" in vars(node)
+    assert node == same and hash(node) == hash(same) and "class_name" not in vars(same)
+    assert dataclasses.replace(node, label="flux capacitor").class_name is None
+    assert "class_name" not in dataclasses.asdict(node)
+    assert (BlindNode("light").class_name, BlindNode("armchair").class_name) == (None, "chair")

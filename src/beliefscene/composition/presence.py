@@ -31,7 +31,6 @@ from beliefscene.core.labels import (
     COCO_CLASSES,
     ROOM_TYPES,
     coco_labelled_probability,
-    map_label,
     map_room_type,
 )
 from beliefscene.core.room_priors import geometry_log_likelihood, room_type_prior
@@ -193,7 +192,7 @@ def unseen_presence(
     labels.
     """
     seen_share = settings.seen_share
-    seen = {c for o in room.objects if (c := map_label(o.label)) is not None}
+    seen = {c for o in room.objects if (c := o.class_name) is not None}
     if coco_probability is None:
         coco_probability = coco_labelled_probability(o.raw_label or o.label for o in room.objects)
     omega = aligned_matrix(ontology, classes) if omega is None else omega

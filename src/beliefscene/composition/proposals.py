@@ -23,7 +23,7 @@ from beliefscene.composition.presence import (
     unseen_presence,
 )
 from beliefscene.core.classes import OPENINGS
-from beliefscene.core.labels import CLASSES, coco_labelled_probability, map_label
+from beliefscene.core.labels import CLASSES, coco_labelled_probability
 from beliefscene.core.scene import BlindNode, Room, SceneGraph
 
 PROPOSAL_PROBABILITY = 0.25
@@ -59,10 +59,10 @@ def propose_room(
     """Blind nodes (unplaced, with ``probability``) proposed for one room; see ``propose_blind_nodes``
     (``omega``: as for ``presence.room_type_posterior``; ``coco_probability``: P(the scene is labelled with
     COCO names), by default ``labels.coco_labelled_probability`` of the room's own labels)."""
-    counts = Counter(c for o in room.objects if (c := map_label(o.label)) is not None)
+    counts = Counter(c for o in room.objects if (c := o.class_name) is not None)
     blinded: Counter[str] = Counter()
     for b in room.blind:
-        if (c := map_label(b.label)) is not None:
+        if (c := b.class_name) is not None:
             blinded[c] += b.count
     # what the room's type leads one to expect chooses and ranks; each proposal states the calibrated claim
     expecting = replace(EXPECTED, use_room_type=use_room_type, seen_share=seen_share)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.core.grid import DEFAULT_GRID
-from beliefscene.core.labels import CLASS_INDEX, map_label
+from beliefscene.core.labels import CLASS_INDEX
 from beliefscene.core.scene import Bounds, ObjectNode, Room
 
 REMOVED_FRACTION = 0.25
@@ -106,7 +106,7 @@ def object_footprints(bounds: Bounds, objects: Sequence[ObjectNode], grid: int =
 
 def room_footprints(room: Room, grid: int = DEFAULT_GRID) -> tuple[NDArray[np.int64], BoolMasks]:
     """Class indices ``[n]`` and footprints ``[n, S, S]`` of the room's objects with a known class."""
-    known = [(CLASS_INDEX[c], o) for o in room.objects if (c := map_label(o.label)) is not None]
+    known = [(CLASS_INDEX[c], o) for o in room.objects if (c := o.class_name) is not None]
     classes = np.array([k for k, _ in known], np.int64)
     return classes, object_footprints(room.bounds, [o for _, o in known], grid)
 
@@ -117,7 +117,7 @@ def scene_footprints(
     """``room_footprints`` of every room in one call: room indices, class indices ``[n]`` and footprints
     ``[n, S, S]`` of the objects with a known class, room by room in object order."""
     known = [(r, CLASS_INDEX[c], o) for r, room in enumerate(rooms) for o in room.objects
-             if (c := map_label(o.label)) is not None]  # fmt: skip
+             if (c := o.class_name) is not None]  # fmt: skip
     if not known:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, grid, grid), bool)
     room_index = np.array([r for r, _, _ in known], np.int64)

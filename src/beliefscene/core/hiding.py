@@ -15,7 +15,6 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
 
 MAX_HIDDEN_FRACTION = 0.35
@@ -45,13 +44,13 @@ def blind(
     """
     rooms, hidden = [], {}
     for room in scene.rooms:
-        known = [i for i, o in enumerate(room.objects) if map_label(o.label) is not None]
+        known = [i for i, o in enumerate(room.objects) if o.class_name is not None]
         chosen = {known[k] for k in choose_hidden(len(known), rng, max_fraction)}
         if not chosen:
             rooms.append(room)
             continue
         gone = tuple(o for i, o in enumerate(room.objects) if i in chosen)
-        labels = Counter(map_label(o.label) for o in gone)
+        labels = Counter(o.class_name for o in gone)
         blind_nodes = tuple(BlindNode(label=str(label), count=n) for label, n in sorted(labels.items()))
         kept = tuple(o for i, o in enumerate(room.objects) if i not in chosen)
         rooms.append(replace(room, objects=kept, blind=room.blind + blind_nodes))

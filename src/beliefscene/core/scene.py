@@ -8,6 +8,9 @@ All types are frozen: transforms return new objects (``dataclasses.replace``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+
+from beliefscene.core.labels import map_label
 
 Vec3 = tuple[float, float, float]
 
@@ -53,6 +56,13 @@ class ObjectNode:
     raw_label: str | None = None
     class_similarity: float | None = None
 
+    @cached_property
+    def class_name(self) -> str | None:
+        """The class of ``label`` (``core.labels.map_label``): None when unknown or ignored. Resolved once per
+        node (kept in the instance ``__dict__``, outside the fields: equality, hashing, ``replace`` and
+        ``asdict`` see the fields only)."""
+        return map_label(self.label)
+
 
 @dataclass(frozen=True)
 class Candidate:
@@ -82,6 +92,13 @@ class BlindNode:
     candidates: tuple[Candidate, ...] = ()
     raw_label: str | None = None
     class_similarity: float | None = None
+
+    @cached_property
+    def class_name(self) -> str | None:
+        """The class of ``label`` (``core.labels.map_label``): None when unknown or ignored. Resolved once per
+        node (kept in the instance ``__dict__``, outside the fields: equality, hashing, ``replace`` and
+        ``asdict`` see the fields only)."""
+        return map_label(self.label)
 
 
 @dataclass(frozen=True)

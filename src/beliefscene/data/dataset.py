@@ -34,7 +34,7 @@ from beliefscene.core.files import (
 from beliefscene.core.grid import grid_problem
 from beliefscene.core.heatmaps import DEFAULT_GRID, REMOVED_FRACTION, expected_occupancy, room_footprints
 from beliefscene.core.hiding import MAX_HIDDEN_FRACTION, choose_hidden
-from beliefscene.core.labels import CLASSES, ROOM_TYPES, map_label, map_room_type
+from beliefscene.core.labels import CLASSES, ROOM_TYPES, map_room_type
 from beliefscene.core.scene import SceneGraph
 
 FORMAT = "beliefscene.dataset/1"
@@ -448,7 +448,7 @@ def build_from_scenes(
     issues = issues if issues is not None else Issues()
     loaded = []
     for scene in scenes:
-        if any(map_label(o.label) is not None for room in scene.rooms for o in room.objects):
+        if any(o.class_name is not None for room in scene.rooms for o in room.objects):
             loaded.append(scene)
         else:
             issues.report(

@@ -46,7 +46,7 @@ def most_related_class(room: Room, maps: NDArray[np.floating], soi: int, classes
     """The MRS of ``soi`` in a room: the observed class (else any class with mass) whose predicted
     heatmap ``[S, S]`` is most similar to the SoI's (cosine similarity over cells)."""
     index = {name: i for i, name in enumerate(classes)}
-    observed = {index[c] for o in room.objects if (c := map_label(o.label)) in index} - {soi}
+    observed = {index[c] for o in room.objects if (c := o.class_name) in index} - {soi}
     pool = sorted(observed) or [c for c in range(len(classes)) if c != soi and maps[c].max() > 0]
     if not pool:
         return None

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from torch_geometric.data import Data
 
 from beliefscene.core.heatmaps import scene_footprints
-from beliefscene.core.labels import CLASS_INDEX, CLASSES, map_label
+from beliefscene.core.labels import CLASS_INDEX, CLASSES
 from beliefscene.core.scene import BlindNode, Bounds, Room, SceneGraph
 from beliefscene.data.dataset import HeatmapDataset
 
@@ -190,7 +190,7 @@ def scene_to_batch(scene: SceneGraph, grid: int) -> GraphBatch:
     counts[:] = observed
     for r, room in enumerate(scene.rooms):
         for blind in room.blind:
-            label = map_label(blind.label)
+            label = blind.class_name
             if label is not None:
                 counts[r, CLASS_INDEX[label]] += blind.count
     index = {room.id: i for i, room in enumerate(scene.rooms)}

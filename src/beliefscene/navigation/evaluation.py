@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import ObjectNode, SceneGraph, Vec3
 from beliefscene.navigation.beliefs import (
     OntologyLike,
@@ -101,7 +101,7 @@ def episode_scene(scene: SceneGraph, target: str, rng: np.random.Generator) -> S
     probability ``HIDDEN_SHARE``."""
     rooms = []
     for room in scene.rooms:
-        kept = tuple(o for o in room.objects if map_label(o.label) != target and rng.random() >= HIDDEN_SHARE)
+        kept = tuple(o for o in room.objects if o.class_name != target and rng.random() >= HIDDEN_SHARE)
         rooms.append(replace(room, objects=kept, blind=()))
     return replace(scene, rooms=tuple(rooms))
 
@@ -161,7 +161,7 @@ def _start(room: Any) -> Vec3:
 def target_classes(scene: SceneGraph) -> list[str]:
     """The classes an episode may seek in a building: those it holds, doors and windows aside."""
     return sorted(
-        {c for room in scene.rooms for o in room.objects if (c := map_label(o.label)) in CLASSES} - set(NOT_TARGETS)
+        {c for room in scene.rooms for o in room.objects if (c := o.class_name) in CLASSES} - set(NOT_TARGETS)
     )
 
 
@@ -190,7 +190,7 @@ def evaluate_building(
         for target in targets:
             rng = np.random.default_rng([seed, CLASSES.index(target)])
             seen = episode_scene(scene, target, rng)
-            instances = [(o, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
+            instances = [(o, room.id) for room in scene.rooms for o in room.objects if o.class_name == target]
             began = time.perf_counter()
             presence_of = partial(presence_probabilities, target=target, ontology=ontology)
             hedged = hedge(seen, presence_of, search_maps(seen, target, predictor), ontology)  # navigation.hedging

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.composition.calibration import brier_score, expected_calibration_error, reliability
-from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import SceneGraph
 from beliefscene.navigation.beliefs import OntologyLike, presence_probabilities
 from beliefscene.navigation.evaluation import episode_scene, target_classes
@@ -89,7 +89,7 @@ def room_claims(
         for target in target_classes(scene):
             seen = episode_scene(scene, target, np.random.default_rng([seed, CLASSES.index(target)]))
             presence = presence_probabilities(trusted_types(seen, ontology), target, ontology)
-            holds = [any(map_label(o.label) == target for o in room.objects) for room in scene.rooms]
+            holds = [any(o.class_name == target for o in room.objects) for room in scene.rooms]
             parts["building"].append(np.full(len(holds), scene.id))
             parts["episode"].append(np.full(len(holds), episode))
             parts["room_type"].append(types)

@@ -152,7 +152,7 @@ def resolve_start(scene: SceneGraph, travel: TravelModel, start: str | Vec3 | No
 
 def _observed_plan(scene: SceneGraph, target: str, start: Vec3, start_room: str, travel: TravelModel) -> Plan | None:
     """The walk to the nearest observed instance of ``target``, or None when none is observed."""
-    seen = [(o.position, room.id) for room in scene.rooms for o in room.objects if map_label(o.label) == target]
+    seen = [(o.position, room.id) for room in scene.rooms for o in room.objects if o.class_name == target]
     if not seen or target == OTHER:
         return None
     distances = travel.distances([(start, start_room)], seen)[0]

@@ -202,12 +202,12 @@ def default_ontology() -> Ontology:
 def scene_room_counts(scene: SceneGraph) -> tuple[list[str | None], np.ndarray]:
     """Room types and ``[rooms, classes]`` object counts of one building (the input of
     ``cooccurrence_ontology``; labels that map to no class are ignored)."""
-    from beliefscene.core.labels import CLASS_INDEX, map_label
+    from beliefscene.core.labels import CLASS_INDEX
 
     counts = np.zeros((len(scene.rooms), len(CLASSES)))
     for k, room in enumerate(scene.rooms):
         for obj in room.objects:
-            name = map_label(obj.label)
+            name = obj.class_name
             if name is not None:
                 counts[k, CLASS_INDEX[name]] += 1
     return [room.type for room in scene.rooms], counts

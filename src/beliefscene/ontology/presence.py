@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.composition.presence import OntologyLike, aligned_matrix, presence_table, room_type_posterior
-from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology.annotations import (
     match_object_type,
@@ -41,7 +41,7 @@ def room_presence(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[s
     out = evidence.copy()
     out[:, covered] = pooled(evidence[:, covered], annotated, hedge)
     for i, room in enumerate(scene.rooms):
-        shown = {map_label(o.label) for o in room.objects}
+        shown = {o.class_name for o in room.objects}
         for j in covered:
             if classes[j] in shown:
                 out[i, j] = evidence[i, j]
@@ -85,7 +85,7 @@ def annotated_presence(
     by_type = np.stack([of_type(t) for t in ontology.rooms])  # [types, ...]
     values = []
     for room in scene.rooms:
-        seen = [c for o in room.objects if (c := map_label(o.label)) is not None]
+        seen = [c for o in room.objects if (c := o.class_name) is not None]
         post = room_type_posterior(seen, ontology, CLASSES, room.type, omega=omega, bounds=room.bounds)
         values.append(np.tensordot(post, by_type, axes=1))
     return np.asarray(values, np.float64), np.asarray(hedge, np.float64)
