@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from beliefscene.core.errors import BeliefSceneWarning
-from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import SceneGraph
 from beliefscene.io.registry import load_any
 from beliefscene.learning.inference import Predictor, load_run
@@ -68,7 +68,7 @@ def ratios(
     """One entry per (class, start room): the two expected distances and the default plan's method."""
     connectivity = connectivity_for(scene, None, path)
     travel = TravelModel(scene, connectivity)
-    present = sorted({c for r in scene.rooms for o in r.objects if (c := map_label(o.label)) in CLASSES})
+    present = sorted({c for r in scene.rooms for o in r.objects if (c := o.class_name) in CLASSES})
     out = []
     for target in [c for c in present if c not in NOT_TARGETS]:
         presence = presence_probabilities(scene, target, ontology)

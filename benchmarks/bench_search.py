@@ -31,7 +31,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from beliefscene.core.files import atomic_write_text
-from beliefscene.core.labels import CLASSES, map_label
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import Bounds, Room, SceneGraph
 from beliefscene.io.common import adjacency_edges
 from beliefscene.io.mp3d import load_house
@@ -154,7 +154,7 @@ def navigation_graphs(sizes: list[int], runs: int) -> dict[str, dict[str, float]
 
 
 def _target(scene: SceneGraph) -> str:
-    seen = [map_label(o.label) for room in scene.rooms for o in room.objects]
+    seen = [o.class_name for room in scene.rooms for o in room.objects]
     missing = [c for c in CLASSES if c not in seen and c not in ("door", "window")]
     return missing[0] if missing else min(set(seen) - {None, "door", "window"}, key=seen.count) or "towel"
 

@@ -44,7 +44,7 @@ def episodes(
 ) -> dict[str, list[float]]:
     """Per method or setting, metres until found on every reachable episode of one building (a scene file, or
     a procedural building with its generator's doors)."""
-    from beliefscene.core.labels import CLASSES, map_label
+    from beliefscene.core.labels import CLASSES
     from beliefscene.navigation import evaluation as ev
     from beliefscene.navigation.beliefs import (
         half_size,
@@ -69,7 +69,7 @@ def episodes(
     for seed in seeds:
         for target in ev.target_classes(scene):
             seen = ev.episode_scene(scene, target, np.random.default_rng([seed, CLASSES.index(target)]))
-            instances = [(o, r.id) for r in scene.rooms for o in r.objects if map_label(o.label) == target]
+            instances = [(o, r.id) for r in scene.rooms for o in r.objects if o.class_name == target]
             raw = presence_probabilities(seen, target, ontology)
             trusted = presence_probabilities(trusted_types(seen, ontology), target, ontology)
             cal = calibrated_presence(trusted, groups)

@@ -31,7 +31,6 @@ from beliefscene.composition.compose import MAX_SUPPORT_TOP_M
 from beliefscene.composition.proposals import NOT_PROPOSED
 from beliefscene.core.classes import SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
 from beliefscene.core.files import atomic_write_text
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
 from beliefscene.lab.common import default_data_dir
 from beliefscene.lab.real import load_building, validation_buildings
@@ -47,12 +46,12 @@ OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "placemen
 def hidden_scene(scene: SceneGraph, rng: np.random.Generator) -> tuple[SceneGraph, dict[str, list[ObjectNode]]]:
     """The scene with a third of its mapped objects hidden as blind nodes, and the hidden objects per room."""
     mapped = [(k, o) for k, room in enumerate(scene.rooms) for o in room.objects
-              if (c := map_label(o.label)) is not None and c not in NOT_PROPOSED]  # fmt: skip
+              if (c := o.class_name) is not None and c not in NOT_PROPOSED]  # fmt: skip
     chosen = {id(mapped[i][1]) for i in rng.choice(len(mapped), -(-len(mapped) // 3), replace=False)}
     rooms, hidden = [], {}
     for room in scene.rooms:
         gone = [o for o in room.objects if id(o) in chosen]
-        counts = Counter(map_label(o.label) for o in gone)
+        counts = Counter(o.class_name for o in gone)
         blind = tuple(BlindNode(str(c), n) for c, n in counts.items())
         rooms.append(replace(room, objects=tuple(o for o in room.objects if id(o) not in chosen), blind=blind))
         hidden[room.id] = gone
@@ -62,7 +61,7 @@ def hidden_scene(scene: SceneGraph, rng: np.random.Generator) -> tuple[SceneGrap
 def _inside_other(point: tuple[float, float, float], label: str, room: Any) -> bool:
     """Whether a point lies inside the footprint of an observed piece of furniture of another class (walls
     and floors aside) that is not a support."""
-    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := map_label(o.label)) != label
+    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := o.class_name) != label
                and c is not None and c not in SUPPORT_CLASSES and c not in NOT_PROPOSED
                for o in room.objects)  # fmt: skip
 
@@ -71,7 +70,7 @@ def _inside_any(point: tuple[float, float, float], room: Any) -> bool:
     """Whether a point lies inside the footprint of any observed object of a known class (doors and windows
     aside), of its own class and supports included: the count the placement rule must bring to 0 apart
     from table-top nodes on a support (``_on_top``)."""
-    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := map_label(o.label)) is not None
+    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := o.class_name) is not None
                and c not in NOT_PROPOSED for o in room.objects)  # fmt: skip
 
 
@@ -80,7 +79,7 @@ def _on_top(point: tuple[float, float, float], label: str, room: Any) -> bool:
     high, at the highest such support's top plus the class's half height (within the room's z range)."""
     floor, ceiling = room.bounds.min[2], room.bounds.max[2]
     tops = [o.position[2] + o.size[2] / 2 for o in room.objects
-            if o.size is not None and map_label(o.label) in SUPPORT_CLASSES and _footprint_distance(point, o) == 0.0
+            if o.size is not None and o.class_name in SUPPORT_CLASSES and _footprint_distance(point, o) == 0.0
             and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M]  # fmt: skip
     if label not in TABLETOP_HALF_HEIGHT_M or not tops:
         return False
@@ -108,7 +107,7 @@ def main() -> int:
             for room in completion.completed.rooms:
                 low, high = room.bounds.min, room.bounds.max
                 for node in room.blind:
-                    truth = [o for o in hidden[room.id] if map_label(o.label) == node.label]
+                    truth = [o for o in hidden[room.id] if o.class_name == node.label]
                     unplaced += node.position is None
                     if node.position is None or not truth:
                         continue

@@ -28,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from beliefscene.composition.proposals import MAX_PROPOSALS, NOT_PROPOSED, PROPOSAL_PROBABILITY, propose_room
-from beliefscene.core.labels import coco_labelled_probability, map_label
+from beliefscene.core.labels import coco_labelled_probability
 from beliefscene.core.scene import SceneGraph
 from beliefscene.lab.protocol import hidden_split, visible_objects
 from beliefscene.lab.real import load_building, validation_buildings
@@ -105,7 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for other, scene in scenes.items():
             if other != name:
                 for room in scene.rooms:
-                    names = {c for o in room.objects if (c := map_label(o.label)) and c not in NOT_PROPOSED}
+                    names = {c for o in room.objects if (c := o.class_name) and c not in NOT_PROPOSED}
                     seen.update(names)
         frequency[name] = [c for c, _ in seen.most_common()]
 

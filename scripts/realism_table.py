@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from beliefscene.core.errors import Issues
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import SceneGraph
 from beliefscene.data.dataset import build_from_scenes, load_dataset
 from beliefscene.io.registry import load_any
@@ -57,7 +56,7 @@ def mid_room_share(scenes: Iterable[SceneGraph]) -> tuple[dict[str, tuple[float,
             (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
             mapped = 0
             for obj in room.objects:
-                label = map_label(obj.label)
+                label = obj.class_name
                 if label is None:
                     continue
                 mapped += 1
