@@ -375,7 +375,7 @@ def test_the_figure_hatches_the_rooms_no_path_reaches(predictor: Predictor):
         result = plan_search(scene, "towel", "r0", predictor=predictor, connectivity=Connectivity((door,), "t", False))
     fig = plan_figure(scene, result)
     hatched = [p for ax in fig.axes for p in ax.patches if p.get_hatch()]
-    assert len(hatched) == 1 and hatched[0].get_xy() == (50.0, 50.0)  # r9, and only r9
+    assert len(hatched) == 1 and hatched[0].get_xy() == (50.0, 50.0)  # type: ignore[attr-defined]  # r9, and only r9
     assert f"for the reachable part (P = {result.reachable_probability:.2f})" in fig.texts[-1].get_text()
     assert "unreachable" in [t.get_text() for legend in fig.legends for t in legend.get_texts()]
 

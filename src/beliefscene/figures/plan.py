@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
@@ -92,7 +93,7 @@ def plan_figure(scene: SceneGraph, result: SearchPlan) -> Figure:
     bar.set_label(f"P({result.target} in room)", fontsize=7)
     bar.ax.tick_params(labelsize=6)
     order = colormaps["plasma"]
-    handles = [
+    handles: list[Artist] = [
         Line2D([], [], marker="*", ls="", ms=10, mfc="#2ca02c", mec="black", label="start"),
         Line2D(
             [], [], marker="o", ls="-", color=order(0.1), mec="black", ms=4, label="waypoints (colour: visiting order)"

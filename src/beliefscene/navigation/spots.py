@@ -164,7 +164,7 @@ def _batches(sizes: IndexArray) -> list[tuple[IndexArray, bool]]:
         members = np.flatnonzero((sizes >= low) & (sizes < high))
         groups.append((members, False, high * high + len(moves(high - 1, 1, window(high - 1)).start)))
         low = high
-    out = []
+    out: list[tuple[np.ndarray, bool]] = []
     for members, exact, per_room in groups:
         step = max(1, BATCH_ELEMENTS // per_room)
         out.extend((members[i : i + step], exact) for i in range(0, len(members), step))

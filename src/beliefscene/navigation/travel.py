@@ -77,7 +77,9 @@ class TravelModel:
             if len(members) > 1:
                 d = _straight(self._end_xyz[members, :2], self._end_xyz[members, :2])
                 i, j = np.nonzero(~np.eye(len(members), dtype=bool))
-                rows.append(members[i]), cols.append(members[j]), weights.append(d[i, j])
+                rows.append(members[i])
+                cols.append(members[j])
+                weights.append(d[i, j])
         first = np.arange(0, len(self._end_xyz), 2)
         gap = np.linalg.norm(self._end_xyz[first, :2] - self._end_xyz[first + 1, :2], axis=1)
         cost = np.maximum(costs, gap)
@@ -179,8 +181,8 @@ class TravelModel:
                 rows, _ = self._search(s_xy[part], s_room[part])
                 out[part] = self._from_ends(rows, t_xy, t_room)
         for room in shared.tolist():  # within a room the straight line is the shortest walk
-            rows, cols = np.flatnonzero(s_room == room), np.flatnonzero(t_room == room)
-            out[np.ix_(rows, cols)] = _straight(s_xy[rows], t_xy[cols])
+            here, there = np.flatnonzero(s_room == room), np.flatnonzero(t_room == room)
+            out[np.ix_(here, there)] = _straight(s_xy[here], t_xy[there])
         return out
 
     def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> FloatArray:
