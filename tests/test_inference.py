@@ -197,3 +197,21 @@ def test_choose_prior_share_picks_the_cheapest_and_writes_it(run: Path, tmp_path
     argv = [str(run), "--data", str(data), "--split", "all", "--shares", "0", "0.5", "--write"]
     assert choose_prior_share.main(argv) == 0
     assert load_run(run).search_prior_share == result["chosen"]
+
+
+@pytest.mark.parametrize("share", [0.0, 0.3])
+@pytest.mark.parametrize("chunk", [1, 2, 1000])
+def test_chunked_search_maps_equal_the_whole_forward(run: Path, chunk: int, share: float):
+    """``predict_scene_search`` (rooms decoded ``chunk`` at a time, only the asked classes) gives the search
+    maps of the unchunked forward pass, prior share included."""
+    config = _config(run)
+    config["search_prior_share"] = share
+    (run / "config.json").write_text(json.dumps(config))
+    predictor = load_run(run)
+    scene = load_scene(EXAMPLE)
+    assert len(scene.rooms) > 2
+    _occupancy, whole = predictor.predict_scene_outputs(scene)
+    columns = [0, 7, len(predictor.classes) - 1]
+    got = predictor.predict_scene_search(scene, columns, chunk=chunk)
+    assert got.shape == (len(scene.rooms), 3, predictor.grid, predictor.grid)
+    assert np.allclose(got, whole[:, columns], rtol=1e-5, atol=1e-7)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import platform
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,10 @@ from beliefscene.learning.run import (
     read_prior,
     shipped_model_dir,
 )
+
+ROOM_CHUNK = 256
+"""Rooms decoded at a time by ``Predictor.predict_scene_search`` (its peak beyond the GCN's input is about
+``ROOM_CHUNK`` x 12 x C x S x S floats: 110 MB at 35 classes on 16 x 16 cells)."""
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
 
@@ -98,6 +103,23 @@ class Predictor:
         if share > 0.0:
             search = torch.lerp(search, torch.from_numpy(self.search_prior()), share)
         return ModelOutput(occupancy.float(), search)
+
+    @torch.inference_mode()
+    def predict_scene_search(
+        self, scene: SceneGraph, columns: Sequence[int], chunk: int = ROOM_CHUNK
+    ) -> NDArray[np.float32]:
+        """The search maps of the classes ``columns`` ``[rooms, k, S, S]`` for a (Belief) Scene Graph: those
+        of ``predict_scene_outputs``, the rooms decoded ``chunk`` at a time (``CECI.predict_search``), so the
+        memory beyond the graph's input grows with ``k``, not with all C classes."""
+        check_cells(scene, self.grid)
+        batch = scene_to_batch(scene, self.grid)
+        self.model.eval()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+            search = self.model.predict_search(batch, columns, chunk).float()
+        share = self.search_prior_share
+        if share > 0.0:
+            search = torch.lerp(search, torch.from_numpy(self.search_prior()[list(columns)]), share)
+        return search.numpy()
 
     def search_prior(self) -> NDArray[np.float32]:
         """``[C, S, S]``: the class prior map normalised per class (a class the training data never

@@ -8,7 +8,7 @@ values saved with the run (``config.json``), never pickled classes.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -90,15 +90,25 @@ class NormalisedGCNConv(GCNConv):
         rows: int | None = None,
         extra_bias: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        def aggregate(h: torch.Tensor) -> torch.Tensor:
-            messages = h[edge_index[0]] * edge_weight.to(h.dtype).unsqueeze(1)
-            return torch.zeros_like(h).index_add_(0, edge_index[1], messages)[:rows]
-
-        bias = self.bias if extra_bias is None or self.bias is None else self.bias + extra_bias
         if self.in_channels > self.out_channels:
-            out = aggregate(self.lin(x))
+            out = aggregate(self.lin(x), edge_index, edge_weight, rows)
+            bias = self._bias(extra_bias)
             return out + bias if bias is not None else out
-        return F.linear(aggregate(x), self.lin.weight, bias)
+        return self.project(aggregate(x, edge_index, edge_weight, rows), extra_bias)
+
+    def project(self, aggregated: torch.Tensor, extra_bias: torch.Tensor | None = None) -> torch.Tensor:
+        """``(A_hat x) W + b`` ``[rows, out]`` from the aggregated input ``A_hat x`` ``[rows, in]``: row by
+        row, so a caller may project the rows in chunks (``CECI.predict_search``)."""
+        return F.linear(aggregated, self.lin.weight, self._bias(extra_bias))
+
+    def _bias(self, extra_bias: torch.Tensor | None) -> torch.Tensor | None:
+        return self.bias if extra_bias is None or self.bias is None else self.bias + extra_bias
+
+
+def aggregate(h: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor, rows: int | None) -> torch.Tensor:
+    """``A_hat h`` ``[rows, D]`` for normalised edges (``gcn_norm``): the first ``rows`` nodes' sums."""
+    messages = h[edge_index[0]] * edge_weight.to(h.dtype).unsqueeze(1)
+    return torch.zeros_like(h).index_add_(0, edge_index[1], messages)[:rows]
 
 
 class GCNStack(nn.Module):
@@ -119,10 +129,21 @@ class GCNStack(nn.Module):
         rows: int | None = None,
         extra_bias: torch.Tensor | None = None,
     ) -> torch.Tensor:
+        x, edges, weight = self._inner(x, edge_index)
+        return self.convs[-1](x, edges, weight, rows, extra_bias)
+
+    def last_input(self, x: torch.Tensor, edge_index: torch.Tensor, rows: int | None = None) -> torch.Tensor:
+        """``[rows, hidden]``: the last layer's aggregated input ``A_hat h``, for ``NormalisedGCNConv.project``
+        of the rows in chunks (the output of a widening last layer is rows x C*S*S)."""
+        x, edges, weight = self._inner(x, edge_index)
+        return aggregate(x, edges, weight, rows)
+
+    def _inner(self, x: torch.Tensor, edge_index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """All layers but the last, and the normalised edges with their weights."""
         edges, weight = gcn_norm(edge_index, None, x.size(0), add_self_loops=True, dtype=x.dtype)
         for conv, norm in zip(self.convs[:-1], self.norms, strict=True):
             x = self.dropout(torch.relu(norm(conv(x, edges, weight))))
-        return self.convs[-1](x, edges, weight, rows, extra_bias)
+        return x, edges, weight
 
 
 class SpatialBranch(nn.Module):
@@ -307,18 +328,44 @@ class CECI(nn.Module):
         Written for one core: the constant terms fold into the GCN's last bias, the spatial branch's
         output is added inside its product and the per-class terms are added in place, so each
         ``[rooms, C, S*S]`` tensor is written about once (about 17 ms for 50 rooms, not 24)."""
-        rooms, classes, size = batch.num_rooms, self.num_classes, self.grid
+        out = self.gcn(self.features(batch), batch.edge_index, rows=batch.num_rooms, extra_bias=self._out_bias())
+        return self._decode(out, batch.inputs, batch.counts - batch.observed, with_search)
+
+    def predict_search(self, batch: GraphBatch, columns: Sequence[int], chunk: int) -> torch.Tensor:
+        """The search maps of the classes ``columns`` ``[rooms, k, S, S]``: ``forward(batch, True).search[:,
+        columns]`` (to float tolerance: the same sums, blocked differently), with the per-room part run on
+        ``chunk`` rooms at a time, so that no ``[rooms, C, S, S]`` tensor is made (the GCN's layers run
+        over the whole graph: every room reaches every other through the building node)."""
+        hidden = self.gcn.last_input(self.features(batch), batch.edge_index, rows=batch.num_rooms)
+        last, bias = self.gcn.convs[-1], self._out_bias()
+        assert isinstance(last, NormalisedGCNConv)
+        blind = batch.counts - batch.observed
+        parts = [
+            self._decode(last.project(hidden[i : i + chunk], bias), batch.inputs[i : i + chunk],
+                         blind[i : i + chunk], with_search=True).search[:, list(columns)]
+            for i in range(0, batch.num_rooms, chunk)
+        ]  # fmt: skip
+        return torch.cat(parts) if parts else batch.inputs.new_zeros(0, len(columns), self.grid, self.grid)
+
+    def _out_bias(self) -> torch.Tensor | None:
+        """``[C*S*S]``: the constant terms folded into the GCN's last bias (residual models; else None)."""
         if not self.residual:
-            out = self.gcn(self.features(batch), batch.edge_index, rows=rooms)
-            occupancy = torch.sigmoid(out).view(rooms, classes, size, size)
-            return ModelOutput(occupancy, normalised_maps(occupancy)) if with_search else occupancy
+            return None
         cell_bias: torch.Tensor = self.cell_bias
         if self.spatial is not None:
-            cell_bias = cell_bias + self.spatial.head_bias()[:classes]
-        out = self.gcn(self.features(batch), batch.edge_index, rows=rooms, extra_bias=cell_bias.flatten())
-        logits, inputs = out.view(rooms, classes, size * size), batch.inputs.flatten(2)
+            cell_bias = cell_bias + self.spatial.head_bias()[: self.num_classes]
+        return cell_bias.flatten()
+
+    def _decode(self, out: torch.Tensor, maps: torch.Tensor, blind: torch.Tensor, with_search: bool) -> Any:
+        """``forward``'s per-room part: the outputs from the GCN's ``out`` ``[rooms, C*S*S]``, the rooms' input
+        maps ``L''`` ``[rooms, C, S, S]`` and blind-node counts ``[rooms, C]``."""
+        rooms, classes, size = out.shape[0], self.num_classes, self.grid
+        if not self.residual:
+            occupancy = torch.sigmoid(out).view(rooms, classes, size, size)
+            return ModelOutput(occupancy, normalised_maps(occupancy)) if with_search else occupancy
+        logits, inputs = out.view(rooms, classes, size * size), maps.flatten(2)
         if self.spatial is not None:
-            hidden = self.spatial.hidden(batch.inputs, (batch.counts - batch.observed) / COUNT_SCALE)
+            hidden = self.spatial.hidden(maps, blind / COUNT_SCALE)
             logits = self.spatial.head(hidden, slice(0, classes), base=logits)
         logits = logits.addcmul_(self.skip.view(classes, 1), inputs)
         # without autograd the last large tensors are reused in place (a fresh 2 MB buffer costs

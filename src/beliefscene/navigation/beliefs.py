@@ -39,7 +39,7 @@ class SearchMapPredictor(Protocol):
     @property
     def classes(self) -> tuple[str, ...]: ...
 
-    def predict_scene_outputs(self, scene: SceneGraph) -> tuple[NDArray[np.float32], NDArray[np.float32]]: ...
+    def predict_scene_search(self, scene: SceneGraph, columns: Sequence[int]) -> NDArray[np.float32]: ...
 
 
 def _columns(target: str, classes: Sequence[str]) -> list[int]:
@@ -73,12 +73,10 @@ def search_maps(scene: SceneGraph, target: str, predictor: SearchMapPredictor) -
     the room's inside cells), predicted with one blind node of the target added to every room."""
     label = target if target in predictor.classes else OTHER
     asked = replace(scene, rooms=tuple(replace(r, blind=(*r.blind, BlindNode(label=label))) for r in scene.rooms))
-    _occupancy, search = predictor.predict_scene_outputs(asked)
-    columns = _columns(target, predictor.classes)
-    maps = np.asarray(search, np.float64)[:, columns].mean(axis=1)
-    return np.stack(
-        [_normalised(m, inside_mask(room, predictor.grid)) for m, room in zip(maps, scene.rooms, strict=True)]
-    )
+    maps = predictor.predict_scene_search(asked, _columns(target, predictor.classes)).mean(axis=1, dtype=np.float64)
+    for i, room in enumerate(scene.rooms):
+        maps[i] = _normalised(maps[i], inside_mask(room, predictor.grid))
+    return maps
 
 
 def half_size(target: str) -> float:
