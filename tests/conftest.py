@@ -1,6 +1,7 @@
 """Shared test fixtures: the optional real data beside the checkout (skipped when absent), and the
 Hypothesis profiles of the fuzz harness (``tests/test_fuzz.py``): ``default`` runs in seconds (CI);
-``long`` (``pytest --hypothesis-profile=long tests/test_fuzz.py``) is the nightly run."""
+``long`` (``pytest --hypothesis-profile=long tests/test_fuzz.py``, or ``HYPOTHESIS_PROFILE=long``) is the
+nightly run."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ else:
     settings.register_profile("default", _FUZZ, max_examples=25)
     # 6 fuzz tests: 120 000 cases; BELIEFSCENE_FUZZ_EXAMPLES sets another number per test
     settings.register_profile("long", _FUZZ, max_examples=int(os.environ.get("BELIEFSCENE_FUZZ_EXAMPLES", 20_000)))
-    settings.load_profile("default")
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 @pytest.fixture

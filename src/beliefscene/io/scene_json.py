@@ -4,7 +4,9 @@ Limits (documented numbers; past them a value is rejected with one line naming t
 
 - ``MAX_COORDINATE_M``: every coordinate and size lies within +-1e5 m (100 km); NaN and infinity are
   rejected wherever a number is read (bounds, positions, sizes, yaw, polygons, probabilities).
-- ``MAX_ROOMS`` rooms per building and ``MAX_OBJECTS_PER_ROOM`` objects per room (an error past them).
+- ``MAX_ROOMS`` rooms, ``MAX_EDGES`` edges and ``MAX_CANDIDATES`` blind-node candidates per building,
+  ``MAX_OBJECTS_PER_ROOM`` objects and ``MAX_POLYGON_VERTICES`` polygon vertices per room: one error past
+  them, before the file is validated further (``check_sizes``).
 - ``MAX_BLIND_COUNT``: a blind node's ``count`` is capped at 100 instances and a room's blind nodes at
   ``MAX_BLIND_PER_ROOM`` = 256 instances in all (with a warning), so placing blind nodes stays fast.
 - ``MAX_GRID``: a ``cell`` index lies in ``[0, MAX_GRID)``, and inside the grid of the model that places
@@ -40,10 +42,16 @@ OUTSIDE_TOLERANCE_M = 0.25
 """An object centre may lie this far outside its room's XY bounds before it is rejected."""
 MAX_COORDINATE_M = 1e5
 """Largest absolute coordinate or size accepted (metres); beyond it a value is rejected like NaN."""
-MAX_ROOMS = 2000
-"""Most rooms accepted in one building."""
+MAX_ROOMS = 10_000
+"""Most rooms accepted in one building: `search` on 10 000 rooms peaks at 1.6 GB, 16 CPU s (20 000: 2.8 GB)."""
 MAX_OBJECTS_PER_ROOM = 5000
 """Most objects accepted in one room."""
+MAX_EDGES = 200_000
+"""Most room-room edges accepted in one building (20 per room at ``MAX_ROOMS``)."""
+MAX_CANDIDATES = 100_000
+"""Most candidate placements (``blind[].candidates``) accepted in one building, all blind nodes together."""
+MAX_POLYGON_VERTICES = 10_000
+"""Most vertices accepted in one room's polygon."""
 MAX_BLIND_COUNT = 100
 """Most instances one blind node may ask for; a larger ``count`` is capped with a warning."""
 MAX_BLIND_PER_ROOM = 256
@@ -206,18 +214,46 @@ def _cut_labels(scene: SceneGraph, path: str | Path, issues: Issues) -> SceneGra
     return replace(scene, rooms=rooms)
 
 
+def check_sizes(rooms: int, edges: int, candidates: int, polygon_vertices: int, path: str | Path) -> None:
+    """BeliefSceneError naming the limit when a building has more than ``MAX_ROOMS`` rooms, ``MAX_EDGES``
+    edges or ``MAX_CANDIDATES`` candidates, or a room more than ``MAX_POLYGON_VERTICES`` polygon vertices
+    (``polygon_vertices``: the most of one room)."""
+    for count, limit, what in (
+        (rooms, MAX_ROOMS, "rooms: more than the limit of {} per building"),
+        (edges, MAX_EDGES, "edges: more than the limit of {} per building"),
+        (candidates, MAX_CANDIDATES, "blind-node candidates: more than the limit of {} per building"),
+        (polygon_vertices, MAX_POLYGON_VERTICES, "vertices in one room polygon: more than the limit of {}"),
+    ):
+        if count > limit:
+            raise BeliefSceneError(f"{count} {what.format(limit)}", path)
+
+
+def _raw_sizes(data: dict[str, Any]) -> tuple[int, int, int, int]:
+    """``check_sizes``'s counts of parsed scene JSON (malformed parts count 0: the schema reports them)."""
+
+    def items(value: Any, key: str) -> list[Any]:
+        found = value.get(key) if isinstance(value, dict) else None
+        return found if isinstance(found, list) else []
+
+    rooms = items(data, "rooms")
+    candidates = sum(len(items(b, "candidates")) for r in rooms for b in items(r, "blind"))
+    vertices = max((len(items(r, "polygon")) for r in rooms), default=0)
+    return len(rooms), len(items(data, "edges")), candidates, vertices
+
+
 def validate_scene(scene: SceneGraph, path: str | Path, issues: Issues | None = None) -> SceneGraph:
     """Check a scene's geometry and labels; drop what is bad with a warning (or raise when strict).
 
     Rejected: NaN/inf or out-of-range (``MAX_COORDINATE_M``) numbers, zero-area rooms, objects whose
     centre lies outside their room, repeated room ids; blind nodes are fixed where they can be (see
     ``_check_blind``). Unknown labels (not in the synonym table) are kept and counted in
-    ``issues.unknown_labels``. An empty building (no usable room) and more than ``MAX_ROOMS`` rooms or
-    ``MAX_OBJECTS_PER_ROOM`` objects in a room are always errors.
+    ``issues.unknown_labels``. An empty building (no usable room) and a building past ``check_sizes`` or
+    with more than ``MAX_OBJECTS_PER_ROOM`` objects in a room are always errors.
     """
     issues = issues or Issues()
-    if len(scene.rooms) > MAX_ROOMS:
-        raise BeliefSceneError(f"{len(scene.rooms)} rooms: more than the limit of {MAX_ROOMS} per building", path)
+    candidates = sum(len(b.candidates) for r in scene.rooms for b in r.blind)
+    vertices = max((len(r.polygon or ()) for r in scene.rooms), default=0)
+    check_sizes(len(scene.rooms), len(scene.edges), candidates, vertices, path)
     scene = _cut_labels(scene, path, issues)
     rooms: list[Room] = []
     seen: set[str] = set()
@@ -319,8 +355,7 @@ def scene_from_dict(data: dict[str, Any], path: str | Path = "<scene>") -> Scene
     """Build a SceneGraph from parsed scene JSON; raises BeliefSceneError naming the bad field."""
     if not isinstance(data, dict):
         raise BeliefSceneError(f"scene JSON must be an object, not {type(data).__name__}", path)
-    if isinstance(data.get("rooms"), list) and len(data["rooms"]) > MAX_ROOMS:
-        raise BeliefSceneError(f"{len(data['rooms'])} rooms: more than the limit of {MAX_ROOMS} per building", path)
+    check_sizes(*_raw_sizes(data), path)
     try:
         jsonschema.validate(data, scene_schema())
     except jsonschema.ValidationError as error:
