@@ -26,7 +26,7 @@ from beliefscene.core.scene import SceneGraph
 from beliefscene.io.scene_json import check_cells
 from beliefscene.learning.batch import GraphBatch, scene_to_batch
 from beliefscene.learning.checkpoints import load_checkpoint
-from beliefscene.learning.models import PARAMS_ADDED_LATER, ModelOutput, build_model, normalised_maps
+from beliefscene.learning.models import CECI, PARAMS_ADDED_LATER, ModelOutput, build_model, normalised_maps
 from beliefscene.learning.run import (
     CONFIG,
     SEARCH_PRIOR_SHARE,
@@ -112,10 +112,11 @@ class Predictor:
         of ``predict_scene_outputs``, the rooms decoded ``chunk`` at a time (``CECI.predict_search``), so the
         memory beyond the graph's input grows with ``k``, not with all C classes."""
         check_cells(scene, self.grid)
-        batch = scene_to_batch(scene, self.grid)
-        self.model.eval()
+        batch, model = scene_to_batch(scene, self.grid), self.model
+        assert isinstance(model, CECI)  # every registered model is one
+        model.eval()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
-            search = self.model.predict_search(batch, columns, chunk).float()
+            search = model.predict_search(batch, columns, chunk).float()
         share = self.search_prior_share
         if share > 0.0:
             search = torch.lerp(search, torch.from_numpy(self.search_prior()[list(columns)]), share)
