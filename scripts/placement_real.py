@@ -1,18 +1,24 @@
-"""Where blind nodes are placed against where the hidden objects really are, on the real buildings.
+"""Where blind nodes are placed, judged by the support rules and against where the hidden objects really are.
 
-    python scripts/placement_real.py [--seeds 3] [--out benchmarks/results/placement_real.json]
+    python scripts/placement_real.py [--seeds 3] [--procedural 30] [--out benchmarks/results/placement_real.json]
 
-In each validation building (``../shared/data``: Gibson Allensville, Benevolence, Collierville; Matterport
-17DRP5sb8fy), for every seed a third of the objects of a known class (doors and windows aside) is hidden
-and given to its room as blind nodes (label and count); ``complete_scene`` places them (no proposals).
-Each placed node is scored by its XY distance (metres) to the nearest hidden object of its class in its
-room, and against a random point of the room (seeded). Prints the median and mean, for all classes and
-for the table-top classes, how many placed nodes lie inside the footprint of an observed piece of
-furniture of another class that is not a support (a lamp in the sofa), how many table-top nodes stand on a
-support (inside its footprint, at its top: a lamp on the table), how many lie inside any observed object
-of a known class otherwise (``inside_any_object_not_on_top``: its own class and supports included, a chair
-under a table too) and how many blind nodes were left unplaced (no free cell in the room); writes the
-JSON. Without the data it says so and exits 0.
+Four sets of scenes, each with some objects of a known class (doors and windows aside) hidden and given to
+their rooms as blind nodes (label and count), placed by ``complete_scene`` (no proposals):
+
+- ``validation``: the four validation buildings (``../shared/data``: Gibson Allensville, Benevolence,
+  Collierville; Matterport 17DRP5sb8fy), a third of the objects hidden, ``--seeds`` seeds (the protocol
+  of the earlier placement numbers);
+- ``matterport_10``: the Matterport house with 10 objects hidden, ``--seeds`` seeds (issue 33's trial);
+- ``gibson_buildings``: the 16 further Gibson homes (``gibson3dsg-buildings``), a third hidden, one seed;
+- ``procedural_test``: the first ``--procedural`` buildings of the test split of the 3 000-building
+  procedural training set (seed 1), hidden by the dataset's own rule (``core.hiding.blind``).
+
+Every placed node is judged (``composition.support.judge``: the rule it stands by and whether each check
+holds) and scored by its XY distance (metres) to the nearest hidden object of its class in its room: centre
+to centre (``median_m``, ``within_1m``) and to the object's footprint (``footprint_median_m``, the earlier
+number). Two baselines per node: the class prior's best cell of the room (the training data's mean map,
+``Predictor.search_prior``) and a random admissible cell (a pose the support rules allow, seeded). Without
+the data it measures the procedural set only.
 """
 
 from __future__ import annotations
@@ -20,121 +26,177 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections import Counter
+import warnings
+from collections import Counter, defaultdict
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from beliefscene.composition.compose import MAX_SUPPORT_TOP_M
+from beliefscene.composition.compose import inside_mask
 from beliefscene.composition.proposals import NOT_PROPOSED
-from beliefscene.core.classes import SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M
+from beliefscene.composition.support import admissible, cell_poses, judge, obstacles
 from beliefscene.core.files import atomic_write_text
-from beliefscene.core.scene import BlindNode, ObjectNode, SceneGraph
+from beliefscene.core.heatmaps import cell_centres
+from beliefscene.core.hiding import blind
+from beliefscene.core.labels import map_label
+from beliefscene.core.scene import BlindNode, ObjectNode, Room, SceneGraph
+from beliefscene.data.dataset import assign_splits
+from beliefscene.io.scene_json import load_scene
 from beliefscene.lab.common import default_data_dir
 from beliefscene.lab.real import load_building, validation_buildings
-from beliefscene.learning.inference import load_run
+from beliefscene.learning.inference import Predictor, load_run
 from beliefscene.navigation.evaluation import _footprint_distance
 from beliefscene.pipeline.complete import complete_scene
+from beliefscene.procedural import building_seed, generate_building
 
 DATA = default_data_dir()
 BUILDINGS = validation_buildings(DATA)
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "placement_real.json"
+PROCEDURAL_BUILDINGS, PROCEDURAL_SEED = 3000, 1
+"""The procedural set whose test split is measured: the shipped model's training set (``beliefscene generate
+procedural --buildings 3000 --seed 1``), its buildings as the generator makes them."""
+
+Hidden = dict[str, list[ObjectNode]]
 
 
-def hidden_scene(scene: SceneGraph, rng: np.random.Generator) -> tuple[SceneGraph, dict[str, list[ObjectNode]]]:
-    """The scene with a third of its mapped objects hidden as blind nodes, and the hidden objects per room."""
+def hidden_scene(scene: SceneGraph, rng: np.random.Generator, count: int | None = None) -> tuple[SceneGraph, Hidden]:
+    """The scene with ``count`` (None: a third) of its mapped objects hidden as blind nodes, and the hidden
+    objects per room."""
     mapped = [(k, o) for k, room in enumerate(scene.rooms) for o in room.objects
-              if (c := o.class_name) is not None and c not in NOT_PROPOSED]  # fmt: skip
-    chosen = {id(mapped[i][1]) for i in rng.choice(len(mapped), -(-len(mapped) // 3), replace=False)}
+              if (c := map_label(o.label)) is not None and c not in NOT_PROPOSED]  # fmt: skip
+    n = -(-len(mapped) // 3) if count is None else min(count, len(mapped))
+    chosen = {id(mapped[i][1]) for i in rng.choice(len(mapped), n, replace=False)}
     rooms, hidden = [], {}
     for room in scene.rooms:
         gone = [o for o in room.objects if id(o) in chosen]
-        counts = Counter(o.class_name for o in gone)
-        blind = tuple(BlindNode(str(c), n) for c, n in counts.items())
-        rooms.append(replace(room, objects=tuple(o for o in room.objects if id(o) not in chosen), blind=blind))
+        counts = Counter(map_label(o.label) for o in gone)
+        nodes = tuple(BlindNode(str(c), n) for c, n in counts.items())
+        rooms.append(replace(room, objects=tuple(o for o in room.objects if id(o) not in chosen), blind=nodes))
         hidden[room.id] = gone
     return replace(scene, rooms=tuple(rooms)), hidden
 
 
-def _inside_other(point: tuple[float, float, float], label: str, room: Any) -> bool:
-    """Whether a point lies inside the footprint of an observed piece of furniture of another class (walls
-    and floors aside) that is not a support."""
-    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := o.class_name) != label
-               and c is not None and c not in SUPPORT_CLASSES and c not in NOT_PROPOSED
-               for o in room.objects)  # fmt: skip
+def scenes(seeds: int, procedural: int) -> Iterator[tuple[str, SceneGraph, Hidden]]:
+    """(set, scene with hidden objects, hidden objects per room) of every set that has its data."""
+    real = DATA.is_dir() and all(p.is_file() for p in BUILDINGS.values())
+    if real:
+        for name, path in BUILDINGS.items():
+            scene = load_building(path)
+            for seed in range(seeds):
+                yield ("validation", *hidden_scene(scene, np.random.default_rng([seed, len(name)])))
+        house = load_building(BUILDINGS["Matterport"])
+        for seed in range(seeds):
+            yield ("matterport_10", *hidden_scene(house, np.random.default_rng([seed, 10]), 10))
+        for path in sorted((DATA / "gibson3dsg-buildings").glob("*.json")):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                scene = load_scene(path)
+            yield ("gibson_buildings", *hidden_scene(scene, np.random.default_rng([0, len(path.stem)])))
+    test = np.flatnonzero(assign_splits(PROCEDURAL_BUILDINGS, PROCEDURAL_SEED) == 2)[:procedural]
+    for index in test:
+        scene = generate_building(building_seed(PROCEDURAL_SEED, int(index)))
+        seen, hidden = blind(scene, np.random.default_rng([int(index), 33]))
+        yield "procedural_test", seen, {room: list(objects) for room, objects in hidden.items()}
 
 
-def _inside_any(point: tuple[float, float, float], room: Any) -> bool:
-    """Whether a point lies inside the footprint of any observed object of a known class (doors and windows
-    aside), of its own class and supports included: the count the placement rule must bring to 0 apart
-    from table-top nodes on a support (``_on_top``)."""
-    return any(_footprint_distance(point, o) == 0.0 and o.size is not None and (c := o.class_name) is not None
-               and c not in NOT_PROPOSED for o in room.objects)  # fmt: skip
+def prior_cell(room: Room, label: str, predictor: Predictor) -> tuple[float, float]:
+    """The centre (x, y) of the class prior's best cell inside the room."""
+    grid = predictor.grid
+    prior = np.where(inside_mask(room, grid), predictor.search_prior()[predictor.classes.index(label)], -1.0)
+    row, col = np.unravel_index(int(np.argmax(prior)), prior.shape)
+    xs, ys = cell_centres(room.bounds, grid)
+    return float(xs[col]), float(ys[row])
 
 
-def _on_top(point: tuple[float, float, float], label: str, room: Any) -> bool:
-    """Whether a table-top class's point lies inside the footprint of a support at most ``MAX_SUPPORT_TOP_M``
-    high, at the highest such support's top plus the class's half height (within the room's z range)."""
-    floor, ceiling = room.bounds.min[2], room.bounds.max[2]
-    tops = [o.position[2] + o.size[2] / 2 for o in room.objects
-            if o.size is not None and o.class_name in SUPPORT_CLASSES and _footprint_distance(point, o) == 0.0
-            and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M]  # fmt: skip
-    if label not in TABLETOP_HALF_HEIGHT_M or not tops:
-        return False
-    z = min(max(max(tops) + TABLETOP_HALF_HEIGHT_M[label], floor), max(floor, ceiling))
-    return math.isclose(point[2], z, abs_tol=1e-6)
+def random_admissible(room: Room, label: str, grid: int, rng: np.random.Generator) -> tuple[float, float] | None:
+    """The (x, y) of a random admissible pose of the class in the room (observed objects only), or None."""
+    poses = [p for cell in cell_poses(room, label, grid) for p in cell]
+    ok = np.flatnonzero(admissible(room, poses, obstacles(room, label)))
+    if not len(ok):
+        return None
+    pose = poses[int(rng.choice(ok))]
+    return pose.centre[0], pose.centre[1]
+
+
+def _xy(a: tuple[float, ...], b: ObjectNode) -> float:
+    return math.hypot(a[0] - b.position[0], a[1] - b.position[1])
+
+
+def measure(seeds: int, procedural: int) -> dict[str, Any]:
+    """The report: per set, judged checks and placement errors (see the module's docstring)."""
+    predictor = load_run(None)
+    rng = np.random.default_rng(33)
+    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    unplaced: Counter[str] = Counter()
+    for name, seen, hidden in scenes(seeds, procedural):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            completion = complete_scene(seen, predictor, propose="never", open_vocabulary=False)
+        for room in completion.completed.rooms:
+            for node in room.blind:
+                if node.position is None:
+                    unplaced[name] += node.count
+                    continue
+                rule, checks = judge(room, node, room.blind)
+                row: dict[str, Any] = {"label": node.label, "rule": rule, "checks": checks}
+                truth = [o for o in hidden.get(room.id, []) if map_label(o.label) == node.label]
+                if truth and node.label in predictor.classes:
+                    prior = prior_cell(room, node.label, predictor)
+                    chance = random_admissible(room, node.label, predictor.grid, rng)
+                    row["metres"] = min(_xy(node.position, o) for o in truth)
+                    row["footprint_metres"] = min(_footprint_distance(node.position, o) for o in truth)
+                    row["prior_metres"] = min(_xy(prior, o) for o in truth)
+                    row["random_metres"] = None if chance is None else min(_xy(chance, o) for o in truth)
+                rows[name].append(row)
+    report: dict[str, Any] = {"seeds": seeds, "procedural_buildings": procedural}
+    for name, selected in rows.items():
+        report[name] = summary(selected) | {"unplaced": unplaced[name]}
+    return report
+
+
+def _errors(values: list[float]) -> dict[str, float]:
+    d = np.array(values, np.float64)
+    return {"median_m": round(float(np.median(d)), 3), "within_1m": round(float(np.mean(d <= 1.0)), 3)}
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per set: placed nodes, violations per check and per rule, and the placement errors."""
+    violations: Counter[str] = Counter()
+    by_rule: Counter[str] = Counter()
+    failing: Counter[str] = Counter()
+    for row in rows:
+        by_rule[row["rule"]] += 1
+        for check, holds in row["checks"].items():
+            if not holds:
+                violations[check] += 1
+                failing[row["label"]] += 1
+    scored = [r for r in rows if "metres" in r]
+    out: dict[str, Any] = {"placed": len(rows), "rules": dict(by_rule), "violations": sum(violations.values()),
+                           "violations_by_check": dict(violations), "violations_by_class": dict(failing),
+                           "scored": len(scored)}  # fmt: skip
+    if scored:
+        chance = [r["random_metres"] for r in scored if r["random_metres"] is not None]
+        out["placed_error"] = _errors([r["metres"] for r in scored])
+        out["placed_error"]["footprint_median_m"] = round(float(np.median([r["footprint_metres"] for r in scored])), 3)
+        out["class_prior_best_cell"] = _errors([r["prior_metres"] for r in scored])
+        out["random_admissible_cell"] = _errors(chance) if chance else None
+    return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--procedural", type=int, default=30, help="procedural test buildings (0: none)")
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
-    if not DATA.is_dir() or not all(p.is_file() for p in BUILDINGS.values()):
-        print(f"real data not found under {DATA}: nothing measured")
-        return 0
-    predictor = load_run(None)
-    rows: list[tuple[str, float, float, bool, bool, bool]] = []  # class, metres, random, inside another, on top, any
-    unplaced = 0
-    for name, path in BUILDINGS.items():
-        scene = load_building(path)
-        for seed in range(args.seeds):
-            rng = np.random.default_rng([seed, len(name)])
-            seen, hidden = hidden_scene(scene, rng)
-            completion = complete_scene(seen, predictor, propose="never", open_vocabulary=False)
-            for room in completion.completed.rooms:
-                low, high = room.bounds.min, room.bounds.max
-                for node in room.blind:
-                    truth = [o for o in hidden[room.id] if o.class_name == node.label]
-                    unplaced += node.position is None
-                    if node.position is None or not truth:
-                        continue
-                    guess = (float(rng.uniform(low[0], high[0])), float(rng.uniform(low[1], high[1])), 0.0)
-                    metres = min(_footprint_distance(node.position, o) for o in truth)
-                    chance = min(_footprint_distance(guess, o) for o in truth)
-                    inside = _inside_other(node.position, node.label, room)
-                    on_top = _on_top(node.position, node.label, room)
-                    anywhere = _inside_any(node.position, room) and not on_top
-                    rows.append((node.label, metres, chance, inside, on_top, anywhere))
-
-    def stats(selected: list[tuple[str, float, float, bool, bool, bool]]) -> dict[str, Any]:
-        d = np.array([r[1] for r in selected])
-        g = np.array([r[2] for r in selected])
-        return {"placed": len(selected), "median_m": round(float(np.median(d)), 3), "mean_m": round(float(d.mean()), 3),
-                "random_median_m": round(float(np.median(g)), 3),
-                "inside_another_object": int(sum(r[3] for r in selected)),
-                "on_top": int(sum(r[4] for r in selected)),
-                "inside_any_object_not_on_top": int(sum(r[5] for r in selected))}  # fmt: skip
-
-    report = {"seeds": args.seeds, "unplaced": unplaced, "all": stats(rows),
-              "table_top": stats([r for r in rows if r[0] in TABLETOP_HALF_HEIGHT_M])}  # fmt: skip
+    report = measure(args.seeds, args.procedural)
     atomic_write_text(args.out, json.dumps(report, indent=1) + "\n")
-    for key in ("all", "table_top"):
-        print(key, report[key])
-    print("unplaced", unplaced)
-    return 0 if math.isfinite(report["all"]["median_m"]) else 1
+    for key, value in report.items():
+        print(key, value)
+    return 0
 
 
 if __name__ == "__main__":

@@ -108,14 +108,14 @@ def test_a_table_top_class_goes_on_the_table_not_into_the_sofa() -> None:
 
 
 def test_a_tall_shelf_lifts_nothing() -> None:
-    """Issue 21: a lamp at z = 2.67 m on top of a 2.28 m shelf. A support higher than MAX_SUPPORT_TOP_M is
-    no place for table-top classes: none is placed inside its footprint, nor lifted onto it."""
+    """Issue 21: a lamp at z = 2.67 m on top of a 2.28 m shelf. A support higher than 1.5 m carries nothing on
+    its top: the lamp goes to free floor beside it, a vase stands on a board in it, at a vase's usual height."""
     shelf = ObjectNode("o1", "shelf", (1.25, 1.25, 1.14), (0.4, 0.4, 2.28))
     room = _room((BlindNode("lamp"), BlindNode("vase")), (shelf,))
     out = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)], vase=[(2, 2, 0.9)]), S)
     lamp, vase = out.blind
     assert lamp.cell == (6, 6)  # the free cell, within 10 % of the shelf's
-    assert vase.cell != (2, 2) and vase.position is not None and vase.position[2] < 1.5  # not in it, not on it
+    assert vase.cell == (2, 2) and vase.position is not None and vase.position[2] == pytest.approx(0.9)
 
 
 def test_occupied_cell_used_when_far_better() -> None:
@@ -317,12 +317,3 @@ def test_room_composition_png_with_truth(tmp_path: Path) -> None:
     scene, maps = _small_completed()
     path = plot_room_composition(scene.rooms[0], maps[0], tmp_path / "r0.png", truth=maps[0] * 0.9)
     assert path.read_bytes()[:4] == b"\x89PNG"
-
-
-def test_a_blind_node_whose_best_cell_is_inside_the_sofa_goes_beside_it() -> None:
-    """Issue 21: the example's lamp was placed inside the sofa. Its best cell is the sofa's, far better than
-    any free one, so it goes to the best free cell within BESIDE_M (1 m) instead."""
-    sofa = ObjectNode("o1", "sofa", (1.25, 1.25, 0.4), (0.5, 0.5, 0.8))  # cells (2, 2) and around
-    room = _room((BlindNode("lamp"),), (sofa,))
-    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.90), (2, 4, 0.2), (7, 7, 0.3)]), S).blind[0]
-    assert lamp.cell == (2, 4)  # beside the sofa (1 m from its centre), not the far corner, not in it

@@ -2,40 +2,22 @@
 computation gives: the same plan scores, placements, candidates and maps, on hand-made and model scenes.
 
 The reference functions below are the straightforward versions the fast ones replaced: a plan per map,
-box sums by fancy indexing, all its steps, and a plan per class computed when its first instance is
-placed (with the size prior of ``search.half_size_prior``, as placement has it)."""
+box sums by fancy indexing, all its steps."""
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from beliefscene.composition.compose import (
-    BESIDE_M,
-    BESIDE_SHARE,
-    FOOTPRINT_TOLERANCE_M,
-    MAX_SUPPORT_TOP_M,
-    MIN_DISTANCE_M,
-    SIMILAR_FRACTION,
-    _pick_cell,
-    candidates_at,
-    compose_scene,
-    inside_mask,
-    object_masks,
-    place_blind_nodes,
-    placement_height,
-)
-from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
+from beliefscene.composition.compose import compose_scene, place_blind_nodes
+from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, plan_scores
 from beliefscene.composition.presence import aligned_matrix
 from beliefscene.composition.proposals import propose_blind_nodes, propose_room
-from beliefscene.composition.room_layout import EMPTY, layout
-from beliefscene.core.classes import OPENINGS, OTHER_CLASSES, SUPPORT_CLASSES, TABLETOP_HALF_HEIGHT_M, WALL_MOUNTED
-from beliefscene.core.heatmaps import cell_centres
-from beliefscene.core.labels import CLASS_INDEX, CLASSES, OTHER, coco_labelled_probability, map_label
+from beliefscene.composition.support import judge
+from beliefscene.core.labels import CLASS_INDEX, CLASSES, OTHER, coco_labelled_probability
 from beliefscene.core.scene import BlindNode, Bounds, ObjectNode, Room, SceneGraph
 from beliefscene.ontology import Ontology, default_ontology
 from scenes import house
@@ -100,130 +82,6 @@ def plan_cells_reference(
     return order, q.ravel()[order]
 
 
-def _inside_reference(point: tuple[float, float], obj: ObjectNode) -> bool:
-    """Whether an XY point lies inside an object's oriented footprint (``FOOTPRINT_TOLERANCE_M`` allowed)."""
-    assert obj.size is not None
-    x, y = point[0] - obj.position[0], point[1] - obj.position[1]
-    u, v = math.cos(obj.yaw) * x + math.sin(obj.yaw) * y, -math.sin(obj.yaw) * x + math.cos(obj.yaw) * y
-    return (
-        abs(u) <= abs(obj.size[0]) / 2 + FOOTPRINT_TOLERANCE_M
-        and abs(v) <= abs(obj.size[1]) / 2 + FOOTPRINT_TOLERANCE_M
-    )
-
-
-def _covers_reference(room: Room, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """``[n, S, S]`` cells whose centre is inside each sized object's footprint, cell by cell."""
-    out = np.zeros((len(room.objects), len(ys), len(xs)), bool)
-    for k, obj in enumerate(room.objects):
-        for row, y in enumerate(ys):
-            for col, x in enumerate(xs):
-                out[k, row, col] = obj.size is not None and _inside_reference((float(x), float(y)), obj)
-    return out
-
-
-def _blocks_reference(obj: ObjectNode, label: str | None, floor: float) -> bool:
-    """Whether a blind node of class ``label`` may not stand inside ``obj``: every object of a class but doors
-    and windows, apart from a support low enough for a table-top node to stand on."""
-    c = map_label(obj.label)
-    if obj.size is None or c is None or c in OPENINGS:
-        return False
-    low = obj.position[2] + obj.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M
-    return not (label in TABLETOP_HALF_HEIGHT_M and c in SUPPORT_CLASSES and low)
-
-
-def place_reference(room: Room, heatmaps: np.ndarray, search: np.ndarray | None) -> Room:
-    """The placement loop as it was: a plan per class, computed when its first instance is placed; the cells
-    inside blocking objects found cell by cell."""
-    size = heatmaps.shape[-1]
-    index = {name: i for i, name in enumerate(CLASSES)}
-    masks = object_masks(room, size)
-    occupied = np.asarray(masks.any(axis=0) if len(masks) else np.zeros((size, size)), bool)
-    floor = room.bounds.min[2]
-    blocking = [k for k, o in enumerate(room.objects)  # what a table-top object cannot stand on
-                if not (map_label(o.label) in SUPPORT_CLASSES and o.size is not None
-                        and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M)]  # fmt: skip
-    occupied_tabletop = np.asarray(masks[blocking].any(axis=0) if blocking else np.zeros((size, size)), bool)
-    sofa_like = [k for k in blocking if map_label(room.objects[k].label) not in WALL_MOUNTED]
-    furniture = np.asarray(masks[sofa_like].any(axis=0) if sofa_like else np.zeros((size, size)), bool)
-    inside = inside_mask(room, size)
-    room_layout = layout(heatmaps)
-    xs, ys = cell_centres(room.bounds, size)
-    px, py = np.meshgrid(xs, ys)
-    covers = _covers_reference(room, xs, ys)
-    taken = np.zeros((size, size), bool)
-    for node in room.blind:
-        if node.cell is not None:
-            taken[node.cell] = True
-    placed_at: dict[int, list[tuple[int, int]]] = {}
-    plans: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    out = []
-    for node in room.blind:
-        label = map_label(node.label)
-        if node.position is not None:
-            out.append(node)
-            continue
-        others = [index[name] for name in OTHER_CLASSES if name in index] if node.label == OTHER else []
-        if (label is None or label not in index) and not others:
-            out.append(node)
-            continue
-        maps = heatmaps if search is None else search
-        c = index[label] if label is not None and label in index else EMPTY
-        scores = np.asarray(maps[c] if c != EMPTY else np.mean(maps[others], axis=0), np.float64)
-        open_space = (room_layout == c) | (room_layout == EMPTY)
-        allowed = inside.copy()
-        for k, obj in enumerate(room.objects):
-            if _blocks_reference(obj, label, floor):
-                allowed &= ~covers[k]
-        if not allowed.any():
-            out.append(node)
-            continue
-        for _ in range(max(1, node.count)):
-            near = np.zeros((size, size), bool)
-            for r, q in placed_at.get(c, []):
-                near |= np.hypot(px - px[r, q], py - py[r, q]) < MIN_DISTANCE_M - 1e-9
-            eligible = inside & ~taken & ~near
-            if not eligible.any():
-                eligible = inside & ~taken
-            if not eligible.any():
-                eligible = inside.copy()
-            blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
-            cell = _pick_cell(scores, eligible, blocked, open_space, SIMILAR_FRACTION)
-            if furniture[cell] or not allowed[cell]:
-                beside = eligible & allowed & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
-                beside &= scores >= BESIDE_SHARE * scores[cell]
-                if beside.any():
-                    cell = _pick_cell(scores, beside, blocked, open_space, SIMILAR_FRACTION)
-            if not allowed[cell]:
-                free = allowed & ~taken & ~near
-                if not free.any():
-                    free = allowed & ~taken
-                if not free.any():
-                    free = allowed.copy()
-                order = sorted(
-                    zip(*np.nonzero(free), strict=True),
-                    key=lambda rc: (round(math.hypot(px[rc] - px[cell], py[rc] - py[cell]), 9), -scores[rc], rc),
-                )
-                cell = (int(order[0][0]), int(order[0][1]))
-            taken[cell] = True
-            placed_at.setdefault(c, []).append(cell)
-            z = placement_height(room, label or OTHER, cell, covers)
-            if c not in plans:
-                extents = np.array([np.subtract(room.bounds.max[:2], room.bounds.min[:2])])
-                prior = half_size_prior([CLASSES[c] if c != EMPTY else OTHER], extents, size)[0]
-                plans[c] = plan_cells_reference(scores, inside, prior)
-            position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
-            out.append(
-                replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
-            )
-    return replace(room, blind=tuple(out))
-
-
-def compose_reference(scene: SceneGraph, heatmaps: np.ndarray, search: np.ndarray | None) -> SceneGraph:
-    rooms = tuple(place_reference(room, heatmaps[r], None if search is None else search[r])
-                  for r, room in enumerate(scene.rooms))  # fmt: skip
-    return replace(scene, rooms=rooms)
-
-
 def _ties(m: int, s: int) -> np.ndarray:
     """Maps full of exact ties: uniform, all zero (uniform after normalisation), symmetric blocks."""
     out = np.zeros((m, s, s))
@@ -281,38 +139,19 @@ def _random_scene(seed: int, rooms: int = 6, s: int = 16) -> tuple[SceneGraph, n
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_compose_scene_equals_the_straightforward_placement(seed: int) -> None:
+def test_compose_scene_equals_room_by_room_placement(seed: int) -> None:
+    """The plans of all rooms in one call place every room as placing it alone does; every placed node
+    holds every check of its support rule."""
     scene, heatmaps, search = _random_scene(seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        assert compose_scene(scene, heatmaps, search=search) == compose_reference(scene, heatmaps, search)
-        assert compose_scene(scene, heatmaps) == compose_reference(scene, heatmaps, None)
-        for r, room in enumerate(scene.rooms):  # placing one room alone plans it alone: the same
-            assert place_blind_nodes(room, heatmaps[r], search=search[r]) == place_reference(
-                room, heatmaps[r], search[r]
-            )
-
-
-def _shifted(room: Room, dx: float, room_id: str) -> Room:
-    def move(point: tuple[float, float, float]) -> tuple[float, float, float]:
-        return (point[0] + dx, point[1], point[2])
-
-    objects = tuple(replace(o, position=move(o.position)) for o in room.objects)
-    return replace(room, id=room_id, bounds=Bounds(move(room.bounds.min), move(room.bounds.max)), objects=objects)
-
-
-def test_completion_with_the_shipped_model_equals_the_straightforward_placement() -> None:
-    from beliefscene.learning.inference import load_run
-    from beliefscene.pipeline.complete import complete_scene
-
-    rooms = tuple(_shifted(room, 8.0 * k, f"{room.id}_{k}") for k in range(4) for room in house().rooms)
-    scene = SceneGraph("houses", rooms)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        completion = complete_scene(scene, load_run(None), propose="always")
-    assert sum(len(room.blind) for room in completion.completed.rooms) > 4
-    reference = compose_reference(completion.input, completion.heatmaps, completion.search)
-    assert completion.completed == reference
+        completed = compose_scene(scene, heatmaps, search=search)
+        for r, room in enumerate(scene.rooms):
+            assert completed.rooms[r] == place_blind_nodes(room, heatmaps[r], search=search[r])
+    for room in completed.rooms:
+        for node in room.blind:
+            if node.position is not None:
+                assert all(judge(room, node, room.blind)[1].values()), (room.id, node)
 
 
 def _aligned_matrix_reference(ontology: Ontology, classes: tuple[str, ...]) -> np.ndarray:

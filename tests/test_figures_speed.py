@@ -106,9 +106,11 @@ def test_composition_figure_is_readable(tmp_path: Path, truth: bool) -> None:
             assert [t.get_text() for t in bar.get_yticklabels()] == ["0", f"{image.get_clim()[1]:.2f}"]
     # the observed objects as outlines (one closed polyline each), on the input and the predicted row
     outlines = [c for ax in (figure.axes[0][-1], figure.axes[1][-1]) for c in ax.collections]
-    assert len(outlines) == 2
-    for outline in outlines:
+    assert len(outlines) == 3 and outlines[2] is figure.footprints
+    for outline in outlines[:2]:
         assert isinstance(outline, LineCollection) and len(outline.get_segments()) == len(room.objects)
+    # and the placed blind nodes' oriented footprints, one closed polyline each
+    assert len(figure.footprints.get_segments()) == sum(b.position is not None for b in room.blind)
     # the placed blind nodes drawn as stars, labelled only where a label fits (here: most of them)
     stars = np.asarray(figure.stars.get_xdata())
     assert len(stars) == sum(b.position is not None for b in room.blind) > 0

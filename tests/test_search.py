@@ -102,9 +102,10 @@ def test_candidates_are_the_ranked_search_list() -> None:
     assert len(placed.blind) == 2
     lamp_size = half_size_prior(["lamp"], np.array([[4.0, 4.0]]), 16)  # the plan expects a lamp in a 4 m room
     plan = np.argsort(-plan_scores(search[lamp][None], size_prior=lamp_size)[0].ravel(), kind="stable")[:CANDIDATES]
+    best_first = sorted(plan, key=lambda i: -search[lamp].ravel()[i])  # the plan's cells, best first
     for node in placed.blind:
-        assert [c.cell for c in node.candidates] == [(int(i // 16), int(i % 16)) for i in plan]
-        assert [c.probability for c in node.candidates] == pytest.approx(search[lamp].ravel()[plan].tolist())
+        assert [c.cell for c in node.candidates] == [(int(i // 16), int(i % 16)) for i in best_first]
+        assert [c.probability for c in node.candidates] == pytest.approx(search[lamp].ravel()[best_first].tolist())
         assert all(0 <= c.position[0] <= 4 and 0 <= c.position[1] <= 4 for c in node.candidates)
     # the placed cell is the most likely one; the two instances take different cells
     assert placed.blind[0].cell == tuple(int(v) for v in np.unravel_index(search[lamp].argmax(), (16, 16)))

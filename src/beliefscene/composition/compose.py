@@ -20,41 +20,21 @@ from numpy.typing import NDArray
 
 from beliefscene.composition.plans import half_size_prior, plan_scores
 from beliefscene.composition.room_layout import EMPTY, layout
-from beliefscene.core.classes import (
-    CLASS_HEIGHT_M,
-    DEFAULT_HEIGHT_M,
-    OPENINGS,
-    OTHER_CLASSES,
-    SUPPORT_CLASSES,
-    TABLETOP_HALF_HEIGHT_M,
-    WALL_MOUNTED,
-)
+from beliefscene.composition.support import Boxes, Pose, admissible, blind_obstacles, cell_poses, obstacles, rules
+from beliefscene.core.classes import FACTS, OTHER_CLASSES
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.core.heatmaps import cell_centres, object_footprints
+from beliefscene.core.heatmaps import cell_centres, cell_of
 from beliefscene.core.labels import CLASSES, OTHER, map_label
 from beliefscene.core.scene import BlindNode, Candidate, Room, SceneGraph
 
 SIMILAR_FRACTION = 0.10
-"""A free cell is "similar" to the best cell when its probability is within 10 % of the best."""
+"""Among admissible cells, those within 10 % of the best probability are "similar": open space first."""
 
 CANDIDATES = 8
 """Length of each placed blind node's ranked search list (``candidates`` in the completed JSON)."""
 
 MIN_DISTANCE_M = 0.6
 """Instances of one class are at least this far apart (cell centres, metres) while cells allow it."""
-
-BESIDE_M = 1.0
-BESIDE_SHARE = 0.1
-"""A blind node whose best cell overlaps a piece of observed floor furniture that is no support (a sofa,
-a bed; not a table, which chairs go under and lamps on) goes to the best free cell within ``BESIDE_M``
-metres holding at least ``BESIDE_SHARE`` of that cell's probability (beside the sofa, not at its edge),
-when there is one. Cells whose centre is inside such furniture are never taken (``blocking``)."""
-MAX_SUPPORT_TOP_M = 1.5
-"""A support object whose top is higher above the floor (a tall shelf or wardrobe) is nothing a table-top
-object is put on: no table-top blind node is placed inside its footprint (``blocking``), and none is lifted
-onto it."""
-FOOTPRINT_TOLERANCE_M = 1e-6
-"""A cell centre this close to an observed object's footprint counts as inside it (``centre_footprints``)."""
 
 
 def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
@@ -68,100 +48,16 @@ def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
     return mask if mask.any() else np.ones((grid, grid), bool)
 
 
-def object_masks(room: Room, grid: int) -> NDArray[np.bool_]:
-    """Footprints ``[n, S, S]`` of all the room's observed objects (known and unknown labels)."""
-    return object_footprints(room.bounds, room.objects, grid)
-
-
-def _union(masks: NDArray[np.bool_], size: int) -> NDArray[np.bool_]:
-    """``[S, S]`` cells covered by any of ``masks`` ``[n, S, S]``."""
-    return np.asarray(masks.any(axis=0), bool) if len(masks) else np.zeros((size, size), bool)
-
-
-def _supports(room: Room) -> NDArray[np.bool_]:
-    """``[n]`` whether each observed object is a surface table-top objects stand on: a support class of
-    known size whose top is at most ``MAX_SUPPORT_TOP_M`` above the floor."""
-    floor = room.bounds.min[2]
-    return np.array(
-        [map_label(o.label) in SUPPORT_CLASSES and o.size is not None
-         and o.position[2] + o.size[2] / 2 - floor <= MAX_SUPPORT_TOP_M for o in room.objects],
-        bool,
-    )  # fmt: skip
-
-
-def centre_footprints(room: Room, grid: int) -> NDArray[np.bool_]:
-    """``[n, S, S]`` cells whose centre lies inside (or within ``FOOTPRINT_TOLERANCE_M`` of) each observed
-    object's oriented footprint, none for an object without a size: where a blind node placed at the cell
-    (its position is the cell centre) would stand inside the object. ``object_masks`` holds every cell the
-    footprint overlaps, these only the cells it covers the centre of."""
-    xs, ys = cell_centres(room.bounds, grid)
-    out = np.zeros((len(room.objects), grid, grid), bool)
-    keep = [k for k, o in enumerate(room.objects) if o.size is not None]
-    if not keep:
-        return out
-    sized = [room.objects[k] for k in keep]
-    centres = np.array([o.position[:2] for o in sized], np.float64)  # [m, 2]
-    halves = np.abs(np.array([o.size[:2] for o in sized if o.size is not None], np.float64)) / 2  # [m, 2]
-    cos = np.array([math.cos(o.yaw) for o in sized])[:, None, None]  # as the evaluation computes them
-    sin = np.array([math.sin(o.yaw) for o in sized])[:, None, None]
-    x = xs[None, None, :] - centres[:, 0, None, None]  # [m, 1, S]
-    y = ys[None, :, None] - centres[:, 1, None, None]  # [m, S, 1]
-    u, v = cos * x + sin * y, -sin * x + cos * y  # the cell centres in each object's frame, [m, S, S]
-    tolerance = halves[:, :, None, None] + FOOTPRINT_TOLERANCE_M
-    out[keep] = (np.abs(u) <= tolerance[:, 0]) & (np.abs(v) <= tolerance[:, 1])
-    return out
-
-
-def blocking(room: Room, label: str | None, supports: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
-    """``[n]`` whether a blind node of class ``label`` may not be placed inside each observed object (its
-    position in the object's footprint, ``centre_footprints``). Every object of a known class with a size
-    blocks (another of the node's own class too: a hidden chair is not where a chair is seen), but doors and
-    windows (``classes.OPENINGS``: openings one walks through) and, for a table-top class, a support it stands on
-    (``SUPPORT_CLASSES`` no higher than ``MAX_SUPPORT_TOP_M``, ``_supports``: a lamp on the table, at its top).
-    Objects of no class (walls, floors, rugs, a bottle) block nothing. ``supports``: ``_supports(room)``,
-    when at hand."""
-    supports = _supports(room) if supports is None else supports
-    tabletop = label in TABLETOP_HALF_HEIGHT_M
-    classes = [map_label(o.label) for o in room.objects]
-    out = [
-        o.size is not None and c is not None and c not in OPENINGS and not (tabletop and support)
-        for o, c, support in zip(room.objects, classes, supports, strict=True)
-    ]  # fmt: skip
-    return np.array(out, bool).reshape(len(room.objects))
-
-
-def placement_height(room: Room, label: str, cell: tuple[int, int], covers: NDArray[np.bool_]) -> float:
-    """z (metres) of a placed blind node: for a table-top class whose cell centre is on a support object
-    (``covers``: ``centre_footprints``; a support: ``_supports``), the highest such support's top plus the
-    class's half height, else the class's typical centre height above the floor; clamped to the room's z
-    range."""
-    floor, ceiling = room.bounds.min[2], room.bounds.max[2]
-    z = floor + CLASS_HEIGHT_M.get(label, DEFAULT_HEIGHT_M)
-    if label in TABLETOP_HALF_HEIGHT_M:
-        tops = [
-            obj.position[2] + obj.size[2] / 2
-            for obj, cover, support in zip(room.objects, covers, _supports(room), strict=True)
-            if cover[cell] and support and obj.size is not None
-        ]
-        if tops:
-            z = max(tops) + TABLETOP_HALF_HEIGHT_M[label]
-    return float(min(max(z, floor), max(floor, ceiling)))
-
-
 def _pick_cell(
     scores: NDArray[np.floating],
     eligible: NDArray[np.bool_],
-    occupied: NDArray[np.bool_],
     open_space: NDArray[np.bool_],
     similar_fraction: float,
 ) -> tuple[int, int]:
     """The cell for one instance among ``eligible`` ``[S, S]`` cells (see ``place_blind_nodes``)."""
     grid = scores.shape[0]
     best = float(scores[eligible].max())
-    similar = eligible & (scores >= best * (1.0 - similar_fraction) - 1e-12)
-    free = similar & ~occupied
-    # a free similar cell beats any occupied one; else the best cell, occupied or not
-    pool = free if free.any() else eligible & (scores >= best - 1e-12)
+    pool = eligible & (scores >= best * (1.0 - similar_fraction) - 1e-12)
     preferred = pool & open_space
     pool = preferred if preferred.any() else pool
     rows, cols = np.nonzero(pool)
@@ -178,21 +74,6 @@ def _eligible(space: NDArray[np.bool_], taken: NDArray[np.bool_], near: NDArray[
         if eligible.any():
             return eligible
     return space.copy()
-
-
-def _nearest_cell(
-    scores: NDArray[np.floating],
-    eligible: NDArray[np.bool_],
-    cell: tuple[int, int],
-    px: NDArray[np.floating],
-    py: NDArray[np.floating],
-) -> tuple[int, int]:
-    """The ``eligible`` ``[S, S]`` cell nearest ``cell`` (centre to centre; ``px`` / ``py``: the cell centres
-    ``[S, S]``), then of the highest probability, then the lowest (row, col)."""
-    rows, cols = np.nonzero(eligible)
-    distance = np.round(np.hypot(px[rows, cols] - px[cell], py[rows, cols] - py[cell]), 9)
-    order = np.lexsort((cols, rows, -scores[rows, cols], distance))
-    return int(rows[order[0]]), int(cols[order[0]])
 
 
 Plan = tuple[NDArray[np.int64], NDArray[np.float64]]
@@ -277,13 +158,14 @@ def candidates_at(
     z: float,
 ) -> tuple[Candidate, ...]:
     """``plan_cells``' cells as candidates at the cell centres (``xs``/``ys``: centre coordinates,
-    ``z``: height), in plan order (the order to visit them, not sorted by probability)."""
+    ``z``: height), best first: by the search distribution's probability (ties: plan order)."""
     order, probabilities = cells
     grid = len(xs)
+    ranked = np.argsort(-np.asarray(probabilities, np.float64), kind="stable")
     return tuple(
-        Candidate(position=(float(xs[i % grid]), float(ys[i // grid]), z), cell=(int(i // grid), int(i % grid)),
-                  probability=float(p))
-        for i, p in zip(order, probabilities, strict=True)
+        Candidate(position=(float(xs[order[k] % grid]), float(ys[order[k] // grid]), z),
+                  cell=(int(order[k] // grid), int(order[k] % grid)), probability=float(probabilities[k]))
+        for k in ranked
     )  # fmt: skip
 
 
@@ -300,27 +182,22 @@ def place_blind_nodes(
     plans: Mapping[int, Plan] | None = None,
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
-    ``count=1``, a ``position`` (x, y, z), a ``cell`` (row, col) and its ``candidates`` (the top cells
-    of the search list).
+    ``count=1``, a ``position`` (x, y, z), a ``size`` and ``yaw`` (the box it stands as), a ``cell``
+    (row, col) and its ``candidates`` (the top cells of the search list, best first).
 
     ``heatmaps`` ``[C, S, S]`` are the room's predicted occupancy maps (they decide the layout);
     ``search`` ``[C, S, S]`` the model's search distributions (None: the occupancy maps), which rank
-    the cells of each blind node. Per instance, greedily (blind nodes in
-    order, instances one by one): the candidate cells are inside the room, not yet given to another
-    placed blind node (one instance per cell) and at least ``min_distance`` metres from the instances
-    of the same class placed before (relaxed when no cell is left). Among them the cells within
-    ``similar_fraction`` of the best probability of the class are "similar"; a free similar cell (no
-    observed object's footprint; for a table-top class a support's footprint is free: it stands on it) is
-    taken before an occupied one, and an occupied cell only when it is better than every free one by more
-    than that margin. Within the similar free cells, cells that the
-    layout (``threshold``) gives to the class itself or leaves empty ("open space") come first, then
-    the highest probability. A cell at or in floor furniture goes beside it (``BESIDE_M``), and a node is
-    never placed inside an observed object that ``blocking`` names for its class (a lamp is not in the
-    sofa nor in a wardrobe, but on a table, at its top, and a chair under it): a cell whose centre is in
-    one gives way to the nearest cell outside them all, however far (beside it); a node whose room has no
-    such cell stays unplaced, as given. Unknown labels warn (naming ``source``, the scene's file, when given)
-    and stay unplaced; placed input nodes are kept. ``plans``: the search plans (``plan_cells``) of
-    the classes of ``ranking_maps``, when already computed (``compose_scene`` plans all rooms at once).
+    the cells of each blind node. The support rules (``composition.support``) decide which cells a class
+    may take and the pose each gives (a wall point, a support's top, free floor): a cell is admissible when
+    its first admissible pose exists (inside the room, between floor and ceiling, overlapping no observed
+    object, doorway or blind node placed before). Per instance, greedily (blind nodes in order, instances
+    one by one), among admissible cells not yet given to another blind node and at least ``min_distance``
+    metres from the instances of the same class (relaxed when no cell is left), the cells within
+    ``similar_fraction`` of the best probability are similar; among them open space (the ``threshold``
+    layout gives the cell to the class or to none) first, then the highest probability. A node with no
+    admissible cell stays unplaced with one warning; so does a label that is no class (naming ``source``,
+    the scene's file, when given). Placed input nodes are kept (and block the later ones). ``plans``: the
+    search plans (``plan_cells``) of the classes of ``ranking_maps``, when already computed.
     """
     size = heatmaps.shape[-1]
     if grid is not None and grid != size:
@@ -328,24 +205,17 @@ def place_blind_nodes(
     if all(node.position is not None for node in room.blind):  # nothing to place (most rooms)
         return replace(room, blind=tuple(room.blind))
     index = {name: i for i, name in enumerate(classes)}
-    masks = object_masks(room, size)
-    occupied = _union(masks, size)
-    # a table-top class stands on a support: only the other objects' footprints are occupied for it
-    supports = _supports(room)
-    occupied_tabletop = _union(masks[~supports], size)
-    # floor furniture but the supports (things stand on a table, chairs go under it) and what hangs on the
-    # walls (a plant stands in front of a window): the beside rule's furniture
-    floor = np.array([map_label(o.label) not in WALL_MOUNTED for o in room.objects], bool)
-    furniture = _union(masks[floor & ~supports], size)
-    covers = centre_footprints(room, size)
     inside = inside_mask(room, size)
     room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)
     px, py = np.meshgrid(xs, ys)
     taken = np.zeros((size, size), bool)
+    placed: list[BlindNode] = []
     for node in room.blind:
         if node.cell is not None:
             taken[node.cell] = True
+        if node.position is not None:
+            placed.append(node)
     ranking = ranking_maps(room, heatmaps if search is None else search, classes)
     if plans is None:  # one search plan per class, all of the room's in one call
         maps = np.stack(list(ranking.values())) if ranking else np.zeros((0, size, size))
@@ -354,50 +224,90 @@ def place_blind_nodes(
             zip(ranking, plan_cells_batch(maps, np.broadcast_to(inside, maps.shape), size_prior=prior), strict=True)
         )
     placed_at: dict[int, list[tuple[int, int]]] = {}
-    out: list[BlindNode] = []
-    for node in room.blind:
+    done_nodes: dict[int, list[BlindNode]] = {}
+    for k in sorted(range(len(room.blind)), key=lambda k: _order(room.blind[k].label)):
+        node = room.blind[k]
+        out = done_nodes.setdefault(k, [])
         if node.position is not None:
             out.append(node)
             continue
         c = ranking_class(node, index)  # EMPTY: ``other``, by OTHER_CLASSES
         if c is None:
-            problem = BeliefSceneError(
-                f"blind node label {node.label!r} is not a known class; kept unplaced", source, f"room {room.id}"
-            )
-            warnings.warn(str(problem), BeliefSceneWarning, stacklevel=2)
+            _warn(f"blind node label {node.label!r} is not a known class; kept unplaced", source, room)
             out.append(node)
             continue
-        label = map_label(node.label)
+        label = map_label(node.label) or OTHER
         scores = ranking[c]
         open_space = (room_layout == c) | (room_layout == EMPTY)
-        # never inside an observed object (but on a support for a table-top class): no cell left, no place
-        allowed = inside & ~_union(covers[blocking(room, label, supports)], size)
-        if not allowed.any():
-            out.append(node)
-            continue
-        for _ in range(max(1, node.count)):
+        poses = cell_poses(room, label, size)
+        fixed = obstacles(room, label)
+        for done in range(max(1, node.count)):
+            blocked = _stack(fixed, blind_obstacles(label, placed))
+            flat = [p for cell in poses for p in cell]
+            ok = admissible(room, flat, blocked)
+            first = np.full(size * size, -1, np.int64)  # the first admissible pose of each cell
+            k = 0
+            for cell_index, cell in enumerate(poses):
+                hits = np.flatnonzero(ok[k : k + len(cell)])
+                first[cell_index] = k + hits[0] if len(hits) else -1
+                k += len(cell)
+            allowed = inside & (first >= 0).reshape(size, size)
+            if not allowed.any():
+                left = max(1, node.count) - done
+                _warn(f"blind node {node.label!r}: no admissible cell ({' or '.join(rules(label))}); "
+                      f"{left} instance(s) kept unplaced", source, room)  # fmt: skip
+                out.append(replace(node, count=left))
+                break
             near = np.zeros((size, size), bool)
             for r, q in placed_at.get(c, []):
                 near |= np.hypot(px - px[r, q], py - py[r, q]) < min_distance - 1e-9
-            eligible = _eligible(inside, taken, near)
-            blocked = occupied_tabletop if label in TABLETOP_HALF_HEIGHT_M else occupied
-            cell = _pick_cell(scores, eligible, blocked, open_space, similar_fraction)
-            if furniture[cell] or not allowed[cell]:
-                # in or at a piece of furniture: beside it instead, when a free cell is near
-                beside = eligible & allowed & ~blocked & (np.hypot(px - px[cell], py - py[cell]) <= BESIDE_M + 1e-9)
-                beside &= scores >= BESIDE_SHARE * scores[cell]
-                if beside.any():
-                    cell = _pick_cell(scores, beside, blocked, open_space, similar_fraction)
-            if not allowed[cell]:  # still inside it: the nearest cell outside every blocking object, however far
-                cell = _nearest_cell(scores, _eligible(allowed, taken, near), cell, px, py)
+            # a cell is judged by the probability where its pose stands (a wall point, a support's top): its
+            # own when the pose covers it, else that of the cell under the pose's centre
+            at = np.zeros((size, size))
+            for k in np.flatnonzero(allowed.ravel()):
+                pose = flat[first[k]]
+                at.flat[k] = (
+                    scores.flat[k]
+                    if _covers(pose, px.flat[k], py.flat[k])
+                    else scores[cell_of(room.bounds, size, pose.centre[0], pose.centre[1])]
+                )
+            cell = _pick_cell(at, _eligible(allowed, taken, near), open_space, similar_fraction)
+            pose = flat[first[cell[0] * size + cell[1]]]
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
-            z = placement_height(room, label or OTHER, cell, covers)
-            position = (float(xs[cell[1]]), float(ys[cell[0]]), z)
-            out.append(
-                replace(node, count=1, position=position, cell=cell, candidates=candidates_at(plans[c], xs, ys, z))
-            )
-    return replace(room, blind=tuple(out))
+            new = replace(node, count=1, position=pose.centre, cell=cell, size=pose.size, yaw=pose.yaw,
+                          candidates=candidates_at(plans[c], xs, ys, pose.centre[2]))  # fmt: skip
+            placed.append(new)
+            out.append(new)
+    return replace(room, blind=tuple(n for k in range(len(room.blind)) for n in done_nodes[k]))
+
+
+def _order(label: str) -> int:
+    """The order blind nodes are placed in: structure first (doors, windows), then what hangs on the walls,
+    then the rest (in their order in the room)."""
+    facts = FACTS.get(map_label(label) or "")
+    if facts is None:
+        return 2
+    return 0 if facts.opening else 1 if facts.stands == "wall" else 2
+
+
+def _covers(pose: Pose, x: float, y: float) -> bool:
+    """Whether the point (x, y) lies in the pose's oriented footprint."""
+    dx, dy = x - pose.centre[0], y - pose.centre[1]
+    cos, sin = math.cos(pose.yaw), math.sin(pose.yaw)
+    return abs(cos * dx + sin * dy) <= pose.size[0] / 2 and abs(-sin * dx + cos * dy) <= pose.size[1] / 2
+
+
+def _warn(problem: str, source: str | Path | None, room: Room) -> None:
+    """One warning naming the scene's file and the room."""
+    warnings.warn(str(BeliefSceneError(problem, source, f"room {room.id}")), BeliefSceneWarning, stacklevel=3)
+
+
+def _stack(fixed: Boxes, more: Sequence[Boxes]) -> Boxes:
+    """``fixed`` and ``more`` boxes as one."""
+    parts = [fixed, *more]
+    return Boxes(np.concatenate([b.centres for b in parts]), np.concatenate([b.halves for b in parts]),
+                 np.concatenate([b.yaws for b in parts]))  # fmt: skip
 
 
 def compose_scene(

@@ -15,6 +15,10 @@ from typing import Literal
 Size = tuple[float, float, float]
 Stands = Literal["floor", "wall", "support"]
 """Where an object of the class usually is: on the floor, on a wall, or on a support (a table, a counter)."""
+WallSide = Literal["back", "head"]
+"""Which side of a floor object stands against a wall: its ``back`` (the long side, ``size_m[0]``, runs
+along the wall: a sofa, a refrigerator) or its ``head`` (the short side: a bed's head, its length
+``size_m[0]`` pointing into the room)."""
 
 
 @dataclass(frozen=True)
@@ -27,7 +31,10 @@ class ClassFacts:
     half the height of an object that may stand on a support (its centre is then the support's top plus
     this), None for one that never does. ``wall_fixture``: fixed to a wall though its footprint is on the
     floor (a shower's head and tray): left where it was built. ``opening``: a door or window, structure
-    one walks or looks through, not an object.
+    one walks or looks through, not an object. ``wall_side``: the side a floor object stands against a wall
+    with (None: it may stand anywhere on free floor). ``floor_too``: a support-standing class that may also
+    stand on the floor when no support is free (a floor lamp, a tv on its stand). ``docs/composition.md``
+    (section 2, the support rules) says where each of these comes from.
     """
 
     size_m: Size
@@ -37,34 +44,36 @@ class ClassFacts:
     tabletop_half_m: float | None = None
     wall_fixture: bool = False
     opening: bool = False
+    wall_side: WallSide | None = None
+    floor_too: bool = False
 
 
 FACTS: dict[str, ClassFacts] = {
-    "bed": ClassFacts((2.0, 1.6, 0.6), 0.3),
-    "nightstand": ClassFacts((0.5, 0.45, 0.6), 0.3, is_support=True),
-    "chest_of_drawers": ClassFacts((1.0, 0.5, 1.0), 0.5, is_support=True),
-    "cabinet": ClassFacts((0.8, 0.5, 1.0), 0.5, is_support=True),
-    "shelf": ClassFacts((0.9, 0.35, 1.8), 0.9, is_support=True),
+    "bed": ClassFacts((2.0, 1.6, 0.6), 0.3, wall_side="head"),
+    "nightstand": ClassFacts((0.5, 0.45, 0.6), 0.3, is_support=True, wall_side="back"),
+    "chest_of_drawers": ClassFacts((1.0, 0.5, 1.0), 0.5, is_support=True, wall_side="back"),
+    "cabinet": ClassFacts((0.8, 0.5, 1.0), 0.5, is_support=True, wall_side="back"),
+    "shelf": ClassFacts((0.9, 0.35, 1.8), 0.9, is_support=True, wall_side="back"),
     "sofa": ClassFacts((2.0, 0.9, 0.8), 0.4),
     "chair": ClassFacts((0.5, 0.5, 0.9), 0.45),
     "stool": ClassFacts((0.4, 0.4, 0.7), 0.35),
     "bench": ClassFacts((1.2, 0.4, 0.5), 0.25),
     "table": ClassFacts((1.0, 0.6, 0.75), 0.38, is_support=True),
     "dining_table": ClassFacts((1.6, 0.9, 0.75), 0.38, is_support=True),
-    "desk": ClassFacts((1.2, 0.6, 0.75), 0.38, is_support=True),
-    "counter": ClassFacts((2.0, 0.6, 0.9), 0.45, is_support=True),
-    "tv": ClassFacts((1.1, 0.1, 0.6), 1.0, "support", tabletop_half_m=0.3),
-    "refrigerator": ClassFacts((0.7, 0.7, 1.8), 0.9),
-    "stove": ClassFacts((0.6, 0.6, 0.9), 0.45),
+    "desk": ClassFacts((1.2, 0.6, 0.75), 0.38, is_support=True, wall_side="back"),
+    "counter": ClassFacts((2.0, 0.6, 0.9), 0.45, is_support=True, wall_side="back"),
+    "tv": ClassFacts((1.1, 0.1, 0.6), 1.0, "support", tabletop_half_m=0.3, wall_side="back", floor_too=True),
+    "refrigerator": ClassFacts((0.7, 0.7, 1.8), 0.9, wall_side="back"),
+    "stove": ClassFacts((0.6, 0.6, 0.9), 0.45, wall_side="back"),
     "oven": ClassFacts((0.6, 0.6, 0.9), 0.45),
     "microwave": ClassFacts((0.5, 0.4, 0.3), 1.05, "support", tabletop_half_m=0.15),
-    "sink": ClassFacts((0.6, 0.5, 0.2), 0.85),
-    "toilet": ClassFacts((0.4, 0.7, 0.8), 0.4),
-    "bathtub": ClassFacts((1.7, 0.75, 0.6), 0.3),
-    "shower": ClassFacts((0.9, 0.9, 2.0), 1.1, wall_fixture=True),
+    "sink": ClassFacts((0.6, 0.5, 0.2), 0.85, wall_side="back"),
+    "toilet": ClassFacts((0.4, 0.7, 0.8), 0.4, wall_side="back"),
+    "bathtub": ClassFacts((1.7, 0.75, 0.6), 0.3, wall_side="back"),
+    "shower": ClassFacts((0.9, 0.9, 2.0), 1.1, wall_fixture=True, wall_side="back"),
     "towel": ClassFacts((0.5, 0.1, 0.8), 1.0, "wall"),
     "mirror": ClassFacts((0.6, 0.05, 0.9), 1.5, "wall"),
-    "lamp": ClassFacts((0.4, 0.4, 0.5), 0.8, "support", tabletop_half_m=0.25),
+    "lamp": ClassFacts((0.4, 0.4, 0.5), 0.8, "support", tabletop_half_m=0.25, floor_too=True),
     "plant": ClassFacts((0.4, 0.4, 0.4), 0.45, "floor", tabletop_half_m=0.2),
     "vase": ClassFacts((0.2, 0.2, 0.3), 0.9, "support", tabletop_half_m=0.15),
     "book": ClassFacts((0.2, 0.15, 0.06), 0.8, "support", tabletop_half_m=0.03),
@@ -72,7 +81,7 @@ FACTS: dict[str, ClassFacts] = {
     "picture": ClassFacts((0.8, 0.05, 0.6), 1.6, "wall"),
     "curtain": ClassFacts((1.5, 0.1, 2.2), 1.3, "wall"),
     "cushion": ClassFacts((0.45, 0.45, 0.15), 0.5),
-    "fireplace": ClassFacts((1.5, 0.5, 1.0), 0.5),
+    "fireplace": ClassFacts((1.5, 0.5, 1.0), 0.5, wall_side="back"),
     "window": ClassFacts((1.2, 0.1, 1.2), 1.4, "wall", opening=True),
     "door": ClassFacts((0.9, 0.1, 2.1), 1.0, "wall", opening=True),
 }
@@ -103,6 +112,9 @@ every other floor object."""
 
 OPENINGS = frozenset(name for name, facts in FACTS.items() if facts.opening)
 """Doors and windows: structure, never proposed, never a search target, blocking no placement."""
+
+AGAINST_WALL = frozenset(name for name, facts in FACTS.items() if facts.wall_side is not None)
+"""Floor classes that stand with one side against a wall (``ClassFacts.wall_side``)."""
 
 OTHER_CLASSES = ("vase", "book", "plant", "lamp", "cushion", "towel")
 """The small-object classes whose mean map stands for a label that is no class (``labels.OTHER``: a

@@ -80,7 +80,8 @@ class BlindNode:
 
     Input blind nodes have a ``count``; after composition each placed instance is one BlindNode
     with ``count == 1``, a ``position`` (metres), the heatmap ``cell`` (row, col) it came from and
-    its ``candidates``: the top-k cells of the search list, best first. ``raw_label`` and
+    its ``candidates``: the top-k cells of the search list, best first, and the box it was placed as:
+    ``size`` (dx, dy, dz, metres, in its frame) and ``yaw`` (radians about z). ``raw_label`` and
     ``class_similarity`` are set when ``label`` was mapped by meaning (as for ``ObjectNode``).
     """
 
@@ -92,6 +93,8 @@ class BlindNode:
     candidates: tuple[Candidate, ...] = ()
     raw_label: str | None = None
     class_similarity: float | None = None
+    size: Vec3 | None = None
+    yaw: float = 0.0
 
     @cached_property
     def class_name(self) -> str | None:

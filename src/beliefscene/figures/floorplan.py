@@ -23,7 +23,7 @@ from matplotlib.patches import Patch, Polygon
 from beliefscene.core.classes import WALL_MOUNTED
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.labels import CLASS_INDEX, CLASSES, lookup_label, map_label
-from beliefscene.core.scene import ObjectNode, Room, SceneGraph
+from beliefscene.core.scene import BlindNode, ObjectNode, Room, SceneGraph
 from beliefscene.figures.text import OUTLINE, Box, beside, first_free, inside, square, text_size
 
 BLIND_COLOUR = "#d62728"
@@ -55,9 +55,11 @@ def class_colour(label: str) -> tuple[float, float, float, float]:
     return tuple(cmap(index % 20))  # type: ignore[return-value]
 
 
-def object_corners(obj: ObjectNode) -> list[tuple[float, float]]:
-    """The four XY corners (m) of an object's oriented footprint (a small square when size is None)."""
+def object_corners(obj: ObjectNode | BlindNode) -> list[tuple[float, float]]:
+    """The four XY corners (m) of an object's (or a placed blind node's) oriented footprint (a small square
+    when size is None)."""
     w, d = (obj.size[0], obj.size[1]) if obj.size is not None else (0.1, 0.1)
+    assert obj.position is not None
     c, s = math.cos(obj.yaw), math.sin(obj.yaw)
     x, y = obj.position[0], obj.position[1]
     return [
@@ -247,6 +249,10 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, la
                 bbox={"fc": "white", "ec": "none", "alpha": 0.9, "pad": 0.5})  # fmt: skip
     if labels:
         _object_labels(text, level)
+    if placed:  # the placed boxes, dashed: wall objects lie on the wall line
+        boxes = [Polygon(object_corners(b), closed=True) for b in placed]
+        ax.add_collection(PatchCollection(boxes, facecolors="none", edgecolors=BLIND_COLOUR, linewidths=1.4,
+                                          linestyles="--", zorder=6))  # fmt: skip
     if stars:
         ax.plot([x for x, _ in stars], [y for _, y in stars], marker="*", ms=_STAR_PT, mfc=BLIND_COLOUR, mec="black",
                 mew=0.5, zorder=7, ls="none")  # fmt: skip

@@ -26,6 +26,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator, NullLocator
 from numpy.typing import NDArray
 
+from beliefscene.composition.proposals import PROPOSAL_PROBABILITY
 from beliefscene.composition.room_layout import EMPTY, MIN_THRESHOLD, argmax_layout, layout, resolve_threshold
 from beliefscene.core.files import atomic_save_figure
 from beliefscene.core.heatmaps import occupancy, room_footprints
@@ -33,6 +34,10 @@ from beliefscene.core.labels import CLASSES, map_label
 from beliefscene.core.scene import Room, SceneGraph
 from beliefscene.figures.floorplan import PNG, object_corners, plot_floorplan
 from beliefscene.figures.text import OUTLINE, Box, beside, first_free, move_inside, text_size
+
+SHOWN_PRESENCE = PROPOSAL_PROBABILITY
+"""A class not seen in a room takes part in its predicted layout from this presence on (the proposals' own
+threshold: a class the room would be proposed)."""
 
 BLIND_COLOUR = "#00b000"
 OBJECT_COLOUR = "#ff8000"
@@ -106,6 +111,16 @@ def shown_classes(room: Room, maps: Sequence[NDArray[np.floating]], classes: Seq
         if peaks[c] > 0 and int(c) not in order:
             order.append(int(c))
     return order[:limit]
+
+
+def room_classes(room: Room, classes: Sequence[str], presence: NDArray[np.floating] | None = None) -> NDArray[np.bool_]:
+    """``[C]`` the classes a room holds for its predicted layout: observed, blind, or (``presence`` ``[C]``)
+    at least ``SHOWN_PRESENCE`` likely to be there unseen; every class when the room names none."""
+    names = {map_label(o.label) for o in room.objects} | {map_label(b.label) for b in room.blind}
+    held = np.array([name in names for name in classes], bool)
+    if presence is not None:
+        held |= np.asarray(presence, np.float64) >= SHOWN_PRESENCE
+    return held if held.any() else np.ones(len(classes), bool)
 
 
 def _layout_image(values: NDArray[np.int64], colours: dict[int, tuple[float, float, float]]) -> NDArray[np.float64]:
@@ -206,6 +221,8 @@ class _CompositionFigure:
         self.outlines = [LineCollection([], colors=OBJECT_COLOUR, linewidths=1.2) for _ in range(2)]
         for r, outline in enumerate(self.outlines):
             self.axes[r][-1].add_collection(outline)
+        self.footprints = LineCollection([], colors=BLIND_COLOUR, linewidths=1.6)
+        self.axes[1][-1].add_collection(self.footprints)
         (self.stars,) = self.axes[1][-1].plot([], [], "*", color=BLIND_COLOUR, markersize=_STAR_PT, markeredgecolor="k")
         for r, row in enumerate(self.axes):
             for k, ax in enumerate(row):
@@ -332,6 +349,9 @@ class _CompositionFigure:
         panel and overlaps no label already drawn and, where it can, no other star; else it is left out."""
         ax = self.axes[1][-1]
         placed = [(b.label, b.position) for b in room.blind if b.position is not None]
+        self.footprints.set_segments(
+            [[*corners, corners[0]] for corners in (object_corners(b) for b in room.blind if b.position is not None)]
+        )
         self.stars.set_data([p[0] for _, p in placed], [p[1] for _, p in placed])
         points = [panel.inches(p[0], p[1]) for _, p in placed]
         stars = [_star_box(u, v) for u, v in points]
@@ -375,17 +395,23 @@ def plot_room_composition(
     max_classes: int = 5,
     title: str | None = None,
     reuse: bool = True,
+    presence: NDArray[np.floating] | None = None,
 ) -> Path:
     """One room as in the paper's Fig. 3: rows input / predicted / ground truth (when given); columns
     the heatmaps ``[C, S, S]`` of the classes present (each panel scaled to its own max, its colour bar
     from 0 to it), then the argmax layout, the thresholded layout, and the observed objects (outlines, input
-    row) or the placed blind nodes (stars, predicted row) over the layout. ``reuse``: draw on the figure this
-    thread kept for the same panel arrangement (the same pixels as a new figure, about twice as fast)."""
+    row) or the placed blind nodes (their oriented footprints and a star at the centre, predicted row) over
+    the layout. The predicted layouts take part only the classes the room holds: observed, blind, or of a
+    ``presence`` ``[C]`` (P(an unseen one is in the room)) of at least ``SHOWN_PRESENCE``. ``reuse``: draw on
+    the figure this thread kept for the same panel arrangement (the same pixels as a new figure, about twice
+    as fast)."""
     grid = predicted.shape[-1]
     observed = observed_occupancy(room, grid, classes) if observed is None else observed
     maps = [observed, predicted] + ([truth] if truth is not None else [])
     shown = shown_classes(room, maps, classes, max_classes)
-    steps = [_layout_steps(m, threshold) for m in maps]
+    held = room_classes(room, classes, presence)
+    steps = [_layout_steps(m if r != 1 else np.where(held[:, None, None], m, 0.0), threshold)
+             for r, m in enumerate(maps)]  # fmt: skip
     used = {int(v) for row in steps for _, values in row for v in np.unique(values) if v != EMPTY}
     colours = class_colours([c for c in shown if c in used] + sorted(used - set(shown)))
     title = title or f"room {room.id}" + (f" ({room.type})" if room.type else "")

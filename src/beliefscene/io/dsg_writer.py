@@ -179,8 +179,8 @@ def add_predictions(
     ROOMS layer's, named as ``from_dsg`` names them); a room missing from the graph gets no nodes.
 
     Each node: symbol ``Z<n>``, ``is_predicted = True``, ``name`` = the class, ``semantic_label`` from
-    the OBJECTS labelspace, ``position``, an axis-aligned ``bounding_box`` of the class's typical size
-    (``CLASS_SIZE_M``), a parent edge from its room, and ``metadata["beliefscene"]`` (``docs/dsg.md``)."""
+    the OBJECTS labelspace, ``position``, a ``bounding_box`` of the box it was placed as (its ``size`` and
+    ``yaw``; a node without one: the class's typical size ``CLASS_SIZE_M``, axis-aligned), a parent edge from its room, and ``metadata["beliefscene"]`` (``docs/dsg.md``)."""
     spark_dsg = spark()
     remove_predictions(graph)
     rooms = room_symbols(graph) if rooms is None else rooms
@@ -205,7 +205,8 @@ def add_predictions(
         attrs.name = blind.label
         attrs.semantic_label = labels[blind.label]
         attrs.position = _vec(position)
-        attrs.bounding_box = _box(spark_dsg, CLASS_SIZE_M.get(blind.label, DEFAULT_SIZE_M), position)
+        size = blind.size or CLASS_SIZE_M.get(blind.label, DEFAULT_SIZE_M)  # the placed box, else the typical one
+        attrs.bounding_box = _box(spark_dsg, size, position, blind.yaw)
         attrs.is_predicted = True
         attrs.metadata.set({METADATA_KEY: _node_metadata(blind, room, index, maps, instance)})
         graph.add_node(spark_dsg.DsgLayers.OBJECTS, symbol, attrs)

@@ -132,6 +132,9 @@ def _check_blind(node: BlindNode, room: Room, path: str | Path, issues: Issues) 
         problem = f"blind node cell {list(node.cell)} is outside [0, {MAX_GRID}); cell dropped"
         issues.report("bad blind cell", problem, path, where)
         node = replace(node, cell=None)
+    if node.size is not None and not (_finite(node.size) and _within(node.size) and _finite([node.yaw])):
+        issues.report("bad blind node", "blind node size or yaw is NaN or out of range; dropped", path, where)
+        node = replace(node, size=None, yaw=0.0)
     if node.candidates and not _check_candidates(node):
         issues.report("bad blind candidates", "blind node candidates hold bad values; dropped", path, where)
         node = replace(node, candidates=())
@@ -332,6 +335,8 @@ def _blind(b: dict[str, Any]) -> BlindNode:
         probability=_float(b["probability"]) if b.get("probability") is not None else None,
         position=_vec3(b["position"]) if "position" in b else None,
         cell=_cell(b["cell"]) if "cell" in b else None,
+        size=_vec3(b["size"]) if "size" in b else None,
+        yaw=_float(b.get("yaw", 0.0)),
         candidates=tuple(
             Candidate(position=_vec3(c["position"]), cell=_cell(c["cell"]), probability=_float(c["probability"]))
             for c in b.get("candidates", [])
@@ -424,6 +429,9 @@ def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
                 bd["position"] = [round(v, 4) for v in b.position]
             if b.cell is not None:
                 bd["cell"] = list(b.cell)
+            if b.position is not None and b.size is not None:  # the box it was placed as (DESIGN 8: added keys)
+                bd["size"] = [round(v, 4) for v in b.size]
+                bd["yaw"] = round(b.yaw, 5)
             if b.candidates:
                 bd["candidates"] = [
                     {"position": [round(v, 4) for v in c.position], "cell": list(c.cell),
