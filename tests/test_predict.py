@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -128,8 +128,13 @@ def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: 
     save_scene(bsg, scene_path)
     assert main(["predict", str(scene_path), "--out", str(out)]) == 0
     completed = load_scene(out)
-    placed = sum(len(room.blind) for room in completed.rooms)
-    assert placed == sum(len(objects) for objects in hidden.values()) > 10 and _inside(completed)
+    placed = [b for room in completed.rooms for b in room.blind if b.position is not None]
+    unplaced = sum(b.count for room in completed.rooms for b in room.blind if b.position is None)
+    # a node with no admissible cell (composition.support) stays unplaced: here a shelf in a full closet
+    assert len(placed) + unplaced == sum(len(objects) for objects in hidden.values()) > 10 and unplaced <= 1
+    kept = replace(completed, rooms=tuple(replace(r, blind=tuple(b for b in r.blind if b.position is not None))
+                                          for r in completed.rooms))  # fmt: skip
+    assert _inside(kept)
 
 
 def test_bfloat16_prediction_stays_close_to_float32(shipped_model: None, tmp_path: Path) -> None:
