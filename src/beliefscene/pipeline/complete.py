@@ -190,7 +190,7 @@ def write_figures(
     for i, room in enumerate(tqdm(rooms, desc="figures", unit="room", disable=len(rooms) < 4)):
         path = folder / names[i]
         plot_room_composition(room, completion.heatmaps[i], path, threshold=threshold, classes=completion.classes,
-                              presence=completion.presence[i])  # fmt: skip
+                              presence=None if completion.presence is None else completion.presence[i])  # fmt: skip
         paths.append(path)
     paths.append(plot_completed_floorplan(completion.completed, folder / "floorplan.png"))
     paths.append(plot_scene3d(completion.completed, completion.heatmaps, folder / "scene3d.html", completion.classes))
