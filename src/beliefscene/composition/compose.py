@@ -20,8 +20,17 @@ from numpy.typing import NDArray
 
 from beliefscene.composition.plans import half_size_prior, plan_scores
 from beliefscene.composition.room_layout import EMPTY, layout
-from beliefscene.composition.support import Boxes, Pose, admissible, blind_obstacles, cell_poses, obstacles, rules
-from beliefscene.core.classes import FACTS, OTHER_CLASSES
+from beliefscene.composition.support import (
+    Boxes,
+    Pose,
+    admissible,
+    blind_obstacles,
+    cell_poses,
+    node_size,
+    obstacles,
+    rules,
+)
+from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, FACTS, OTHER_CLASSES
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, cell_of
 from beliefscene.core.labels import CLASSES, OTHER, map_label
@@ -239,19 +248,25 @@ def place_blind_nodes(
         label = map_label(node.label) or OTHER
         scores = ranking[c]
         open_space = (room_layout == c) | (room_layout == EMPTY)
-        poses = cell_poses(room, label, size)
         fixed = obstacles(room, label)
         for done in range(max(1, node.count)):
             blocked = _stack(fixed, blind_obstacles(label, placed))
-            flat = [p for cell in poses for p in cell]
-            ok = admissible(room, flat, blocked)
-            first = np.full(size * size, -1, np.int64)  # the first admissible pose of each cell
-            k = 0
-            for cell_index, cell in enumerate(poses):
-                hits = np.flatnonzero(ok[k : k + len(cell)])
-                first[cell_index] = k + hits[0] if len(hits) else -1
-                k += len(cell)
-            allowed = inside & (first >= 0).reshape(size, size)
+            # the room's own size of the class first; where nothing fits, the class's typical size
+            typical = CLASS_SIZE_M.get(label, DEFAULT_SIZE_M)
+            typical = (typical[0], typical[1], min(typical[2], max(room.bounds.size[2], 1e-3)))
+            for box in dict.fromkeys([node_size(room, label), typical]):
+                poses = cell_poses(room, label, size, box)
+                flat = [p for cell in poses for p in cell]
+                ok = admissible(room, flat, blocked)
+                first = np.full(size * size, -1, np.int64)  # the first admissible pose of each cell
+                k = 0
+                for cell_index, cell in enumerate(poses):
+                    hits = np.flatnonzero(ok[k : k + len(cell)])
+                    first[cell_index] = k + hits[0] if len(hits) else -1
+                    k += len(cell)
+                allowed = inside & (first >= 0).reshape(size, size)
+                if allowed.any():
+                    break
             if not allowed.any():
                 left = max(1, node.count) - done
                 _warn(f"blind node {node.label!r}: no admissible cell ({' or '.join(rules(label))}); "
