@@ -41,7 +41,6 @@ from beliefscene.composition.support import admissible, cell_poses, judge, obsta
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.hiding import blind
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, Room, SceneGraph
 from beliefscene.data.dataset import assign_splits
 from beliefscene.io.scene_json import load_scene
@@ -66,13 +65,13 @@ def hidden_scene(scene: SceneGraph, rng: np.random.Generator, count: int | None 
     """The scene with ``count`` (None: a third) of its mapped objects hidden as blind nodes, and the hidden
     objects per room."""
     mapped = [(k, o) for k, room in enumerate(scene.rooms) for o in room.objects
-              if (c := map_label(o.label)) is not None and c not in NOT_PROPOSED]  # fmt: skip
+              if (c := o.class_name) is not None and c not in NOT_PROPOSED]  # fmt: skip
     n = -(-len(mapped) // 3) if count is None else min(count, len(mapped))
     chosen = {id(mapped[i][1]) for i in rng.choice(len(mapped), n, replace=False)}
     rooms, hidden = [], {}
     for room in scene.rooms:
         gone = [o for o in room.objects if id(o) in chosen]
-        counts = Counter(map_label(o.label) for o in gone)
+        counts = Counter(o.class_name for o in gone)
         nodes = tuple(BlindNode(str(c), n) for c, n in counts.items())
         rooms.append(replace(room, objects=tuple(o for o in room.objects if id(o) not in chosen), blind=nodes))
         hidden[room.id] = gone
@@ -142,7 +141,7 @@ def measure(seeds: int, procedural: int) -> dict[str, Any]:
                     continue
                 rule, checks = judge(room, node, room.blind)
                 row: dict[str, Any] = {"label": node.label, "rule": rule, "checks": checks}
-                truth = [o for o in hidden.get(room.id, []) if map_label(o.label) == node.label]
+                truth = [o for o in hidden.get(room.id, []) if o.class_name == node.label]
                 if truth and node.label in predictor.classes:
                     prior = prior_cell(room, node.label, predictor)
                     chance = random_admissible(room, node.label, predictor.grid, rng)

@@ -191,7 +191,7 @@ def node_size(room: Room, label: str) -> Size:
     """A blind node's full size (dx, dy, dz): the median of the room's observed objects of its class with a
     size, else the class's typical size; its height at most the room's."""
     like = CLASS_SIZE_M.get(label, DEFAULT_SIZE_M)
-    seen = [_oriented(o.size, like) for o in room.objects if o.size is not None and map_label(o.label) == label]
+    seen = [_oriented(o.size, like) for o in room.objects if o.size is not None and o.class_name == label]
     size = tuple(float(v) for v in np.median(np.array(seen), axis=0)) if seen else like
     height = room.bounds.max[2] - room.bounds.min[2]
     return (size[0], size[1], min(size[2], height) if height > 0 else size[2])
@@ -230,7 +230,7 @@ def _ignores(label: str, obstacle: ObjectNode, floor: float) -> bool:
     """Whether an observed object is no obstacle to a blind node of ``label``: the two are ``_apart``; a
     class that stands only on supports may stand in a tall support (a book on a shelf's board); a small thing
     resting above the floor (``RESTING_M``) may rest on a floor object (the cushion on the hidden sofa)."""
-    c = map_label(obstacle.label) or ""
+    c = obstacle.class_name or ""
     if _apart(label, c):
         return True
     if obstacle.size is None or obstacle.position is None:
@@ -248,7 +248,7 @@ def tall_supports(room: Room) -> list[ObjectNode]:
     a board inside."""
     floor = room.bounds.min[2]
     return [o for o in room.objects
-            if map_label(o.label) in SUPPORT_CLASSES and o.size is not None and not _is_support(o, floor)]  # fmt: skip
+            if o.class_name in SUPPORT_CLASSES and o.size is not None and not _is_support(o, floor)]  # fmt: skip
 
 
 def _footprint_contains(obj: ObjectNode, px: NDArray[np.float64], py: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -267,7 +267,7 @@ def obstacles(room: Room, label: str) -> Boxes:
     floor = room.bounds.min[2]
     items: list[tuple[Sequence[float], Sequence[float], float]] = []
     for o in room.objects:
-        c = map_label(o.label)
+        c = o.class_name
         if c is None or o.size is None:
             continue
         if _ignores(label, o, floor):
