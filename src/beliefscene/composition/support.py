@@ -208,6 +208,9 @@ def supports(room: Room) -> list[ObjectNode]:
     return [o for o in room.objects if _is_support(o, room.bounds.min[2])]
 
 
+BUILT_INTO = {"sink": "counter", "stove": "counter", "oven": "counter"}
+"""Classes built into another's run: a kitchen's sink, hob and oven stand in its counter (ProcTHOR places
+sinks and stove burners in countertops; the generator's kitchens do the same): they may overlap it."""
 RESTING_M = 0.2
 """An observed small thing (a class that may stand on a support, a cushion) whose bottom is this high above
 the floor rests on something, perhaps on the unseen object itself: it blocks no floor pose."""
@@ -216,8 +219,8 @@ the floor rests on something, perhaps on the unseen object itself: it blocks no 
 def _apart(a: str, b: str) -> bool:
     """Whether objects of classes ``a`` and ``b`` may overlap whatever their boxes (either way round): a
     window and a curtain; a window (in the wall) or a curtain (cloth) and anything not on a wall. A door is
-    apart from nothing: its doorway stays clear."""
-    if {a, b} == {"window", "curtain"}:
+    apart from nothing: its doorway stays clear. A class ``BUILT_INTO`` another may stand in it."""
+    if {a, b} == {"window", "curtain"} or BUILT_INTO.get(a) == b or BUILT_INTO.get(b) == a:
         return True
     for one, two in ((a, b), (b, a)):
         other = FACTS.get(two)
