@@ -9,11 +9,12 @@ the target ends the question: the plan is the walk to the nearest one. ``plan_to
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +36,14 @@ from beliefscene.navigation.beliefs import (
 from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.hedging import hedge
 from beliefscene.navigation.joining import JOIN_RULES
-from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, Waypoint, plan_independent, plan_rooms
+from beliefscene.navigation.planner import (
+    TIME_BUDGET_MS,
+    Plan,
+    RoomBelief,
+    Waypoint,
+    plan_independent,
+    plan_rooms,
+)
 from beliefscene.navigation.portals import Connectivity
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology.presence import outside_presence
@@ -66,11 +74,131 @@ class SearchPlan:
     informed: bool = True
     in_building: dict[str, float] = field(default_factory=dict)
     """Calibrated P(target in room | it is in the building) (``navigation.hedging``)."""
+    reading: TargetReading | None = None
+    """How the target label was read (``read_target``)."""
+    room_types: dict[str, str | None] = field(default_factory=dict)
+    """Room id -> its type (None where the scene gives none)."""
+    legs: tuple[Leg, ...] = ()
+    """The walks between rooms, in visiting order: the first ``LEGS_LISTED`` room changes."""
+    searched: tuple[str, ...] = ()
+    """Rooms given as searched without a detection (``coverage``)."""
+    walked: int = 0
+    """Positions of the walked path given (``coverage``)."""
+    detection_probability: float = 1.0
+    """P(the target is seen | it is within the sensing radius of the searched area)."""
 
     @property
     def reachable_probability(self) -> float:
         """P(a target is in a room the start reaches | one is in the building): ``reachable_probability``."""
         return reachable_probability(self.room_probabilities, self.plan.unreachable)
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """One portal on a walk: its ``kind`` (door, stairs, passage, ...), ``position`` (the middle of its two
+    ends, metres), the rooms it leads from and to, and ``level_change`` (levels climbed; negative: down)."""
+
+    kind: str
+    position: Vec3
+    from_room: str
+    to_room: str
+    level_change: int
+
+
+@dataclass(frozen=True)
+class Leg:
+    """The walk from the last waypoint of ``from_room`` (or the start) to the first of ``to_room``:
+    ``distance`` metres (along the travel model) and the portals it goes through, in order."""
+
+    from_room: str
+    to_room: str
+    distance: float
+    portals: tuple[Crossing, ...]
+
+
+LEGS_LISTED = 200
+"""``plan.json`` lists the portals of the first this many walks between rooms (one Dijkstra each)."""
+
+
+def plan_legs(scene: SceneGraph, travel: TravelModel, start: Vec3, start_room: str, plan: Plan) -> tuple[Leg, ...]:
+    """The walks between rooms of ``plan`` from ``start``: one ``Leg`` per change of room along its waypoints
+    (the first ``LEGS_LISTED``), with the portals the travel model's shortest walk uses."""
+    level = {room.id: room.level for room in scene.rooms}
+    legs: list[Leg] = []
+    here, room, walked = start, start_room, 0.0
+    for waypoint in plan.waypoints:
+        if waypoint.room != room and len(legs) < LEGS_LISTED:
+            steps = travel.crossings(here, room, waypoint.position, waypoint.room) or []
+            crossings = []
+            for portal, backward in steps:
+                a, b = portal.rooms[::-1] if backward else portal.rooms
+                middle = tuple(float(v) for v in np.mean(np.array(portal.ends, np.float64), axis=0))
+                crossings.append(Crossing(portal.kind, middle, a, b, level[b] - level[a]))  # type: ignore[arg-type]
+            legs.append(Leg(room, waypoint.room, waypoint.distance - walked, tuple(crossings)))
+        here, room, walked = waypoint.position, waypoint.room, waypoint.distance
+    return tuple(legs)
+
+
+DETECTION_PROBABILITY = 0.9
+"""P(the robot sees the target | it is within the sensing radius of where the robot looked): the default
+of the search session's Bayes update of what was covered without a detection."""
+WALK_STEP_M = 0.25
+"""A walked path is sampled every this many metres to find the spots within the sensing radius of it."""
+
+
+def missed(q: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """Bayes' rule for a miss: P(target in room | not seen) ``[rooms]`` from the prior ``q`` ``[rooms]`` and
+    ``seen`` ``[rooms]`` = P(seen | in room) = detection x the room's covered spot mass:
+    ``q' = q (1 - seen) / (1 - q seen)``."""
+    q = np.clip(np.asarray(q, np.float64), 0.0, 1.0)
+    seen = np.clip(np.asarray(seen, np.float64), 0.0, 1.0)
+    below = 1.0 - q * seen
+    return np.divide(q * (1.0 - seen), below, out=np.zeros_like(q), where=below > 0)
+
+
+def _walk_samples(walked: Sequence[Vec3]) -> np.ndarray:
+    """``[n, 3]`` points every ``WALK_STEP_M`` along the polyline ``walked`` (its corners included)."""
+    points = np.asarray(walked, np.float64).reshape(-1, 3)
+    if len(points) < 2:
+        return points
+    parts = [points[:1]]
+    for a, b in itertools.pairwise(points):
+        steps = max(1, int(np.ceil(np.linalg.norm(b[:2] - a[:2]) / WALK_STEP_M)))
+        parts.append(a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps))
+    return np.concatenate(parts)
+
+
+def covered(
+    beliefs: Sequence[RoomBelief],
+    travel: TravelModel,
+    searched: Sequence[str],
+    walked: Sequence[Vec3],
+    sensing_radius: float,
+    detection: float,
+) -> tuple[list[RoomBelief], np.ndarray]:
+    """What was covered without a detection: a room of ``searched`` wholly, else each spot within
+    ``sensing_radius`` (XY) of a point of the ``walked`` path in the same room (walls block the view). Returns
+    the beliefs with each room's spot masses updated by Bayes' rule (a covered spot's mass times
+    ``1 - detection``, renormalised) and ``[rooms]`` P(seen | in room): ``detection`` x the covered mass."""
+    samples = _walk_samples(walked)
+    rooms = np.array([travel.room_at((float(x), float(y), float(z))) for x, y, z in samples.tolist()], dtype=object)
+    done = set(searched)
+    out, seen = [], np.zeros(len(beliefs))
+    for i, belief in enumerate(beliefs):
+        spots = np.asarray(belief.spots, np.float64)
+        mask = np.ones(len(spots), bool) if belief.room in done else np.zeros(len(spots), bool)
+        near = samples[rooms == belief.room] if len(samples) else samples
+        if not mask.all() and len(near):
+            gap = np.linalg.norm(spots[:, None, :2] - near[None, :, :2], axis=2).min(axis=1)
+            mask |= gap <= sensing_radius
+        mass = np.asarray(belief.spot_probability, np.float64)
+        mass = mass / mass.sum() if mass.sum() > 0 else np.full(len(mass), 1.0 / len(mass))
+        seen[i] = detection * float(mass[mask].sum())
+        after = mass * np.where(mask, 1.0 - detection, 1.0)
+        if mask.any() and after.sum() > 0:
+            belief = replace(belief, spot_probability=after / after.sum())
+        out.append(belief)
+    return out, seen
 
 
 def reachable_probability(probabilities: dict[str, float], unreachable: Sequence[str]) -> float:
@@ -100,25 +228,57 @@ def unread_reason(label: str) -> str | None:
     return None
 
 
-def target_class(label: str) -> str:
-    """The class a target label stands for: the synonym table, then the open vocabulary (``other`` for
-    an everyday thing outside the classes); one clear error for a label that means nothing to either."""
+@dataclass(frozen=True)
+class TargetReading:
+    """How a target label was read: ``target_class`` (a class or ``other``), ``via`` "synonym" (the label
+    table) or "open-vocabulary" (nearest class by meaning, ``similarity`` its cosine similarity, also for
+    ``other``), and for ``other`` the ProcTHOR ``annotation_type`` whose placements give the room weights
+    (None when none fits)."""
+
+    label: str
+    target_class: str
+    via: str
+    similarity: float | None = None
+    annotation_type: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """``plan.json``'s ``target_reading``."""
+        similarity = None if self.similarity is None else round(self.similarity, 4)
+        return {"label": self.label, "class": self.target_class, "via": self.via, "similarity": similarity,
+                "annotation_type": self.annotation_type}  # fmt: skip
+
+
+def read_target(label: str) -> TargetReading:
+    """The class a target label stands for and how: the synonym table, then the open vocabulary (``other``
+    for an everyday thing outside the classes, with its annotated object type); one clear error for a label
+    that means nothing to either."""
     text = label.strip()
     if not any(ch.isalpha() for ch in text):
         raise BeliefSceneError(f"unknown target {label!r}: not a word")
     mapped = map_label(text)
     if mapped is not None:
-        return _check_target(label, mapped)
-    from beliefscene.ontology.vocabulary import OpenVocabulary
+        reading = TargetReading(label, _check_target(label, mapped), "synonym")
+    else:
+        from beliefscene.ontology.vocabulary import OpenVocabulary
 
-    vocabulary = OpenVocabulary()
-    match = vocabulary.match(text) if vocabulary.available else None
-    if match is None:
-        raise BeliefSceneError(
-            f"unknown target {label!r}: not one of the {len(CLASSES)} classes or their synonyms "
-            "(install the embedding extra for open-vocabulary targets)"
-        )
-    return _check_target(label, match.target)
+        vocabulary = OpenVocabulary()
+        match = vocabulary.match(text) if vocabulary.available else None
+        if match is None:
+            raise BeliefSceneError(
+                f"unknown target {label!r}: not one of the {len(CLASSES)} classes or their synonyms "
+                "(install the embedding extra for open-vocabulary targets)"
+            )
+        reading = TargetReading(label, _check_target(label, match.target), "open-vocabulary", match.similarity)
+    if reading.target_class != OTHER:
+        return reading
+    from beliefscene.ontology.annotations import match_object_type
+
+    return replace(reading, annotation_type=match_object_type(text))
+
+
+def target_class(label: str) -> str:
+    """The class a target label stands for (``read_target``)."""
+    return read_target(label).target_class
 
 
 def _check_target(label: str, mapped: str) -> str:
@@ -174,15 +334,27 @@ def plan_search(
     connectivity: Connectivity | str | Path | None = None,
     scene_path: str | Path | None = None,
     time_budget_ms: float = TIME_BUDGET_MS,
+    searched: Sequence[str] = (),
+    walked: Sequence[Vec3] = (),
+    detection: float = DETECTION_PROBABILITY,
 ) -> SearchPlan:
     """Plan the search for ``target`` (any label) from ``start`` (a room id, a point in metres, or None:
     the first room). ``predictor`` None: the shipped model; ``ontology`` None: the shipped ontology;
     ``connectivity``: read already, a file (Gibson ``building.yaml`` or Matterport navigation graph), or
     None (found beside ``scene_path``, else what the scene carries, else touching boxes with a warning);
-    ``time_budget_ms``: the order is exact where that fits, local search otherwise (``planner``)."""
+    ``time_budget_ms``: the order is exact where that fits, local search otherwise (``planner``).
+    ``searched`` (room ids) and ``walked`` (``[n, 3]`` metres, a polyline) were covered without seeing the
+    target: their rooms and spots are lowered by Bayes' rule with P(seen | covered) = ``detection``
+    (``covered``, ``missed``)."""
     if not math.isfinite(sensing_radius) or sensing_radius <= 0:
         raise BeliefSceneError(f"sensing radius must be a positive number of metres, not {sensing_radius}")
-    mapped = target_class(target)
+    if not 0.0 <= detection <= 1.0:
+        raise BeliefSceneError(f"detection probability must be in [0, 1], not {detection}")
+    known = {room.id for room in scene.rooms}
+    if unknown := [r for r in searched if r not in known]:
+        raise BeliefSceneError(f"searched room {unknown[0]!r} is not in the scene (rooms: {_listed(sorted(known))})")
+    reading = read_target(target)
+    mapped = reading.target_class
     if not isinstance(connectivity, Connectivity):
         connectivity = connectivity_for(scene, connectivity, scene_path)
     travel = TravelModel(scene, connectivity)
@@ -197,7 +369,9 @@ def plan_search(
         began = time.perf_counter()
         even = np.full(len(scene.rooms), 1.0 / len(scene.rooms))
         beliefs = room_beliefs(scene, even, None, sensing_radius, object_half_size=half_size(OTHER))
-        plan = plan_rooms(point, start_room, beliefs, travel, time_budget_ms, order="nearest")
+        beliefs, seen = covered(beliefs, travel, searched, walked, sensing_radius, detection)
+        even = missed(even, seen)
+        plan = plan_rooms(point, start_room, with_presence(beliefs, even), travel, time_budget_ms, order="nearest")
         probabilities = {b.room: float(q) for b, q in zip(beliefs, even, strict=True)}
         in_building = probabilities
         informed = False
@@ -218,11 +392,13 @@ def plan_search(
 
         hedged = hedge(scene, evidence, search_maps(scene, mapped, predictor), ontology)  # navigation.hedging
         beliefs = room_beliefs(scene, hedged.planning, hedged.maps, sensing_radius, predictor.grid, half_size(mapped))
+        beliefs, seen = covered(beliefs, travel, searched, walked, sensing_radius, detection)
         plan = plan_independent(
-            point, start_room, with_presence(beliefs, hedged.planning), travel, time_budget_ms=time_budget_ms
-        )
-        probabilities = {b.room: float(q) for b, q in zip(beliefs, hedged.evidence, strict=True)}
-        in_building = {b.room: float(c) for b, c in zip(beliefs, hedged.calibrated, strict=True)}
+            point, start_room, with_presence(beliefs, missed(hedged.planning, seen)), travel,
+            time_budget_ms=time_budget_ms,
+        )  # fmt: skip
+        probabilities = {b.room: float(q) for b, q in zip(beliefs, missed(hedged.evidence, seen), strict=True)}
+        in_building = {b.room: float(c) for b, c in zip(beliefs, missed(hedged.calibrated, seen), strict=True)}
     else:
         probabilities = {room.id: float(room.id == plan.room_order[0]) for room in scene.rooms}
         in_building = probabilities
@@ -235,8 +411,11 @@ def plan_search(
             stacklevel=2,
         )
     elapsed = (time.perf_counter() - began) * 1000.0
+    types = {room.id: room.type for room in scene.rooms}
+    legs = plan_legs(scene, travel, point, start_room, plan)
     return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
-                      elapsed, informed, in_building)  # fmt: skip
+                      elapsed, informed, in_building, reading, types, legs, tuple(searched), len(walked),
+                      detection)  # fmt: skip
 
 
 def _listed(rooms: Sequence[str], shown: int = 8) -> str:
@@ -275,7 +454,15 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
             "rules": list(result.connectivity.rules),
             "guessed_portals": sum(p.source in JOIN_RULES for p in result.connectivity.portals),
         },
-        "rooms": [{"id": r, "probability": round(result.room_probabilities.get(r, 0.0), 6)} for r in order],
+        "rooms": [
+            {
+                "id": r,
+                "probability": round(result.room_probabilities.get(r, 0.0), 6),
+                "type": result.room_types.get(r),
+                "name": room_name(r, result.room_types.get(r)),
+            }
+            for r in order
+        ],
         "in_building": {r: round(result.in_building.get(r, 0.0), 6) for r in order},
         "unreachable": list(result.plan.unreachable),
         "unreachable_rooms": [
@@ -291,4 +478,35 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
             }
             for w in result.plan.waypoints
         ],
+        "sweep_length": round(result.plan.waypoints[-1].distance, 4) if result.plan.waypoints else 0.0,
+        "legs": [
+            {
+                "from": leg.from_room,
+                "to": leg.to_room,
+                "distance": round(leg.distance, 4),
+                "portals": [
+                    {
+                        "kind": c.kind,
+                        "position": _rounded(c.position),
+                        "from": c.from_room,
+                        "to": c.to_room,
+                        "level_change": c.level_change,
+                    }
+                    for c in leg.portals
+                ],
+            }
+            for leg in result.legs
+        ],
+        "legs_listed": LEGS_LISTED,
+        "target_reading": None if result.reading is None else result.reading.to_dict(),
+        "coverage": {
+            "searched": list(result.searched),
+            "walked_positions": result.walked,
+            "detection_probability": result.detection_probability,
+        },
     }
+
+
+def room_name(room_id: str, room_type: str | None) -> str:
+    """A room as a robot or a person says it: ``"bathroom r3"`` (its type and id), or the id alone."""
+    return room_id if not room_type else f"{room_type.replace('_', ' ')} {room_id}"

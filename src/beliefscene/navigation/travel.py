@@ -13,6 +13,7 @@ nothing but its level in ``room_at``.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -23,7 +24,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from beliefscene.core.scene import SceneGraph, Vec3
-from beliefscene.navigation.portals import Connectivity
+from beliefscene.navigation.portals import Connectivity, Portal
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
@@ -60,6 +61,7 @@ class TravelModel:
         self._levels = sorted({room.level for room in scene.rooms})
         self._floors = [float(np.median(self._lo[self._level == v, 2])) for v in self._levels]  # [levels] metres
         portals = [p for p in connectivity.portals if all(r in self._index for r in p.rooms) and len(set(p.rooms)) == 2]
+        self._portals = tuple(portals)  # portal k has ends 2k and 2k + 1
         self._end_xyz = np.array([end for p in portals for end in p.ends], np.float64).reshape(-1, 3)  # [ends, 3]
         self._end_room = np.array([self._index[r] for p in portals for r in p.rooms], np.intp)  # [ends]
         self._room_ends = [np.flatnonzero(self._end_room == k) for k in range(len(self._ids))]
@@ -236,25 +238,42 @@ class TravelModel:
         picked = np.take_along_axis(rows, np.maximum(ends, 0), axis=1)  # [n, k]
         return np.min(np.where(ends >= 0, picked + leg, np.inf), axis=1)
 
-    def path(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[Vec3]:
-        """The shortest polyline from ``a`` to ``b`` (metres; portal ends in between, repeats dropped);
-        empty when ``b`` cannot be reached."""
+    def _chain(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[int] | None:
+        """The portal ends (indices, in walking order) of the shortest walk from ``a`` to ``b``: empty within a
+        room, None when ``b`` cannot be reached."""
         (a_xy, b_xy), (ra, rb) = self._points([(a, room_a), (b, room_b)])
         if ra == rb:
-            return [a, b]
+            return []
         stops = self._room_ends[rb]
         if not len(stops) or not len(self._room_ends[ra]):
-            return []
+            return None
         rows, pred = self._search(a_xy[None], np.array([ra]), predecessors=True)
         assert pred is not None
         total = rows[0, stops] + np.linalg.norm(self._end_xyz[stops, :2] - b_xy, axis=1)
         if not np.isfinite(total.min()):
-            return []
+            return None
         chain, origin = [int(stops[int(np.argmin(total))])], len(self._end_xyz)
         while (before := int(pred[0, chain[-1]])) != origin:
             chain.append(before)
-        ends = [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain[::-1]]]
+        return chain[::-1]
+
+    def path(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[Vec3]:
+        """The shortest polyline from ``a`` to ``b`` (metres; portal ends in between, repeats dropped);
+        empty when ``b`` cannot be reached."""
+        chain = self._chain(a, room_a, b, room_b)
+        if chain is None:
+            return []
+        ends = [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain]]
         return _dedupe([a, *ends, b])
+
+    def crossings(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[tuple[Portal, bool]] | None:
+        """The portals the shortest walk from ``a`` to ``b`` goes through, in order, each with True where it is
+        walked from ``portal.rooms[1]`` to ``portal.rooms[0]``; None when ``b`` cannot be reached."""
+        chain = self._chain(a, room_a, b, room_b)
+        if chain is None:
+            return None
+        steps = itertools.pairwise(chain)
+        return [(self._portals[e // 2], e % 2 == 1) for e, f in steps if e // 2 == f // 2]
 
 
 def _straight(a: FloatArray, b: FloatArray) -> FloatArray:
