@@ -269,11 +269,13 @@ def _summary(ontology: Ontology) -> str:
 
 
 def cli_search(args: argparse.Namespace) -> int:
-    """``beliefscene search SCENE --target LABEL [--start ROOM|X,Y,Z] [--connectivity F] --out PLAN.json``."""
+    """``beliefscene search SCENE --target LABEL [--start ROOM|X,Y,Z] [--connectivity F] [--searched R,R]
+    [--walked PATH.json] --out PLAN.json``."""
     from beliefscene.io.registry import load_any
     from beliefscene.learning.inference import load_run
     from beliefscene.navigation.planner import TIME_BUDGET_MS
     from beliefscene.navigation.search import SENSING_RADIUS_M, plan_search, plan_to_dict
+    from beliefscene.navigation.session import read_walked
     from beliefscene.ontology.resolve import resolve_labels
 
     scene = load_any(args.scene, Issues())
@@ -281,7 +283,10 @@ def cli_search(args: argparse.Namespace) -> int:
     predictor = None if args.run is None else load_run(args.run)
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     budget = TIME_BUDGET_MS if args.time_budget is None else args.time_budget
-    result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget)
+    searched = [room.strip() for room in args.searched.split(",") if room.strip()]
+    walked = [] if args.walked is None else read_walked(args.walked)
+    result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget,
+                         searched=searched, walked=walked)  # fmt: skip
     with staged_outputs():  # the plan and its figure, both or neither: a failed figure keeps the old plan
         atomic_write_text(args.out, json.dumps(plan_to_dict(result), indent=1) + "\n")
         if args.figure:

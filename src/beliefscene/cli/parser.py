@@ -362,6 +362,10 @@ def _add_search(sub: Subcommands) -> None:
     se.add_argument("--time-budget", type=non_negative_float, default=None, metavar="MS",
                     help="planning budget in ms: the exact order where it fits, else local search "
                     "(default planner.TIME_BUDGET_MS, 50)")  # fmt: skip
+    se.add_argument("--searched", default="", metavar="ROOM,ROOM",
+                    help="rooms searched without seeing it (lowered by Bayes' rule, navigation.session)")  # fmt: skip
+    se.add_argument("--walked", default=None, metavar="PATH.json",
+                    help="JSON list of [x, y, z] positions walked without seeing it (spots near lowered)")  # fmt: skip
     se.add_argument("--out", required=True, help="plan JSON (beliefscene.plan/1)")
     se.add_argument("--figure", default=None, help="PNG of the plan on the floor plan")
 
