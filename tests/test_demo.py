@@ -20,4 +20,8 @@ def test_demo_runs_end_to_end(tmp_path, capsys) -> None:
             assert room.bounds.contains_xy(blind.position[0], blind.position[1])
     written = summary["written"]
     assert any(p.endswith("floorplan.png") for p in written) and any(p.endswith("scene3d.html") for p in written)
-    assert "done in" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "done in" in out and "towel: first " in out and "found with P 0.9 within" in out
+    plan = json.loads((tmp_path / "demo" / "search" / "example_plan.json").read_text())
+    assert plan["format"] == "beliefscene.plan/1" and plan["legs"] and plan["rooms"][0]["type"]
+    assert any(p.endswith("example_plan.png") for p in written)

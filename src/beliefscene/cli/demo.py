@@ -5,7 +5,9 @@
 3. evaluate it against the prior and uniform baselines (each also searched with the model's plan) on the test split,
 4. turn one unseen test building into a Belief Scene Graph (hide some objects as blind nodes),
    complete it, and write the completed BSG, its heatmaps and the figures; the same for the
-   hand-written field-test example.
+   hand-written field-test example,
+5. search that building for one of its hidden objects (and a real Gibson building when ``../shared/data``
+   holds it): ``plan.json`` (``beliefscene.plan/1``), the plan figure and one line per search.
 Every step resumes: a second run reuses the data and run folders it finds in ``--out``.
 """
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -74,11 +77,80 @@ def example_building(index: int) -> tuple[SceneGraph, dict[str, tuple[ObjectNode
     return blind(generate_building(building_seed(DEMO_SEED, index)), np.random.default_rng(DEMO_SEED))
 
 
-def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILDINGS) -> dict[str, Any]:
-    """Run every step into ``out``; returns the report and the paths written."""
+REAL_BUILDING = (Path("../shared/data/gibson3dsg/3DSceneGraph_Allensville.npz"), "towel", "r4")
+"""The real building the demo also searches (relative to the working folder; skipped when absent): file,
+target, start room."""
+FOUND_P = 0.9
+"""The printed search line says within how many metres the target is found with this probability."""
+
+
+def search_line(plan: dict[str, Any]) -> str:
+    """``"towel: first bathroom r3, expected 12.3 m, found with P 0.9 within 25.0 m"`` from a plan dict."""
+    first = plan["rooms"][0]["name"] if plan["rooms"] else "-"
+    within = next((w["distance"] for w in plan["waypoints"] if w["found_probability"] >= FOUND_P), None)
+    found = f"found with P {FOUND_P:g} within {within:.1f} m" if within is not None else f"P {FOUND_P:g} not reached"
+    return (f"{plan['target']}: first {first}, expected {plan['expected_distance']:.1f} m, {found} "
+            f"(full sweep {plan['sweep_length']:.1f} m)")  # fmt: skip
+
+
+def _search_step(
+    bsg: SceneGraph,
+    hidden: dict[str, tuple[ObjectNode, ...]],
+    predictor: Predictor,
+    out: Path,
+    real: Path | None,
+) -> list[Path]:
+    """Step 5: search the example building for a towel (else its first object of a class), every instance
+    taken out of the graph, and ``real`` (REAL_BUILDING's target and start) when it exists."""
+    import warnings
+
+    from beliefscene.core.labels import map_label
+    from beliefscene.figures.plan import plot_plan
+    from beliefscene.navigation.search import NOT_TARGETS, plan_search, plan_to_dict
+
+    held = [(room.id, map_label(o.label)) for room in bsg.rooms for o in room.objects]
+    held += [(room, map_label(o.label)) for room, objects in hidden.items() for o in objects]
+    classes = [label for _, label in held if label is not None and label not in NOT_TARGETS]
+    target = "towel" if "towel" in classes or not classes else classes[0]
+    where = sorted({room for room, label in held if label == target})
+    unseen = [
+        replace(room, objects=tuple(o for o in room.objects if map_label(o.label) != target)) for room in bsg.rooms
+    ]
+    bsg = replace(bsg, rooms=tuple(unseen))  # every instance unseen, as in an evaluation episode
+    searches = [(bsg, None, target, bsg.rooms[0].id, "example")]
+    if real is not None and real.is_file():
+        from beliefscene.io.registry import load_any
+        from beliefscene.ontology.vocabulary import resolve_labels
+
+        scene, _ = resolve_labels(load_any(real), source=real)
+        searches.append((scene, real, REAL_BUILDING[1], REAL_BUILDING[2], real.stem.split("_")[-1].lower()))
+    else:
+        print(f"(no {REAL_BUILDING[0]}: the real-building search is skipped)")
+    written: list[Path] = []
+    for scene, path, label, start, name in searches:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # connectivity notes; the plan records its source
+            result = plan_search(scene, label, start, predictor=predictor, scene_path=path)
+        plan = plan_to_dict(result)
+        plan_path, figure = out / "search" / f"{name}_plan.json", out / "figures" / f"{name}_plan.png"
+        plan_path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
+        written += [plan_path, plot_plan(scene, result, figure)]
+        order = list(result.plan.room_order)
+        hid = [f"{room} (room {order.index(room) + 1} of {len(order)})" for room in where if room in order]
+        truth = f"; the building's {label}s are in {', '.join(hid)}" if hid and path is None else ""
+        print(f"{scene.id}: {search_line(plan)}{truth}")
+    return written
+
+
+def run_demo(
+    out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILDINGS, real: Path | None = REAL_BUILDING[0]
+) -> dict[str, Any]:
+    """Run every step into ``out``; returns the report and the paths written. ``real``: a real building to
+    search as well in step 5 (None or a missing file: skipped)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    started = _step(f"1/4 generating {buildings} procedural buildings (seed {DEMO_SEED})")
+    started = _step(f"1/5 generating {buildings} procedural buildings (seed {DEMO_SEED})")
     data = out / "data"
     if (data / "meta.json").is_file():
         dataset = load_dataset(data)
@@ -88,15 +160,15 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     summary = dataset.meta["summary"]
     print(f"{summary['buildings']} buildings, {summary['rooms']} rooms, {summary['samples']} room samples")
 
-    _step("2/4 model")
+    _step("2/5 model")
     predictor = _model(out, retrain)
 
-    _step("3/4 evaluating on the test split against the prior and uniform baselines, unplanned and planned")
+    _step("3/5 evaluating on the test split against the prior and uniform baselines, unplanned and planned")
     report = evaluate_predictor(predictor, dataset, "test")
     atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
     print("\n\n".join(format_tables(report).split("\n\n")[:2]))  # the summary table
 
-    _step("4/4 completing an unseen building and the field-test example")
+    _step("4/5 completing an unseen building and the field-test example")
     test_buildings = np.flatnonzero(dataset.arrays["building_split"] == 2)
     bsg, hidden = example_building(int(test_buildings[0]) if len(test_buildings) else 0)
     save_scene(bsg, out / "example_bsg.json")
@@ -107,6 +179,9 @@ def run_demo(out: str | Path, retrain: bool = False, buildings: int = DEMO_BUILD
     field_completion = complete_scene(field_test_scene(), predictor, source=f"beliefscene/{FIELD_TEST}")
     write_completion(field_completion, out / "field_test_completed.json")
     written += write_figures(field_completion, out / "figures" / "field_test")
+    searching = _step("5/5 searching the building for a hidden object, and a real building")
+    written += _search_step(bsg, hidden, predictor, out, real)
+    print(f"searches in {time.perf_counter() - searching:.1f} s")
     model = report["methods"]["model"]["search_cost"]["mean"]
     best = report["best_baseline"]
     print(
