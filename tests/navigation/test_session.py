@@ -84,6 +84,9 @@ def test_the_session_replans_from_where_the_robot_is(building: SceneGraph, predi
     assert second["rooms"][0]["id"] != top and second["coverage"]["searched"] == [top]
     session.observe(graph=building)  # a newer graph: the covered rooms stay covered
     assert session.plan()["rooms"][0]["id"] == second["rooms"][0]["id"]
+    session.observe(graph=generate_building(building_seed(2026, 3)))  # it sees the towels: the walk to one
+    seen = session.plan()
+    assert seen["observed"] is True and seen["waypoints"][0]["found_probability"] == 1.0
     with pytest.raises(BeliefSceneError, match="not in the scene"):
         plan_search(building, "towel", "r0", predictor=predictor, searched=["nowhere"])
 
@@ -148,6 +151,7 @@ def test_search_takes_searched_rooms_and_a_walked_path(tmp_path: Path, capsys: p
     out = tmp_path / "plan.json"
     argv = ["search", str(scene), "--target", "towel", "--out", str(out), "--searched", "r1", "--walked", str(walked)]
     assert main(argv) == 0
+    assert "covered without seeing it: rooms r1 searched, 2 walked positions" in capsys.readouterr().out
     plan = json.loads(out.read_text())
     assert plan["coverage"]["searched"] == ["r1"] and plan["coverage"]["walked_positions"] == 2
     assert main([*argv[:-4], "--searched", "r9"]) == 2

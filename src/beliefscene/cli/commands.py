@@ -278,13 +278,13 @@ def cli_search(args: argparse.Namespace) -> int:
     from beliefscene.navigation.session import read_walked
     from beliefscene.ontology.resolve import resolve_labels
 
+    walked = [] if args.walked is None else read_walked(args.walked)  # a bad file fails before the slow reads
+    searched = [room.strip() for room in args.searched.split(",") if room.strip()]
     scene = load_any(args.scene, Issues())
     scene, _matches = resolve_labels(scene, source=args.scene)
     predictor = None if args.run is None else load_run(args.run)
     radius = SENSING_RADIUS_M if args.sensing_radius is None else args.sensing_radius
     budget = TIME_BUDGET_MS if args.time_budget is None else args.time_budget
-    searched = [room.strip() for room in args.searched.split(",") if room.strip()]
-    walked = [] if args.walked is None else read_walked(args.walked)
     result = plan_search(scene, args.target, args.start, radius, predictor, None, args.connectivity, args.scene, budget,
                          searched=searched, walked=walked)  # fmt: skip
     with staged_outputs():  # the plan and its figure, both or neither: a failed figure keeps the old plan
@@ -319,6 +319,10 @@ def search_summary(result: SearchPlan) -> list[str]:
     else:
         lines.append(f"nothing reads {result.target!r}: no room is likelier than another; uninformed sweep, "
                      "nearest room first")  # fmt: skip
+    if result.searched or result.walked:
+        rooms = f"rooms {', '.join(result.searched)} searched" if result.searched else "no room searched"
+        lines.append(f"covered without seeing it: {rooms}, {result.walked} walked positions (lowered by Bayes' rule, "
+                     f"detection {result.detection_probability:g})")  # fmt: skip
     lines.append(f"visit order: {' -> '.join(plan.room_order)}")
     total = plan.waypoints[-1].distance if plan.waypoints else 0.0
     kind = "exact" if plan.exact else "local-search" if result.informed else "nearest-room sweep"
