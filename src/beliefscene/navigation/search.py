@@ -122,19 +122,23 @@ LEGS_LISTED = 200
 
 def plan_legs(scene: SceneGraph, travel: TravelModel, start: Vec3, start_room: str, plan: Plan) -> tuple[Leg, ...]:
     """The walks between rooms of ``plan`` from ``start``: one ``Leg`` per change of room along its waypoints
-    (the first ``LEGS_LISTED``), with the portals the travel model's shortest walk uses."""
+    (the first ``LEGS_LISTED``), with the portals the travel model's shortest walk uses (a search bounded by
+    the leg's length; an unreachable leg lists none)."""
     level = {room.id: room.level for room in scene.rooms}
     legs: list[Leg] = []
     here, room, walked = start, start_room, 0.0
     for waypoint in plan.waypoints:
         if waypoint.room != room and len(legs) < LEGS_LISTED:
-            steps = travel.crossings(here, room, waypoint.position, waypoint.room) or []
+            leg = waypoint.distance - walked
+            bound = leg * (1.0 + 1e-6) + 1e-3  # the planner's leg is this walk's length: the search stops there
+            steps = travel.crossings(here, room, waypoint.position, waypoint.room, bound)
+            steps = travel.crossings(here, room, waypoint.position, waypoint.room) if steps is None else steps
             crossings = []
             for portal, backward in steps:
                 a, b = portal.rooms[::-1] if backward else portal.rooms
                 middle = tuple(float(v) for v in np.mean(np.array(portal.ends, np.float64), axis=0))
                 crossings.append(Crossing(portal.kind, middle, a, b, level[b] - level[a]))  # type: ignore[arg-type]
-            legs.append(Leg(room, waypoint.room, waypoint.distance - walked, tuple(crossings)))
+            legs.append(Leg(room, waypoint.room, leg, tuple(crossings)))
         here, room, walked = waypoint.position, waypoint.room, waypoint.distance
     return tuple(legs)
 

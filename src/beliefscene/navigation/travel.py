@@ -238,16 +238,16 @@ class TravelModel:
         picked = np.take_along_axis(rows, np.maximum(ends, 0), axis=1)  # [n, k]
         return np.min(np.where(ends >= 0, picked + leg, np.inf), axis=1)
 
-    def _chain(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[int] | None:
+    def _chain(self, a: Vec3, room_a: str, b: Vec3, room_b: str, limit: float = np.inf) -> list[int] | None:
         """The portal ends (indices, in walking order) of the shortest walk from ``a`` to ``b``: empty within a
-        room, None when ``b`` cannot be reached."""
+        room, None when ``b`` cannot be reached (within ``limit`` metres: a bound the search stops at)."""
         (a_xy, b_xy), (ra, rb) = self._points([(a, room_a), (b, room_b)])
         if ra == rb:
             return []
         stops = self._room_ends[rb]
         if not len(stops) or not len(self._room_ends[ra]):
             return None
-        rows, pred = self._search(a_xy[None], np.array([ra]), predecessors=True)
+        rows, pred = self._search(a_xy[None], np.array([ra]), limit, predecessors=True)
         assert pred is not None
         total = rows[0, stops] + np.linalg.norm(self._end_xyz[stops, :2] - b_xy, axis=1)
         if not np.isfinite(total.min()):
@@ -266,10 +266,13 @@ class TravelModel:
         ends = [(float(x), float(y), float(z)) for x, y, z in self._end_xyz[chain]]
         return _dedupe([a, *ends, b])
 
-    def crossings(self, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[tuple[Portal, bool]] | None:
+    def crossings(
+        self, a: Vec3, room_a: str, b: Vec3, room_b: str, limit: float = np.inf
+    ) -> list[tuple[Portal, bool]] | None:
         """The portals the shortest walk from ``a`` to ``b`` goes through, in order, each with True where it is
-        walked from ``portal.rooms[1]`` to ``portal.rooms[0]``; None when ``b`` cannot be reached."""
-        chain = self._chain(a, room_a, b, room_b)
+        walked from ``portal.rooms[1]`` to ``portal.rooms[0]``; None when ``b`` cannot be reached within
+        ``limit`` metres (a known length of the walk bounds the search: large buildings stay fast)."""
+        chain = self._chain(a, room_a, b, room_b, limit)
         if chain is None:
             return None
         steps = itertools.pairwise(chain)
