@@ -70,16 +70,19 @@ class SearchSession:
 
     Examples
     --------
-    >>> from beliefscene import load_scene
+    A procedural home (no bench in it), the robot in hallway r0; it searches the first room, the entryway
+    r3, sees no bench, and asks again from there:
+
+    >>> from beliefscene.procedural import building_seed, generate_building
     >>> from beliefscene.navigation.session import SearchSession
-    >>> session = SearchSession(load_scene("house.json"), "towel", start="r0")  # doctest: +SKIP
-    >>> first = session.plan()  # doctest: +SKIP
-    >>> first["rooms"][0]["name"], first["expected_distance"]  # doctest: +SKIP
-    ('bathroom r3', 6.2)
-    >>> session.observe(position=(4.1, 2.0, 0.0), walked=[(2.0, 1.5, 0.0), (4.1, 2.0, 0.0)],
-    ...                 searched_rooms=["r3"])  # doctest: +SKIP
-    >>> session.plan()["rooms"][0]["id"]  # r3 is now unlikely and comes late  # doctest: +SKIP
-    'r5'
+    >>> session = SearchSession(generate_building(building_seed(2026, 3)), "bench", start="r0")
+    >>> first = session.plan()
+    >>> first["rooms"][0]["name"], round(first["expected_distance"], 1)
+    ('entryway r3', 49.5)
+    >>> session.observe(position=(1.5, 1.8, 0.0), walked=[(2.76, 4.17, 0.0), (1.5, 1.8, 0.0)], searched_rooms=["r3"])
+    >>> second = session.plan()
+    >>> second["rooms"][0]["name"], [r["id"] for r in second["rooms"]][-1]  # r3: P 0.087 -> 0.009, swept last
+    ('toilet r9', 'r3')
     """
 
     def __init__(
