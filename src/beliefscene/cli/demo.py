@@ -85,8 +85,10 @@ FOUND_P = 0.9
 
 
 def search_line(plan: dict[str, Any]) -> str:
-    """``"towel: first bathroom r3, expected 12.3 m, found with P 0.9 within 25.0 m"`` from a plan dict."""
-    first = plan["rooms"][0]["name"] if plan["rooms"] else "-"
+    """``"towel: first bathroom r3, expected 12.3 m, found with P 0.9 within 25.0 m"`` from a plan dict (the
+    first room visited that is not searched already)."""
+    fresh = [r for r in plan["rooms"] if r["id"] not in plan["coverage"]["searched"]]  # covered ones: looked at again
+    first = fresh[0]["name"] if fresh else "-"
     within = next((w["distance"] for w in plan["waypoints"] if w["found_probability"] >= FOUND_P), None)
     found = f"found with P {FOUND_P:g} within {within:.1f} m" if within is not None else f"P {FOUND_P:g} not reached"
     return (f"{plan['target']}: first {first}, expected {plan['expected_distance']:.1f} m, {found} "
@@ -107,6 +109,7 @@ def _search_step(
     from beliefscene.core.labels import map_label
     from beliefscene.figures.plan import plot_plan
     from beliefscene.navigation.search import NOT_TARGETS, plan_search, plan_to_dict
+    from beliefscene.navigation.session import SearchSession
 
     held = [(room.id, map_label(o.label)) for room in bsg.rooms for o in room.objects]
     held += [(room, map_label(o.label)) for room, objects in hidden.items() for o in objects]
@@ -140,6 +143,17 @@ def _search_step(
         hid = [f"{room} (room {order.index(room) + 1} of {len(order)})" for room in where if room in order]
         truth = f"; the building's {label}s are in {', '.join(hid)}" if hid and path is None else ""
         print(f"{scene.id}: {search_line(plan)}{truth}")
+        if path is None and not result.observed and plan["rooms"]:  # the robot looks there and misses: ask again
+            first = plan["rooms"][0]
+            walk = [tuple(plan["start"])] + [
+                tuple(w["position"]) for w in plan["waypoints"] if w["room"] == first["id"]
+            ]
+            session = SearchSession(scene, label, start, predictor=predictor)
+            session.observe(walked=walk, searched_rooms=[first["id"]])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                again = session.plan()
+            print(f"  after searching {first['name']} without seeing one: {search_line(again)}")
     return written
 
 
