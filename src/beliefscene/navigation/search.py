@@ -160,14 +160,21 @@ def missed(q: np.ndarray, seen: np.ndarray) -> np.ndarray:
     return np.divide(q * (1.0 - seen), below, out=np.zeros_like(q), where=below > 0)
 
 
+MAX_WALK_SAMPLES = 100_000
+"""A walked path is sampled at most this many times (a longer path is sampled more coarsely)."""
+
+
 def _walk_samples(walked: Sequence[Vec3]) -> np.ndarray:
-    """``[n, 3]`` points every ``WALK_STEP_M`` along the polyline ``walked`` (its corners included)."""
+    """``[n, 3]`` points every ``WALK_STEP_M`` (coarser beyond ``MAX_WALK_SAMPLES`` points) along the polyline
+    ``walked`` (its corners included)."""
     points = np.asarray(walked, np.float64).reshape(-1, 3)
     if len(points) < 2:
         return points
+    lengths = np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1)
+    step = max(WALK_STEP_M, float(lengths.sum()) / MAX_WALK_SAMPLES)
     parts = [points[:1]]
-    for a, b in itertools.pairwise(points):
-        steps = max(1, int(np.ceil(np.linalg.norm(b[:2] - a[:2]) / WALK_STEP_M)))
+    for (a, b), length in zip(itertools.pairwise(points), lengths, strict=True):
+        steps = max(1, min(MAX_WALK_SAMPLES, int(np.ceil(length / step))))
         parts.append(a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps))
     return np.concatenate(parts)
 
@@ -193,8 +200,10 @@ def covered(
         mask = np.ones(len(spots), bool) if belief.room in done else np.zeros(len(spots), bool)
         near = samples[rooms == belief.room] if len(samples) else samples
         if not mask.all() and len(near):
-            gap = np.linalg.norm(spots[:, None, :2] - near[None, :, :2], axis=2).min(axis=1)
-            mask |= gap <= sensing_radius
+            from scipy.spatial import cKDTree  # only walked paths need it: slow to import
+
+            gap, _ = cKDTree(near[:, :2]).query(spots[:, :2], distance_upper_bound=sensing_radius * (1 + 1e-9))
+            mask |= np.isfinite(gap)
         mass = np.asarray(belief.spot_probability, np.float64)
         mass = mass / mass.sum() if mass.sum() > 0 else np.full(len(mass), 1.0 / len(mass))
         seen[i] = detection * float(mass[mask].sum())

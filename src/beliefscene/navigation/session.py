@@ -40,7 +40,7 @@ from beliefscene.navigation.search import (
 
 __all__ = ["MAX_WALKED", "SearchSession", "read_walked"]
 
-MAX_WALKED = 1_000_000
+MAX_WALKED = 100_000
 """A walked-path file holds at most this many positions."""
 
 
