@@ -14,7 +14,6 @@ import pytest
 
 from beliefscene.cli.main import main
 from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import Bounds, Room, SceneGraph
 from beliefscene.io.scene_json import save_scene
 from beliefscene.learning.inference import Predictor, load_run
@@ -34,7 +33,7 @@ def predictor() -> Predictor:
 def building() -> SceneGraph:
     """A procedural home (15 rooms, 3 of them bath- or toilet rooms) with every towel taken away."""
     scene = generate_building(building_seed(2026, 3))
-    rooms = [dataclasses.replace(r, objects=tuple(o for o in r.objects if map_label(o.label) != "towel"))
+    rooms = [dataclasses.replace(r, objects=tuple(o for o in r.objects if o.class_name != "towel"))
              for r in scene.rooms]  # fmt: skip
     return dataclasses.replace(scene, rooms=tuple(rooms))
 

@@ -106,19 +106,16 @@ def _search_step(
     taken out of the graph, and ``real`` (REAL_BUILDING's target and start) when it exists."""
     import warnings
 
-    from beliefscene.core.labels import map_label
     from beliefscene.figures.plan import plot_plan
     from beliefscene.navigation.search import NOT_TARGETS, plan_search, plan_to_dict
     from beliefscene.navigation.session import SearchSession
 
-    held = [(room.id, map_label(o.label)) for room in bsg.rooms for o in room.objects]
-    held += [(room, map_label(o.label)) for room, objects in hidden.items() for o in objects]
+    held = [(room.id, o.class_name) for room in bsg.rooms for o in room.objects]
+    held += [(room, o.class_name) for room, objects in hidden.items() for o in objects]
     classes = [label for _, label in held if label is not None and label not in NOT_TARGETS]
     target = "towel" if "towel" in classes or not classes else classes[0]
     where = sorted({room for room, label in held if label == target})
-    unseen = [
-        replace(room, objects=tuple(o for o in room.objects if map_label(o.label) != target)) for room in bsg.rooms
-    ]
+    unseen = [replace(room, objects=tuple(o for o in room.objects if o.class_name != target)) for room in bsg.rooms]
     bsg = replace(bsg, rooms=tuple(unseen))  # every instance unseen, as in an evaluation episode
     searches = [(bsg, None, target, bsg.rooms[0].id, "example")]
     if real is not None and real.is_file():
