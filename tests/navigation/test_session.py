@@ -17,7 +17,7 @@ from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.scene import Bounds, Room, SceneGraph
 from beliefscene.io.scene_json import save_scene
 from beliefscene.learning.inference import Predictor, load_run
-from beliefscene.navigation.connectivity import Connectivity, Portal
+from beliefscene.navigation.portals import Connectivity, Portal
 from beliefscene.navigation.search import missed, plan_search, plan_to_dict
 from beliefscene.navigation.session import SearchSession
 from beliefscene.procedural import building_seed, generate_building

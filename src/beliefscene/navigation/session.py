@@ -27,8 +27,8 @@ from typing import Any
 from beliefscene.core.errors import BeliefSceneError
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.beliefs import OntologyLike, SearchMapPredictor
-from beliefscene.navigation.connectivity import Connectivity
 from beliefscene.navigation.planner import TIME_BUDGET_MS
+from beliefscene.navigation.portals import Connectivity
 from beliefscene.navigation.search import (
     DETECTION_PROBABILITY,
     SENSING_RADIUS_M,
