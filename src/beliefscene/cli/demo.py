@@ -120,7 +120,7 @@ def _search_step(
     searches = [(bsg, None, target, bsg.rooms[0].id, "example")]
     if real is not None and real.is_file():
         from beliefscene.io.registry import load_any
-        from beliefscene.ontology.vocabulary import resolve_labels
+        from beliefscene.ontology.resolve import resolve_labels
 
         scene, _ = resolve_labels(load_any(real), source=real)
         searches.append((scene, real, REAL_BUILDING[1], REAL_BUILDING[2], real.stem.split("_")[-1].lower()))
