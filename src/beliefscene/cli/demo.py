@@ -117,7 +117,7 @@ def _search_step(
     where = sorted({room for room, label in held if label == target})
     unseen = [replace(room, objects=tuple(o for o in room.objects if o.class_name != target)) for room in bsg.rooms]
     bsg = replace(bsg, rooms=tuple(unseen))  # every instance unseen, as in an evaluation episode
-    searches = [(bsg, None, target, bsg.rooms[0].id, "example")]
+    searches: list[tuple[SceneGraph, Path | None, str, str, str]] = [(bsg, None, target, bsg.rooms[0].id, "example")]
     if real is not None and real.is_file():
         from beliefscene.io.registry import load_any
         from beliefscene.ontology.resolve import resolve_labels

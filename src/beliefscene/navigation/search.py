@@ -134,10 +134,10 @@ def plan_legs(scene: SceneGraph, travel: TravelModel, start: Vec3, start_room: s
             steps = travel.crossings(here, room, waypoint.position, waypoint.room, bound)
             steps = travel.crossings(here, room, waypoint.position, waypoint.room) if steps is None else steps
             crossings = []
-            for portal, backward in steps:
+            for portal, backward in steps or ():
                 a, b = portal.rooms[::-1] if backward else portal.rooms
-                middle = tuple(float(v) for v in np.mean(np.array(portal.ends, np.float64), axis=0))
-                crossings.append(Crossing(portal.kind, middle, a, b, level[b] - level[a]))  # type: ignore[arg-type]
+                x, y, z = (float(v) for v in np.mean(np.array(portal.ends, np.float64), axis=0))
+                crossings.append(Crossing(portal.kind, (x, y, z), a, b, level[b] - level[a]))
             legs.append(Leg(room, waypoint.room, leg, tuple(crossings)))
         here, room, walked = waypoint.position, waypoint.room, waypoint.distance
     return tuple(legs)
