@@ -36,7 +36,8 @@ from beliefscene.navigation.beliefs import (
 )
 from beliefscene.navigation.connectivity import connectivity_for
 from beliefscene.navigation.planner import TIME_BUDGET_MS, plan_independent
-from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M, resolve_start
+from beliefscene.navigation.search import SENSING_RADIUS_M, resolve_start
+from beliefscene.navigation.targets import NOT_TARGETS
 from beliefscene.navigation.travel import TravelModel
 from beliefscene.ontology import Ontology, default_ontology
 from beliefscene.ontology.resolve import resolve_labels

@@ -29,6 +29,11 @@ def _room(blind: tuple[BlindNode, ...], objects: tuple[ObjectNode, ...] = (), si
     return Room(id="r0", bounds=Bounds((0.0, 0.0, 0.0), (size, size, 2.5)), objects=objects, blind=blind)
 
 
+def _box(sides: np.ndarray) -> tuple[float, float, float]:
+    """A size (dx, dy, dz) in metres from three numbers."""
+    return (float(sides[0]), float(sides[1]), float(sides[2]))
+
+
 def _maps(**cells: list[tuple[int, int, float]]) -> np.ndarray:
     maps = np.full((len(CLASSES), S, S), 1e-3, np.float32)
     for name, values in cells.items():
@@ -85,7 +90,7 @@ def test_a_lamp_goes_on_the_table_and_no_node_into_the_sofa() -> None:
     lamp = out.blind[0]
     assert lamp.position is not None and lamp.position[2] == pytest.approx(0.76 + 0.25)  # its bottom on the top
     assert judge(out, lamp)[0] == "support"
-    sofa_box = Boxes.of([(sofa.position, sofa.size, sofa.yaw)])
+    sofa_box = Boxes.of([(sofa.position, (2.0, 0.9, 0.8), sofa.yaw)])
     for node in out.blind[1:]:
         assert node.position is not None and not overlaps(node_box(node), sofa_box).any()
     _holds(out)
@@ -144,7 +149,7 @@ def test_every_node_of_random_rooms_holds_its_rule(seed: int) -> None:
     for i in range(6):
         objects = tuple(
             ObjectNode(f"o{i}_{j}", str(rng.choice(labels)), (float(rng.uniform(0, 5)), float(rng.uniform(0, 4)),
-                       float(rng.uniform(0.2, 1.2))), tuple(float(v) for v in rng.uniform(0.3, 1.5, 3)),
+                       float(rng.uniform(0.2, 1.2))), _box(rng.uniform(0.3, 1.5, 3)),
                        yaw=float(rng.uniform(-math.pi, math.pi)))
             for j in range(int(rng.integers(1, 6)))
         )  # fmt: skip

@@ -135,7 +135,8 @@ def test_an_observed_target_is_the_walk_to_the_nearest_instance(name: str, gibso
     walks = TravelModel(scene, result.connectivity).distances([(centre, start)], sinks)[0]
     assert waypoint.distance == pytest.approx(walks.min()) and result.plan.expected_distance == waypoint.distance
     plan = plan_to_dict(result)
-    assert plan["observed"] is True and plan["rooms"][0]["id"] == waypoint.room and plan["rooms"][0]["probability"] == 1.0
+    first = plan["rooms"][0]
+    assert plan["observed"] is True and first["id"] == waypoint.room and first["probability"] == 1.0
     assert sum(r["probability"] for r in plan["rooms"]) == 1.0
 
 

@@ -107,8 +107,9 @@ def _search_step(
     import warnings
 
     from beliefscene.figures.plan import plot_plan
-    from beliefscene.navigation.search import NOT_TARGETS, plan_search, plan_to_dict
+    from beliefscene.navigation.search import plan_search, plan_to_dict
     from beliefscene.navigation.session import SearchSession
+    from beliefscene.navigation.targets import NOT_TARGETS
 
     held = [(room.id, o.class_name) for room in bsg.rooms for o in room.objects]
     held += [(room, o.class_name) for room, objects in hidden.items() for o in objects]

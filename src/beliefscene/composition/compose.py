@@ -256,14 +256,14 @@ def place_blind_nodes(
             typical = (typical[0], typical[1], min(typical[2], max(room.bounds.size[2], 1e-3)))
             for box in dict.fromkeys([node_size(room, label), typical]):
                 poses = cell_poses(room, label, size, box)
-                flat = [p for cell in poses for p in cell]
+                flat = [p for in_cell in poses for p in in_cell]
                 ok = admissible(room, flat, blocked)
                 first = np.full(size * size, -1, np.int64)  # the first admissible pose of each cell
-                k = 0
-                for cell_index, cell in enumerate(poses):
-                    hits = np.flatnonzero(ok[k : k + len(cell)])
-                    first[cell_index] = k + hits[0] if len(hits) else -1
-                    k += len(cell)
+                offset = 0
+                for cell_index, in_cell in enumerate(poses):
+                    hits = np.flatnonzero(ok[offset : offset + len(in_cell)])
+                    first[cell_index] = offset + hits[0] if len(hits) else -1
+                    offset += len(in_cell)
                 allowed = inside & (first >= 0).reshape(size, size)
                 if allowed.any():
                     break
@@ -279,11 +279,11 @@ def place_blind_nodes(
             # a cell is judged by the probability where its pose stands (a wall point, a support's top): its
             # own when the pose covers it, else that of the cell under the pose's centre
             at = np.zeros((size, size))
-            for k in np.flatnonzero(allowed.ravel()):
-                pose = flat[first[k]]
-                at.flat[k] = (
-                    scores.flat[k]
-                    if _covers(pose, px.flat[k], py.flat[k])
+            for j in np.flatnonzero(allowed.ravel()):
+                pose = flat[first[j]]
+                at.flat[j] = (
+                    scores.flat[j]
+                    if _covers(pose, px.flat[j], py.flat[j])
                     else scores[cell_of(room.bounds, size, pose.centre[0], pose.centre[1])]
                 )
             cell = _pick_cell(at, _eligible(allowed, taken, near), open_space, similar_fraction)

@@ -319,11 +319,15 @@ def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> l
     out: list[list[Pose]] = [[] for _ in range(grid * grid)]
     if "support" in allowed:
         for s in supports(room):
+            if s.size is None:
+                continue
             top = s.position[2] + abs(s.size[2]) / 2
             for k in np.flatnonzero(_footprint_contains(s, px, py)):
                 out[k].append(Pose("support", (float(px[k]), float(py[k]), top + size[2] / 2), size, s.yaw))
     if "unseen_support" in allowed:  # in a tall support (a shelf's board), at the class's usual height
         for s in tall_supports(room):
+            if s.size is None:
+                continue
             bottom, top = s.position[2] - abs(s.size[2]) / 2, s.position[2] + abs(s.size[2]) / 2
             z = min(max(floor + (facts.height_m if facts else size[2] / 2), bottom + size[2] / 2), top - size[2] / 2)
             for k in np.flatnonzero(_footprint_contains(s, px, py)):
@@ -353,8 +357,8 @@ def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> l
         steps = [(0.0, 0.0)] + [(sx * f, sy * f) for f in NUDGES[1:] for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1))]
         cx = (room.bounds.max[0] - room.bounds.min[0]) / grid
         cy = (room.bounds.max[1] - room.bounds.min[1]) / grid
-        for k in range(grid * grid):
-            out[k] += [Pose(free, (float(px[k] + u * cx), float(py[k] + v * cy), z), size, yaw)
+        for cell in range(grid * grid):
+            out[cell] += [Pose(free, (float(px[cell] + u * cx), float(py[cell] + v * cy), z), size, yaw)
                        for u, v in steps for yaw in (0.0, math.pi / 2)]  # fmt: skip
     return out
 

@@ -180,7 +180,8 @@ def add_predictions(
 
     Each node: symbol ``Z<n>``, ``is_predicted = True``, ``name`` = the class, ``semantic_label`` from
     the OBJECTS labelspace, ``position``, a ``bounding_box`` of the box it was placed as (its ``size`` and
-    ``yaw``; a node without one: the class's typical size ``CLASS_SIZE_M``, axis-aligned), a parent edge from its room, and ``metadata["beliefscene"]`` (``docs/dsg.md``)."""
+    ``yaw``; a node without one: the class's typical size ``CLASS_SIZE_M``, axis-aligned), a parent edge from
+    its room, and ``metadata["beliefscene"]`` (``docs/dsg.md``)."""
     spark_dsg = spark()
     remove_predictions(graph)
     rooms = room_symbols(graph) if rooms is None else rooms

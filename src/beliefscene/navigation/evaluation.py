@@ -48,7 +48,8 @@ from beliefscene.navigation.beliefs import (
 from beliefscene.navigation.hedging import hedge
 from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent, plan_rooms
 from beliefscene.navigation.portals import Connectivity
-from beliefscene.navigation.search import NOT_TARGETS, SENSING_RADIUS_M
+from beliefscene.navigation.search import SENSING_RADIUS_M
+from beliefscene.navigation.targets import NOT_TARGETS
 from beliefscene.navigation.travel import TravelModel
 
 HIDDEN_SHARE = 1 / 3

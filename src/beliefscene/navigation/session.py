@@ -35,8 +35,8 @@ from beliefscene.navigation.search import (
     SearchPlan,
     plan_search,
     plan_to_dict,
-    read_target,
 )
+from beliefscene.navigation.targets import read_target
 
 __all__ = ["MAX_WALKED", "SearchSession", "read_walked"]
 
@@ -98,7 +98,7 @@ class SearchSession:
         scene_path: str | Path | None = None,
         time_budget_ms: float = TIME_BUDGET_MS,
     ) -> None:
-        """``target`` any label (read once, ``search.read_target``); ``start`` a room id, a point (metres) or
+        """``target`` any label (read once, ``targets.read_target``); ``start`` a room id, a point (metres) or
         None (the first room); the rest as ``search.plan_search``. The shipped model and ontology are loaded
         here when not given."""
         read_target(target)  # an unreadable target fails now, not at the first plan

@@ -305,7 +305,7 @@ def check_bag_arguments(source: str | Path, out: str | Path, target: str | None)
     if not Path(source).exists():
         raise BeliefSceneError("not found", source)
     if target is not None:
-        from beliefscene.navigation.search import target_class
+        from beliefscene.navigation.targets import target_class
 
         target_class(target)
     return _check_out(Path(out), Path(source))
