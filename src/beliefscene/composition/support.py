@@ -141,10 +141,15 @@ def inside_room(room: Room, points: NDArray[np.floating], tolerance: float = TOL
     points = np.asarray(points, np.float64).reshape(-1, 2)
     if room.polygon and len(room.polygon) >= 3:
         inside = PolygonPath(np.asarray(room.polygon, np.float64)).contains_points(points)
-    else:
-        (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
-        inside = (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
-    return inside | (wall_distance(room, points)[0] <= tolerance)
+        return inside | (wall_distance(room, points)[0] <= tolerance)
+    (x0, y0, _), (x1, y1, _) = room.bounds.min, room.bounds.max
+    x, y = points[:, 0], points[:, 1]
+    inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+    # only a point within ``tolerance`` of the box on both axes can be that close to one of its walls
+    band = ~inside & (x >= x0 - tolerance) & (x <= x1 + tolerance) & (y >= y0 - tolerance) & (y <= y1 + tolerance)
+    if band.any():
+        inside[band] = wall_distance(room, points[band])[0] <= tolerance
+    return inside
 
 
 def outline_points(
@@ -164,19 +169,29 @@ def overlaps(poses: Boxes, others: Boxes, tolerance: float = TOLERANCE_M) -> NDA
     """``[m, n]`` whether each pose's box overlaps each other box by more than ``tolerance`` (metres) on
     every axis: z intervals, then the footprints by the separating-axis test of two rectangles."""
     m, n = len(poses), len(others)
+    out = np.zeros((m, n), bool)
     if m == 0 or n == 0:
-        return np.zeros((m, n), bool)
+        return out
     dz = np.abs(poses.centres[:, None, 2] - others.centres[None, :, 2])
-    out = dz < poses.halves[:, None, 2] + others.halves[None, :, 2] - tolerance
-    delta = others.centres[None, :, :2] - poses.centres[:, None, :2]  # [m, n, 2]
-    axes = []
-    for yaws in (poses.yaws[:, None] + np.zeros((1, n)), others.yaws[None, :] + np.zeros((m, 1))):
-        axes += [np.stack([np.cos(yaws), np.sin(yaws)], -1), np.stack([-np.sin(yaws), np.cos(yaws)], -1)]
-    a_axes, b_axes = axes[:2], axes[2:]
-    for axis in axes:
-        reach = sum(poses.halves[:, None, k] * np.abs((axis * a_axes[k]).sum(-1)) for k in range(2))
-        reach = reach + sum(others.halves[None, :, k] * np.abs((axis * b_axes[k]).sum(-1)) for k in range(2))
-        out &= np.abs((delta * axis).sum(-1)) < reach - tolerance
+    near = dz < poses.halves[:, None, 2] + others.halves[None, :, 2] - tolerance
+    # two rectangles that intersect have centres at most the sum of their circumradii apart: only such
+    # pairs need the separating-axis test
+    radius_a, radius_b = np.hypot(*poses.halves[:, :2].T), np.hypot(*others.halves[:, :2].T)
+    apart = np.hypot(*(others.centres[None, :, :2] - poses.centres[:, None, :2]).transpose(2, 0, 1))
+    i, j = np.nonzero(near & (apart <= radius_a[:, None] + radius_b[None, :] + 1e-9))
+    if len(i) == 0:
+        return out
+    delta = others.centres[j, :2] - poses.centres[i, :2]  # [p, 2]
+    a_axes = [np.stack([np.cos(poses.yaws[i]), np.sin(poses.yaws[i])], -1),
+              np.stack([-np.sin(poses.yaws[i]), np.cos(poses.yaws[i])], -1)]  # fmt: skip
+    b_axes = [np.stack([np.cos(others.yaws[j]), np.sin(others.yaws[j])], -1),
+              np.stack([-np.sin(others.yaws[j]), np.cos(others.yaws[j])], -1)]  # fmt: skip
+    hit = np.ones(len(i), bool)
+    for axis in a_axes + b_axes:
+        reach = sum(poses.halves[i, k] * np.abs((axis * a_axes[k]).sum(-1)) for k in range(2))
+        reach = reach + sum(others.halves[j, k] * np.abs((axis * b_axes[k]).sum(-1)) for k in range(2))
+        hit &= np.abs((delta * axis).sum(-1)) < reach - tolerance
+    out[i, j] = hit
     return out
 
 
