@@ -93,7 +93,7 @@ def ranking_class(node: BlindNode, index: Mapping[str, int]) -> int | None:
     """The class index (in ``index``: class name -> index) whose map ranks the cells of a blind node:
     its class, ``EMPTY`` for an ``other`` node (the mean map of ``OTHER_CLASSES``), None for a label
     that is no class (it stays unplaced)."""
-    label = map_label(node.label)
+    label = node.class_name
     if label is not None and label in index:
         return index[label]
     if node.label == OTHER and any(name in index for name in OTHER_CLASSES):
@@ -245,7 +245,7 @@ def place_blind_nodes(
             _warn(f"blind node label {node.label!r} is not a known class; kept unplaced", source, room)
             out.append(node)
             continue
-        label = map_label(node.label) or OTHER
+        label = node.class_name or OTHER
         scores = ranking[c]
         open_space = (room_layout == c) | (room_layout == EMPTY)
         fixed = obstacles(room, label)

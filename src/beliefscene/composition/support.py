@@ -32,7 +32,6 @@ from numpy.typing import NDArray
 
 from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, FACTS, SUPPORT_CLASSES, Size
 from beliefscene.core.heatmaps import cell_centres
-from beliefscene.core.labels import map_label
 from beliefscene.core.scene import BlindNode, ObjectNode, Room
 
 Rule = Literal["wall", "against_wall", "floor", "support", "unseen_support"]
@@ -214,7 +213,7 @@ def node_size(room: Room, label: str) -> Size:
 
 def _is_support(obj: ObjectNode, floor: float) -> bool:
     """A low support (``SUPPORT_CLASSES``, top at most ``MAX_SUPPORT_TOP_M`` above ``floor``) of known size."""
-    return (map_label(obj.label) in SUPPORT_CLASSES and obj.size is not None
+    return (obj.class_name in SUPPORT_CLASSES and obj.size is not None
             and obj.position[2] + abs(obj.size[2]) / 2 - floor <= MAX_SUPPORT_TOP_M)  # fmt: skip
 
 

@@ -233,8 +233,8 @@ def _draw_level(ax: Axes, scene: SceneGraph, level: LevelPanel, scale: float, la
             names.append((corner[0] + pad, corner[3] - pad, name))
         # structure (walls, floors, ceilings: labels the synonym table ignores) is not drawn
         shown = [o for o in room.objects if lookup_label(o.label) != "-"]
-        for obj in sorted(shown, key=lambda o: (map_label(o.label) in WALL_MOUNTED, o.position[2])):
-            label = map_label(obj.label) or "unknown"
+        for obj in sorted(shown, key=lambda o: (o.class_name in WALL_MOUNTED, o.position[2])):
+            label = obj.class_name or "unknown"
             used.add(label)
             (thin if label in WALL_MOUNTED else floor).append((object_corners(obj), class_colour(label)))
     ax.add_collection(LineCollection(outlines, colors="black", linewidths=1.6, zorder=2.5))
@@ -273,7 +273,7 @@ def _object_labels(text: PanelLabels, level: LevelPanel) -> None:
     """Class names on the floor furniture whose footprint holds them (and no other label)."""
     for room in level.rooms:
         for obj in room.objects:
-            label = map_label(obj.label)
+            label = obj.class_name
             if label is None or label in WALL_MOUNTED or obj.size is None or lookup_label(obj.label) == "-":
                 continue
             name = label.replace("_", " ")

@@ -116,7 +116,7 @@ def shown_classes(room: Room, maps: Sequence[NDArray[np.floating]], classes: Seq
 def room_classes(room: Room, classes: Sequence[str], presence: NDArray[np.floating] | None = None) -> NDArray[np.bool_]:
     """``[C]`` the classes a room holds for its predicted layout: observed, blind, or (``presence`` ``[C]``)
     at least ``SHOWN_PRESENCE`` likely to be there unseen; every class when the room names none."""
-    names = {map_label(o.label) for o in room.objects} | {map_label(b.label) for b in room.blind}
+    names = {o.class_name for o in room.objects} | {b.class_name for b in room.blind}
     held = np.array([name in names for name in classes], bool)
     if presence is not None:
         held |= np.asarray(presence, np.float64) >= SHOWN_PRESENCE
