@@ -354,8 +354,18 @@ def report(
     }
 
 
-def _cells(row: list[str], widths: list[int]) -> list[str]:
-    return [cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths, strict=True))]
+def _table(rows: list[list[str]]) -> list[str]:
+    """Text lines of ``rows`` (the first the header, underlined): the first column left-aligned, the rest
+    right-aligned, each as wide as its widest cell."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = [
+        "  ".join(
+            cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths, strict=True))
+        )
+        for row in rows
+    ]
+    lines.insert(1, "-" * len(lines[0]))
+    return lines
 
 
 def format_report(result: dict[str, Any]) -> str:
@@ -378,12 +388,10 @@ def format_report(result: dict[str, Any]) -> str:
             f"{pooled['not_found_reachable']:.3f}",
             f"{pooled['planning_ms']:.1f}",
         ])  # fmt: skip
-    widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
-    lines = ["  ".join(_cells(row, widths)) for row in rows]
+    lines = _table(rows)
     best = result["best_baseline"]
     planner = result["methods"]["planner"]["all"].get("distance", {}).get("mean_of_buildings", math.nan)
     unreachable = result["methods"]["oracle"]["all"].get("unreachable", 0.0)
-    lines.insert(1, "-" * len(lines[0]))
     lines.append(f"\nmetres until found (mean of the buildings' means, reachable episodes; not found: of those); "
                  f"{unreachable:.1%} of the episodes no path reaches, counted apart; best baseline {best['name']} "
                  f"{best['distance']:.2f} m; planner / best = {planner / best['distance']:.3f}")  # fmt: skip
@@ -416,7 +424,4 @@ def _paired_lines(result: dict[str, Any]) -> list[str]:
             f"{mine.get('not_found_reachable', math.nan):.3f}",
             f"{oracle[building].get('unreachable', 0.0):.3f}",
         ])  # fmt: skip
-    widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
-    lines = ["  ".join(_cells(row, widths)) for row in rows]
-    lines.insert(1, "-" * len(lines[0]))
-    return lines
+    return _table(rows)
