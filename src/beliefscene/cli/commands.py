@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues, escape
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues, escape, listed
 from beliefscene.core.files import atomic_write_text, staged_outputs
 
 if TYPE_CHECKING:
@@ -333,9 +333,8 @@ def search_summary(result: SearchPlan) -> list[str]:
     lines.append(f"expected distance until found {plan.expected_distance:.1f} m{part} ({method}); "
                  f"{len(plan.waypoints)} waypoints, {total:.1f} m to cover every reachable room")  # fmt: skip
     if plan.unreachable:
-        held = ", ".join(f"{r} {result.room_probabilities.get(r, 0.0):.2f}" for r in plan.unreachable[:8])
-        more = f" and {len(plan.unreachable) - 8} more" if len(plan.unreachable) > 8 else ""
-        lines.append(f"unreachable from {result.start_room}: {len(plan.unreachable)} rooms ({held}{more})")
+        held = listed([f"{r} {result.room_probabilities.get(r, 0.0):.2f}" for r in plan.unreachable])
+        lines.append(f"unreachable from {result.start_room}: {len(plan.unreachable)} rooms ({held})")
     return lines
 
 

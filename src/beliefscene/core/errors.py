@@ -6,11 +6,18 @@ from __future__ import annotations
 import unicodedata
 import warnings
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 _BIDI = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
 """Bidirectional controls, which reorder the text shown around them."""
+
+
+def listed(items: Sequence[str], shown: int = 8) -> str:
+    """``a, b, c`` for a message: the first ``shown`` items, then ``and N more``."""
+    more = f" and {len(items) - shown} more" if len(items) > shown else ""
+    return ", ".join(items[:shown]) + more
 
 
 def _escaped(ch: str) -> str:

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from beliefscene.core.errors import BeliefSceneWarning
+from beliefscene.core.errors import BeliefSceneWarning, listed
 from beliefscene.core.labels import map_room_type
 from beliefscene.core.scene import Bounds, Room, SceneGraph, Vec3
 from beliefscene.io.common import adjacency_edges
@@ -109,9 +109,7 @@ def join_components(scene: SceneGraph, connectivity: Connectivity) -> Connectivi
         if taken:
             added.extend(taken)
             used.append(rule)
-            pairs = ", ".join("-".join(p.rooms) for p in taken[:_SHOWN]) + (
-                f" and {len(taken) - _SHOWN} more" if len(taken) > _SHOWN else ""
-            )
+            pairs = listed(["-".join(p.rooms) for p in taken], _SHOWN)
             count = f"{len(taken)} portal{'s' if len(taken) != 1 else ''}"
             message = f"scene {scene.id}: {count} guessed, {_RULE_TEXT[rule]}: {pairs}"
             warnings.warn(message, BeliefSceneWarning, 3)

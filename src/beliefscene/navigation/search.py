@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
+from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, listed
 from beliefscene.core.labels import OTHER
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.navigation.beliefs import (
@@ -291,7 +291,7 @@ def plan_search(
         raise BeliefSceneError(f"detection probability must be in [0, 1], not {detection}")
     known = {room.id for room in scene.rooms}
     if unknown := [r for r in searched if r not in known]:
-        raise BeliefSceneError(f"searched room {unknown[0]!r} is not in the scene (rooms: {_listed(sorted(known))})")
+        raise BeliefSceneError(f"searched room {unknown[0]!r} is not in the scene (rooms: {listed(sorted(known))})")
     reading = read_target(target)
     mapped = reading.target_class
     if not isinstance(connectivity, Connectivity):
@@ -345,7 +345,7 @@ def plan_search(
         held = reachable_probability(probabilities, plan.unreachable)
         warnings.warn(
             f"scene {scene.id}: no path from {start_room} reaches {len(plan.unreachable)} of {len(scene.rooms)} "
-            f"rooms ({_listed(plan.unreachable)}); the reachable part, which holds P = {held:.2f}, is planned",
+            f"rooms ({listed(plan.unreachable)}); the reachable part, which holds P = {held:.2f}, is planned",
             BeliefSceneWarning,
             stacklevel=2,
         )
@@ -355,12 +355,6 @@ def plan_search(
     return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
                       elapsed, informed, in_building, reading, types, legs, tuple(searched), len(walked),
                       detection)  # fmt: skip
-
-
-def _listed(rooms: Sequence[str], shown: int = 8) -> str:
-    """``r1, r2, r3`` (the first ``shown``, then a count)."""
-    more = f" and {len(rooms) - shown} more" if len(rooms) > shown else ""
-    return ", ".join(rooms[:shown]) + more
 
 
 def _rounded(values: Any) -> list[float]:
