@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -95,8 +97,6 @@ def test_evaluation_reports_every_metric_for_every_method(dataset, tmp_path) -> 
 def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
     """The same train command under ``torchrun --nproc_per_node=2`` (gloo backend) writes one run."""
     import os
-    import subprocess
-    import sys
 
     run = tmp_path / "ddp"
     launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2"]
@@ -123,16 +123,32 @@ def test_torchrun_trains_data_parallel_on_cpu(dataset, tmp_path) -> None:
 @pytest.mark.parametrize("widths", [(16, 300), (300, 16)])
 def test_the_gcn_layers_equal_pyg_gcnconv(widths) -> None:
     from torch_geometric.nn import GCNConv
-    from torch_geometric.nn.conv.gcn_conv import gcn_norm
+    from torch_geometric.nn.conv.gcn_conv import gcn_norm as pyg_gcn_norm
 
-    from beliefscene.learning.models import NormalisedGCNConv
+    from beliefscene.learning.models import NormalisedGCNConv, gcn_norm
 
     torch.manual_seed(0)
     reference, fast = GCNConv(*widths), NormalisedGCNConv(*widths)
+    assert fast.state_dict().keys() == reference.state_dict().keys()
     fast.load_state_dict(reference.state_dict())
-    x, edges = torch.randn(12, widths[0]), torch.randint(0, 12, (2, 40))
-    normalised, weight = gcn_norm(edges, None, 12, add_self_loops=True)
+    x, edges = torch.randn(12, widths[0]), torch.randint(0, 12, (2, 40))  # with self loops and repeats
+    normalised, weight = gcn_norm(edges, 12, torch.float32)
     assert torch.allclose(reference(x, edges), fast(x, normalised, weight), atol=1e-5)
+    expected_edges, expected_weight = pyg_gcn_norm(edges, None, 12, add_self_loops=True)
+    dense = torch.zeros(12, 12).index_put_(tuple(normalised), weight, accumulate=True)
+    expected = torch.zeros(12, 12).index_put_(tuple(expected_edges), expected_weight, accumulate=True)
+    assert torch.allclose(dense, expected, atol=1e-6)
+
+
+def test_inference_does_not_import_pyg() -> None:
+    """A search loads the model without PyG's package (its import is most of a cold start)."""
+    code = (
+        "import sys; from beliefscene.learning.inference import load_run; load_run(None); "
+        "print('torch_geometric' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "False"
 
 
 def test_the_spatial_branch_equals_plain_convolutions() -> None:

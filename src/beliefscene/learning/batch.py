@@ -13,16 +13,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
-from torch_geometric.data import Data
 
 from beliefscene.core.heatmaps import scene_footprints
 from beliefscene.core.labels import CLASS_INDEX, CLASSES
 from beliefscene.core.scene import BlindNode, Bounds, Room, SceneGraph
 from beliefscene.data.dataset import HeatmapDataset
+
+if TYPE_CHECKING:
+    from torch_geometric.data import Data
 
 COUNT_SCALE = 4.0
 """Counts enter the network as O / COUNT_SCALE (a room rarely has more than 4 objects of a class)."""
@@ -160,6 +163,8 @@ def _ranges(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> tuple[NDArray
 
 def to_data(batch: GraphBatch) -> Data:
     """A PyG ``Data`` (one building sample, or a disjoint batch) with ``x``, ``edge_index``, ``y``, ``room_mask``."""
+    from torch_geometric.data import Data  # PyG's package import takes about 1.7 s: only for this export
+
     x = batch.node_features()
     num_nodes = x.shape[0]
     y = torch.zeros(num_nodes, batch.targets[0].numel())

@@ -15,8 +15,6 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
-from torch_geometric.nn import GCNConv
-from torch_geometric.nn.conv.gcn_conv import gcn_norm
 
 from beliefscene.core.grid import DEFAULT_GRID
 from beliefscene.learning.batch import COUNT_SCALE, GraphBatch
@@ -73,14 +71,24 @@ def build_model(name: str, **params: Any) -> nn.Module:
     return MODELS[name](**params)
 
 
-class NormalisedGCNConv(GCNConv):
-    """GCNConv taking the edges already normalised (``gcn_norm``, self loops added; computed once per
-    forward for all layers) and computed in the cheaper order: ``A_hat (x W) + b`` when the layer
-    narrows, ``(A_hat x) W + b`` when it widens (the last layer: C*S*S = 8 960 channels), so the
-    messages always carry the narrow side. The same function and parameters as GCNConv.
+class NormalisedGCNConv(nn.Module):
+    """PyG's ``GCNConv`` (Kipf and Welling) taking the edges already normalised (``gcn_norm``, self
+    loops added; computed once per forward for all layers) and computed in the cheaper order:
+    ``A_hat (x W) + b`` when the layer narrows, ``(A_hat x) W + b`` when it widens (the last layer:
+    C*S*S = 8 960 channels), so the messages always carry the narrow side. The same function,
+    parameters (``lin.weight``, ``bias``), state-dict keys and initialisation as ``GCNConv``
+    (``tests/test_train_evaluate.py`` compares them), written on plain torch so that inference does not
+    import PyG's package (about 1.7 s of a cold ``search``: its datasets, LLM and compiler parts).
 
     ``rows``: only the first ``rows`` nodes' outputs (the rooms; the building nodes come last).
     ``extra_bias`` ``[out]``: added to the bias inside the product (no extra pass over the output)."""
+
+    def __init__(self, in_channels: int, out_channels: int):
+        super().__init__()
+        self.in_channels, self.out_channels = in_channels, out_channels
+        self.lin = nn.Linear(in_channels, out_channels, bias=False)
+        self.bias = nn.Parameter(torch.zeros(out_channels))
+        nn.init.xavier_uniform_(self.lin.weight)  # PyG's "glorot"
 
     def forward(
         self,
@@ -103,6 +111,18 @@ class NormalisedGCNConv(GCNConv):
 
     def _bias(self, extra_bias: torch.Tensor | None) -> torch.Tensor | None:
         return self.bias if extra_bias is None or self.bias is None else self.bias + extra_bias
+
+
+def gcn_norm(edge_index: torch.Tensor, num_nodes: int, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    """PyG's ``gcn_norm`` for unweighted edges ``[2, E]``: every self loop replaced by one per node, then
+    the weights ``D^-1/2 A D^-1/2`` (degrees counted at the target). Returns the edges ``[2, E' + N]``
+    and their weights ``[E' + N]``."""
+    loops = torch.arange(num_nodes, device=edge_index.device).expand(2, -1)
+    edges = torch.cat([edge_index[:, edge_index[0] != edge_index[1]], loops], dim=1)
+    ones = torch.ones(edges.shape[1], dtype=dtype, device=edges.device)
+    degree = torch.zeros(num_nodes, dtype=dtype, device=edges.device).index_add_(0, edges[1], ones)
+    scale = degree.pow(-0.5).masked_fill(degree == 0, 0.0)
+    return edges, scale[edges[0]] * scale[edges[1]]
 
 
 def aggregate(h: torch.Tensor, edge_index: torch.Tensor, edge_weight: torch.Tensor, rows: int | None) -> torch.Tensor:
@@ -140,7 +160,7 @@ class GCNStack(nn.Module):
 
     def _inner(self, x: torch.Tensor, edge_index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """All layers but the last, and the normalised edges with their weights."""
-        edges, weight = gcn_norm(edge_index, None, x.size(0), add_self_loops=True, dtype=x.dtype)
+        edges, weight = gcn_norm(edge_index, x.size(0), x.dtype)
         for conv, norm in zip(self.convs[:-1], self.norms, strict=True):
             x = self.dropout(torch.relu(norm(conv(x, edges, weight))))
         return x, edges, weight
@@ -274,7 +294,7 @@ class CECI(nn.Module):
         self.has_ontology = ontology_matrix is not None
         self.gcn = GCNStack(in_dim, hidden, cells, layers, dropout)
         last = self.gcn.convs[-1]
-        assert isinstance(last, GCNConv) and last.bias is not None
+        assert isinstance(last, NormalisedGCNConv)
         nn.init.constant_(last.bias, 0.0 if residual else OUTPUT_BIAS)
         if residual:
             self.skip = nn.Parameter(torch.full((num_classes, 1, 1), 5.0))  # sigmoid(5 - 4) = 0.73 on seen cells
