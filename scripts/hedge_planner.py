@@ -1,4 +1,4 @@
-"""Choose the hedged planner's settings (``navigation.hedging``: ``room_mix``, ``spot_mix``) by leave one building out.
+"""Choose the hedged planner's settings (``navigation.hedging``: mixes, temper, order check) by leave one building out.
 
     python scripts/hedge_planner.py [--seeds 1] [--starts 2] [--out benchmarks/results/hedge_planner.json]
         [--table src/beliefscene/resources/room_calibration.json]
@@ -11,6 +11,8 @@ Episodes no method can finish (the target unreachable for the oracle too) are le
 the setting is chosen on the other 19 (the smallest mean of their mean distances); the report gives, per
 building, the planner before (raw, no mix), after (the setting chosen without it) and the best baseline,
 with the paired 95 % bootstrap interval of the difference. ``--table`` writes the setting chosen on all 20.
+``--grid check``: the planner's plan checked against ``planner-even`` and ``latency-ontology``
+(``hedging.check_orders``) with each Omega weight of ``CHECK_WEIGHTS``, and unchecked (``raw 0.0 0.0``).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ ROOM_MIX = (0.0, 0.25, 0.5, 0.75, 1.0)
 SPOT_MIX = (0.0, 0.5, 1.0)
 TEMPER = (0.5, 1.0, 1.5, 2.5)
 PRIOR_MIX = (0.25, 0.5)
+CHECK_WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7)
 GRID = "mix"
 ROOT = Path(__file__).resolve().parents[1]
 BASELINES = ("ontology", "nearest", "greedy", "latency-ontology")
@@ -92,11 +95,27 @@ def episodes(
                 for name, order in zip(BASELINES, ("probability", "nearest", "greedy", "optimal"), strict=True):
                     plan = plan_rooms(start, room.id, prior, travel, order=order, seed=episode)
                     out.setdefault(name, []).append(ev._score(plan, instances, radius)[0])
+                if GRID == "check":
+                    for name, plan in checked(start, room.id, raw, spot_sets[0.0], spot_sets[1.0], prior, travel, seed):
+                        out.setdefault(name, []).append(ev._score(plan, instances, radius)[0])
+                    continue
                 omega = ontology_probabilities(seen, target, ontology)
                 for name, (q, beta) in variants(raw, cal, omega).items():
                     plan = plan_independent(start, room.id, with_presence(spot_sets[beta], q), travel, seed=seed)
                     out.setdefault(name, []).append(ev._score(plan, instances, radius)[0])
     return out
+
+
+def checked(
+    start: Any, room: str, raw: np.ndarray, model: Any, even: Any, prior: Any, travel: Any, seed: int
+) -> list[tuple[str, Any]]:
+    """(setting name, plan) of the planner unchecked (``raw 0.0 0.0``) and checked with each Omega weight of
+    ``CHECK_WEIGHTS`` (``check W``, ``hedging.choose_plan``); the candidate plans are planned once."""
+    from beliefscene.navigation.hedging import CHECKED, candidate_plans, choose_plan
+
+    plans = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed)
+    checks = [(f"check {w}", choose_plan(plans, raw, even, prior, w).plan) for w in CHECK_WEIGHTS]
+    return [("raw 0.0 0.0", plans[CHECKED[0]]), *checks]
 
 
 def variants(raw: np.ndarray, cal: np.ndarray, omega: np.ndarray) -> dict[str, tuple[np.ndarray, float]]:
@@ -126,11 +145,15 @@ def variants(raw: np.ndarray, cal: np.ndarray, omega: np.ndarray) -> dict[str, t
 
 def setting_table(name: str) -> dict[str, Any] | None:
     """The ``hedging`` table entries of a setting's name, or None for one it cannot express (``prior``)."""
+    if name.startswith("check "):
+        return {"calibrated": False, "temper": 1.0, "room_mix": 0.0, "spot_mix": 0.0,
+                "check_omega_weight": float(name.split()[1])}  # fmt: skip
     kind, value, beta = name.split()
     if kind == "prior":
         return None
     mix, temper = (float(value), 1.0) if kind in ("raw", "cal") else (0.0, float(value))
-    return {"calibrated": kind == "cal", "temper": temper, "room_mix": mix, "spot_mix": float(beta)}
+    return {"calibrated": kind == "cal", "temper": temper, "room_mix": mix, "spot_mix": float(beta),
+            "check_omega_weight": None}  # fmt: skip
 
 
 def paired(a: np.ndarray, b: np.ndarray, seed: int = 0) -> list[float]:
@@ -146,7 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--starts", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "hedge_planner.json")
     parser.add_argument("--raw", type=Path, default=None, help="reuse the per-episode distances of an earlier run")
-    parser.add_argument("--grid", choices=("mix", "temper", "short"), default="mix", help="which family of settings")
+    parser.add_argument(
+        "--grid", choices=("mix", "temper", "short", "check"), default="mix", help="which family of settings"
+    )
     parser.add_argument("--procedural", type=int, default=0, help="run on this many procedural buildings instead")
     parser.add_argument("--table", type=Path, default=None, help="write the setting chosen on all buildings here")
     args = parser.parse_args(argv)

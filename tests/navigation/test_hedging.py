@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,9 +13,14 @@ from beliefscene.core.scene import ObjectNode, SceneGraph
 from beliefscene.navigation import hedging
 from beliefscene.navigation.evaluation import target_classes
 from beliefscene.navigation.hedging import (
+    CHECKED,
     GROUPS,
     calibrate_conditioned,
+    candidate_plans,
+    check_orders,
+    choose_plan,
     conditioned,
+    expected_walk,
     fit_group,
     hedge,
     mixed_maps,
@@ -22,6 +28,7 @@ from beliefscene.navigation.hedging import (
     room_groups,
     trusted_types,
 )
+from beliefscene.navigation.planner import RoomBelief, Vec3, plan_order
 from beliefscene.navigation.room_calibration import (
     RoomClaims,
     calibration_error,
@@ -31,6 +38,8 @@ from beliefscene.navigation.room_calibration import (
     room_claims,
 )
 from beliefscene.ontology import default_ontology
+
+ORIGIN = (0.0, 0.0, 0.0)
 
 IDENTITY = {"groups": {"known": [1.0, 0.0], "untyped": [1.0, 0.0]}, "room_mix": 0.0, "spot_mix": 0.0}
 
@@ -161,3 +170,61 @@ def test_an_object_somewhere_makes_its_rooms_outcomes(tiny: SceneGraph):
     claims = room_claims(SceneGraph("s", rooms, source="gibson"), default_ontology(), seeds=(0, 1))
     assert claims.outcome.reshape(2, -1)[:, 2].all() and claims.outcome.sum() == 2
     assert claims.raw.reshape(2, -1)[0].sum() >= 1.0 - 1e-9  # conditioned on one being somewhere
+
+
+# --- the order check -----------------------------------------------------------------------------------------
+
+
+class _Line:
+    """Straight-line travel between (point, room) pairs."""
+
+    def distances(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> np.ndarray:
+        a = np.array([p for p, _ in sources], np.float64).reshape(-1, 3)
+        b = np.array([p for p, _ in targets], np.float64).reshape(-1, 3)
+        return np.linalg.norm(a[:, None] - b[None], axis=2)
+
+    def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> np.ndarray:
+        return np.array([self.distances([s], [t])[0, 0] for s, t in zip(sources, targets, strict=True)])
+
+
+def _room(room: str, x: float, probability: float, spot_mass: Sequence[float] = (0.5, 0.5)) -> RoomBelief:
+    """A room of two spots at (x, 0) and (x, 4)."""
+    return RoomBelief(room, probability, np.array([[x, 0.0, 0.0], [x, 4.0, 0.0]]), np.asarray(spot_mass, float))
+
+
+def test_expected_walk_charges_each_spot_at_its_waypoint():
+    plan = plan_order(ORIGIN, "a", [_room("a", 0.0, 0.5), _room("b", 10.0, 0.5)], _Line(), ["a", "b"])
+    at = {(w.room, w.position[1]): w.distance for w in plan.waypoints}
+    judge = [_room("a", 0.0, 0.25, (1.0, 0.0)), _room("b", 10.0, 0.75, (0.5, 0.5))]
+    by_hand = 0.25 * at[("a", 0.0)] + 0.75 * (at[("b", 0.0)] + at[("b", 4.0)]) / 2
+    assert expected_walk(plan, judge) == pytest.approx(by_hand)
+    assert expected_walk(plan, [_room("c", 3.0, 1.0)]) == 0.0  # no room of the plan: nothing to charge
+
+
+def test_the_check_keeps_the_planner_unless_the_judge_prefers_another():
+    near, far = 2.0, 30.0  # the model puts the target in the far room; Omega in the near one
+    model = [_room("s", 0.0, 0.0), _room("n", near, 0.0, (0.99, 0.01)), _room("f", far, 0.0, (0.99, 0.01))]
+    even = [_room("s", 0.0, 0.0), _room("n", near, 0.0), _room("f", far, 0.0)]
+    prior = [replace(b, probability=p) for b, p in zip(even, (0.0, 0.9, 0.1), strict=True)]
+    q = np.array([0.0, 0.05, 0.9])
+    plans = candidate_plans(ORIGIN, "s", q, model, even, prior, _Line())
+    assert set(plans) == set(CHECKED) and plans["latency-ontology"].room_order[0] == "n"
+    assert plans["planner"].room_order[0] == "f"
+    trusted = choose_plan(plans, q, even, prior, 0.0)
+    assert trusted.chosen in CHECKED[:2] and trusted.omega_weight == 0.0
+    assert trusted.expected_m[trusted.chosen] == min(trusted.expected_m.values())
+    assert choose_plan(plans, q, even, prior, 1.0).chosen == "latency-ontology"  # Omega alone judges
+    same = {name: plans["planner"] for name in CHECKED}
+    assert choose_plan(same, q, even, prior, 0.5).chosen == "planner"  # a tie goes to the planner
+    checked = check_orders(ORIGIN, "s", q, model, even, prior, _Line(), omega_weight=1.0)
+    assert checked.chosen == "latency-ontology" and checked.plan.room_order == plans["latency-ontology"].room_order
+
+
+def test_without_a_weight_the_plan_is_unchecked(monkeypatch: pytest.MonkeyPatch):
+    shipped = hedging.shipped_table()
+    assert 0.0 <= shipped["check_omega_weight"] <= 1.0  # the shipped table checks
+    table = {**shipped, "check_omega_weight": None}
+    monkeypatch.setattr(hedging, "shipped_table", lambda: table)
+    beliefs = [_room("s", 0.0, 0.0), _room("f", 9.0, 0.0)]
+    checked = check_orders(ORIGIN, "s", np.array([0.1, 0.8]), beliefs, beliefs, beliefs, _Line())
+    assert (checked.chosen, checked.expected_m, checked.omega_weight) == ("planner", {}, None)

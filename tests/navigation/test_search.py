@@ -22,6 +22,7 @@ from beliefscene.figures.plan import _route, plot_plan
 from beliefscene.io.registry import load_any
 from beliefscene.io.scene_json import save_scene
 from beliefscene.learning.inference import Predictor, load_run
+from beliefscene.navigation.hedging import CHECKED
 from beliefscene.navigation.portals import Connectivity, Portal
 from beliefscene.navigation.search import PLAN_FORMAT, plan_search, plan_to_dict
 from beliefscene.navigation.travel import TravelModel
@@ -93,6 +94,12 @@ def _check_plan(plan: dict[str, Any], scene: SceneGraph, reachable: set[str] | N
     expected = float(np.sum(legs * (1.0 - np.concatenate([[0.0], found[:-1]]))))
     assert plan["expected_distance"] == pytest.approx(expected, abs=1e-2)
     assert 0 < plan["expected_distance"] < distance[-1]
+    check = plan["order_check"]  # which checked order the plan is (hedging.check_orders): the least expected
+    if plan["informed"]:
+        assert check["chosen"] in CHECKED and set(check["expected_m"]) == set(CHECKED)
+        assert check["expected_m"][check["chosen"]] == min(check["expected_m"].values())
+    else:
+        assert check is None
 
 
 # --- the validation buildings -------------------------------------------------------------------------------

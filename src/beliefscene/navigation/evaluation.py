@@ -7,7 +7,8 @@ within the sensing radius of its footprint (XY; walls block the view, so a waypo
 nothing). Every method plans on the same episode and travel model:
 
 - ``planner``: room presence from the evidence (rooms independent: ``planner.plan_independent``), the
-  model's in-room maps, the exact minimum-latency order (``navigation.search``);
+  model's in-room maps, the exact minimum-latency order, checked against ``planner-even`` and
+  ``latency-ontology`` (``hedging.check_orders``, as ``navigation.search`` plans);
 - ``ontology``: rooms by Omega[room type, class], no distance (VLFM / L3MVN style), even in-room spots;
 - ``nearest``: nearest room first (an explorer's tour), even in-room spots;
 - ``greedy``: next room by Omega / distance, even in-room spots;
@@ -45,7 +46,7 @@ from beliefscene.navigation.beliefs import (
     with_presence,
     with_shares,
 )
-from beliefscene.navigation.hedging import hedge
+from beliefscene.navigation.hedging import check_orders, hedge
 from beliefscene.navigation.planner import Plan, RoomBelief, plan_independent, plan_rooms
 from beliefscene.navigation.portals import Connectivity
 from beliefscene.navigation.search import SENSING_RADIUS_M
@@ -222,7 +223,9 @@ def evaluate_building(
                 }
                 for name, (beliefs, order) in runs.items():
                     t0 = time.perf_counter()
-                    if name in ("planner", "greedy-evidence", "planner-even"):
+                    if name == "planner":  # checked against planner-even and latency-ontology (navigation.hedging)
+                        plan = check_orders(start, room.id, evidence, beliefs, even, prior, travel, seed=seed).plan
+                    elif name in ("greedy-evidence", "planner-even"):
                         plan = plan_independent(
                             start, room.id, with_presence(beliefs, evidence), travel, order, seed=seed
                         )

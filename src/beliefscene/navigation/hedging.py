@@ -17,12 +17,18 @@ after ``beliefs.presence_probabilities`` and ``beliefs.search_maps``:
    ``room_mix``, and in-room maps ``(1 - spot_mix) * model + spot_mix * even``. The settings are chosen by
    leave-one-building-out on the given buildings (``scripts/hedge_planner.py``); none beat the evidence
    as it is, so the shipped table plans on it unchanged.
+3. **The order check** (``check_orders``). Three candidate plans: the planner's (the evidence, the model's
+   in-room maps), the same with even in-room spots, and the latency-ontology order (Omega, even spots). Each
+   is scored by ``expected_walk`` under beliefs that trust neither the model's in-room maps nor its room
+   probabilities alone: the evidence's room shares mixed with Omega's by ``check_omega_weight``, even spots;
+   the lowest wins. The weight is chosen on procedural buildings and by leave-one-building-out on the given
+   ones (``scripts/hedge_planner.py --grid check``).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from importlib import resources
@@ -34,7 +40,9 @@ from numpy.typing import NDArray
 from beliefscene.composition.compose import inside_mask
 from beliefscene.composition.presence import OntologyLike, known_type
 from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.scene import SceneGraph
+from beliefscene.core.scene import SceneGraph, Vec3
+from beliefscene.navigation.beliefs import shares, with_presence, with_shares
+from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, RoomBelief, Travel, plan_independent, plan_rooms
 
 GROUPS = ("known", "weak", "untyped")
 """Room groups, measured apart (``room_calibration``)."""
@@ -194,3 +202,105 @@ def hedge(
     planning = (1.0 - mix) * base + mix * (base.mean() if len(base) else 0.0)
     spots = None if maps is None else mixed_maps(scene, maps, float(table.get("spot_mix", 0.0)))
     return Hedged(given, c, planning, spots)
+
+
+CHECKED = ("planner", "planner-even", "latency-ontology")
+"""The candidate orders of ``check_orders``, as ``evaluate-search`` names the methods that plan them."""
+
+
+@dataclass(frozen=True)
+class OrderCheck:
+    """The plan ``check_orders`` chose: ``chosen`` (one of ``CHECKED``), ``expected_m`` {candidate: metres
+    expected under the judging beliefs}, ``omega_weight`` the share of Omega in them (None: no check ran)."""
+
+    plan: Plan
+    chosen: str
+    expected_m: dict[str, float]
+    omega_weight: float | None
+
+
+def expected_walk(plan: Plan, beliefs: Sequence[RoomBelief]) -> float:
+    """Expected metres until found along ``plan`` for one target spread by ``beliefs`` (room probability x
+    spot mass; renormalised over the rooms the plan visits): each spot's mass is charged at the distance of
+    the plan's waypoint of its room nearest to it (XY)."""
+    by_room: dict[str, list[tuple[float, float, float]]] = {}
+    for w in plan.waypoints:
+        by_room.setdefault(w.room, []).append((w.position[0], w.position[1], w.distance))
+    total = mass = 0.0
+    for belief in beliefs:
+        points = by_room.get(belief.room)
+        if belief.probability <= 0 or not points:
+            continue
+        walk = np.array(points, np.float64)  # [waypoints, 3]: x, y, metres
+        spots = np.asarray(belief.spots, np.float64)[:, :2]
+        nearest = np.argmin(((spots[:, None, :] - walk[None, :, :2]) ** 2).sum(axis=2), axis=1)
+        weights = np.asarray(belief.spot_probability, np.float64)
+        weights = belief.probability * weights / max(float(weights.sum()), EPS)
+        total += float(np.sum(weights * walk[nearest, 2]))
+        mass += float(weights.sum())
+    return total / mass if mass > 0 else 0.0
+
+
+def candidate_plans(
+    start: Vec3,
+    start_room: str,
+    presence: NDArray[np.floating],
+    model: Sequence[RoomBelief],
+    even: Sequence[RoomBelief],
+    prior: Sequence[RoomBelief],
+    travel: Travel,
+    time_budget_ms: float = TIME_BUDGET_MS,
+    seed: int = 0,
+) -> dict[str, Plan]:
+    """The plans of ``CHECKED`` from ``start`` in ``start_room``: the planner's on ``presence`` q_r ``[rooms]``
+    with the ``model`` beliefs (the model's in-room spots), the same with the ``even`` ones, and the
+    latency-ontology order on ``prior`` (Omega's room shares, the spots of ``even``)."""
+    return {
+        CHECKED[0]: plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
+                                     time_budget_ms, seed),
+        CHECKED[1]: plan_independent(start, start_room, with_presence(even, presence), travel, "optimal",
+                                     time_budget_ms, seed),
+        CHECKED[2]: plan_rooms(start, start_room, prior, travel, time_budget_ms),
+    }  # fmt: skip
+
+
+def choose_plan(
+    plans: dict[str, Plan],
+    presence: NDArray[np.floating],
+    even: Sequence[RoomBelief],
+    prior: Sequence[RoomBelief],
+    omega_weight: float,
+) -> OrderCheck:
+    """The plan of ``plans`` (``candidate_plans``) of least ``expected_walk`` under ``even`` with room shares
+    ``(1 - w) shares(q) + w Omega`` (``w = omega_weight``, q = ``presence`` ``[rooms]``, Omega the shares of
+    ``prior``); ties go to the first of ``CHECKED``."""
+    omega = np.array([b.probability for b in prior], np.float64)
+    w = float(omega_weight)
+    judge = with_shares(even, (1.0 - w) * shares(presence) + w * shares(omega))
+    expected = {name: expected_walk(plan, judge) for name, plan in plans.items()}
+    chosen = min((name for name in CHECKED if name in plans), key=lambda name: expected[name])
+    return OrderCheck(plans[chosen], chosen, expected, w)
+
+
+def check_orders(
+    start: Vec3,
+    start_room: str,
+    presence: NDArray[np.floating],
+    model: Sequence[RoomBelief],
+    even: Sequence[RoomBelief],
+    prior: Sequence[RoomBelief],
+    travel: Travel,
+    omega_weight: float | None = None,
+    time_budget_ms: float = TIME_BUDGET_MS,
+    seed: int = 0,
+) -> OrderCheck:
+    """The planner's plan checked against the other two of ``CHECKED`` (``candidate_plans``, ``choose_plan``;
+    arguments as there). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
+    (null), the planner's plan, unchecked."""
+    weight = shipped_table().get("check_omega_weight") if omega_weight is None else omega_weight
+    if weight is None:
+        plan = plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
+                                time_budget_ms, seed)  # fmt: skip
+        return OrderCheck(plan, CHECKED[0], {}, None)
+    plans = candidate_plans(start, start_room, presence, model, even, prior, travel, time_budget_ms, seed)
+    return choose_plan(plans, presence, even, prior, float(weight))

@@ -27,20 +27,21 @@ from beliefscene.navigation.beliefs import (
     OntologyLike,
     SearchMapPredictor,
     half_size,
+    ontology_probabilities,
     presence_probabilities,
     room_beliefs,
     search_maps,
     with_presence,
+    with_shares,
 )
 from beliefscene.navigation.connectivity import connectivity_for
-from beliefscene.navigation.hedging import hedge
+from beliefscene.navigation.hedging import OrderCheck, check_orders, hedge
 from beliefscene.navigation.joining import JOIN_RULES
 from beliefscene.navigation.planner import (
     TIME_BUDGET_MS,
     Plan,
     RoomBelief,
     Waypoint,
-    plan_independent,
     plan_rooms,
 )
 from beliefscene.navigation.portals import Connectivity
@@ -84,6 +85,9 @@ class SearchPlan:
     """Positions of the walked path given (``coverage``)."""
     detection_probability: float = 1.0
     """P(the target is seen | it is within the sensing radius of the searched area)."""
+    check: OrderCheck | None = None
+    """Which candidate order the plan is (``hedging.check_orders``); None where none was checked (an observed
+    target, an unread one)."""
 
     @property
     def reachable_probability(self) -> float:
@@ -301,6 +305,7 @@ def plan_search(
     began = time.perf_counter()
     plan = _observed_plan(scene, mapped, point, start_room, travel)
     observed, informed = plan is not None, True
+    check = None
     reason = unread_reason(target) if plan is None and mapped == OTHER else None
     if reason is not None:
         warnings.warn(f"target {target!r}: {reason}; no room is likelier than another, so the plan is the "
@@ -330,12 +335,15 @@ def plan_search(
             return presence_probabilities(graph, mapped, ontology) if outside is None else outside
 
         hedged = hedge(scene, evidence, search_maps(scene, mapped, predictor), ontology)  # navigation.hedging
-        beliefs = room_beliefs(scene, hedged.planning, hedged.maps, sensing_radius, predictor.grid, half_size(mapped))
+        size = half_size(mapped)
+        beliefs = room_beliefs(scene, hedged.planning, hedged.maps, sensing_radius, predictor.grid, size)
         beliefs, seen = covered(beliefs, travel, searched, walked, sensing_radius, detection)
-        plan = plan_independent(
-            point, start_room, with_presence(beliefs, missed(hedged.planning, seen)), travel,
-            time_budget_ms=time_budget_ms,
-        )  # fmt: skip
+        even, _ = covered(room_beliefs(scene, hedged.planning, None, sensing_radius, predictor.grid, size), travel,
+                          searched, walked, sensing_radius, detection)  # fmt: skip
+        prior = with_shares(even, missed(ontology_probabilities(scene, mapped, ontology), seen))
+        check = check_orders(point, start_room, missed(hedged.planning, seen), beliefs, even, prior, travel,
+                             time_budget_ms=time_budget_ms)  # fmt: skip
+        plan = check.plan
         probabilities = {b.room: float(q) for b, q in zip(beliefs, missed(hedged.evidence, seen), strict=True)}
         in_building = {b.room: float(c) for b, c in zip(beliefs, missed(hedged.calibrated, seen), strict=True)}
     else:
@@ -354,7 +362,7 @@ def plan_search(
     legs = plan_legs(scene, travel, point, start_room, plan)
     return SearchPlan(target, mapped, point, start_room, sensing_radius, plan, probabilities, connectivity, observed,
                       elapsed, informed, in_building, reading, types, legs, tuple(searched), len(walked),
-                      detection)  # fmt: skip
+                      detection, check)  # fmt: skip
 
 
 def _rounded(values: Any) -> list[float]:
@@ -381,6 +389,13 @@ def plan_to_dict(result: SearchPlan) -> dict[str, Any]:
         },
         "informed": result.informed,
         "order": "observed" if result.observed else "minimum-latency" if result.informed else "nearest-sweep",
+        "order_check": None
+        if result.check is None
+        else {
+            "chosen": result.check.chosen,
+            "omega_weight": result.check.omega_weight,
+            "expected_m": {name: round(m, 4) for name, m in result.check.expected_m.items()},
+        },
         "connectivity": {
             "source": result.connectivity.source,
             "fallback": result.connectivity.fallback,
