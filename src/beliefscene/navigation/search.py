@@ -2,7 +2,8 @@
 
 ``plan_search(scene, target, start)`` maps the target label as every other label is mapped (synonym
 table, then the open vocabulary), reads the building's connectivity, builds the room beliefs
-(``navigation.beliefs``) and orders rooms and spots (``navigation.planner``). An observed instance of
+(``navigation.beliefs``) and orders rooms and spots (``navigation.planner``), that order checked against two
+others (``hedging.check_orders``; ``SearchPlan.check``, ``order_check`` in ``plan.json``). An observed instance of
 the target ends the question: the plan is the walk to the nearest one. ``plan_to_dict`` is the
 ``beliefscene.plan/1`` file (``../shared/DESIGN.md`` section 9).
 """
