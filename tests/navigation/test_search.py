@@ -245,6 +245,7 @@ def test_the_time_budget_picks_the_exact_order_or_local_search(tmp_path: Path, c
         assert code == 0 and planner["method"] == method and planner["planning_ms"] >= 0
         assert planner["time_budget_ms"] == (50.0 if budget is None else 0.0)
         assert ("exact order" if method == "exact" else "local-search order") in stdout
+        assert f"order checked: {json.loads(out.read_text())['order_check']['chosen']} (" in stdout
     code, _, err = _search([str(path), "--target", "towel", "--out", str(out), "--time-budget", "-1"], capsys)
     assert code == 2 and "--time-budget" in err
 

@@ -324,6 +324,9 @@ def search_summary(result: SearchPlan) -> list[str]:
         lines.append(f"covered without seeing it: {rooms}, {result.walked} walked positions (lowered by Bayes' rule, "
                      f"detection {result.detection_probability:g})")  # fmt: skip
     lines.append(f"visit order: {' -> '.join(plan.room_order)}")
+    if result.check is not None and result.check.expected_m:  # hedging.check_orders
+        judged = ", ".join(f"{name} {m:.1f} m" for name, m in result.check.expected_m.items())
+        lines.append(f"order checked: {result.check.chosen} (expected under the check's beliefs: {judged})")
     total = plan.waypoints[-1].distance if plan.waypoints else 0.0
     kind = "exact" if plan.exact else "local-search" if result.informed else "nearest-room sweep"
     method = f"{kind} order in {plan.planning_ms:.0f} ms, budget {plan.time_budget_ms:g} ms"
