@@ -12,7 +12,8 @@ from beliefscene.core.errors import Issues
 from beliefscene.core.labels import CLASSES, ROOM_TYPES
 from beliefscene.core.scene import ObjectNode, Room, SceneGraph
 from beliefscene.io.scene_json import validate_scene
-from beliefscene.procedural import building_seed, generate_building, generate_buildings
+from beliefscene.procedural import BUILDING_KINDS, building_seed, generate_building, generate_buildings
+from beliefscene.procedural.stats import KIND_WEIGHTS
 
 WALL_CLASSES = {"door", "window", "curtain", "picture", "mirror", "towel", "clock"}
 
@@ -65,7 +66,7 @@ def test_reproducible_and_seeds_differ() -> None:
     assert generate_building(building_seed(5, 2)) == third
 
 
-@pytest.mark.parametrize("kind", ["apartment", "house", "office", "school"])
+@pytest.mark.parametrize("kind", BUILDING_KINDS)
 def test_kinds_validate_strictly(kind: str) -> None:
     scene = generate_building(11, kind)
     assert scene.meta["kind"] == kind
@@ -170,3 +171,67 @@ def test_classrooms_of_a_school_share_their_style() -> None:
         assert len(sizes) == 1  # every classroom uses the school's desk model
         desk_sizes.append(sizes.pop())
     assert len(set(desk_sizes)) > 1  # but schools differ
+
+
+def _reachable(scene: SceneGraph) -> set[str]:
+    """Rooms reached from the first room through the building's doors and passages."""
+    neighbours: dict[str, set[str]] = {r.id: set() for r in scene.rooms}
+    for a, b in scene.edges:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
+    seen, todo = {scene.rooms[0].id}, [scene.rooms[0].id]
+    while todo:
+        for n in neighbours[todo.pop()] - seen:
+            seen.add(n)
+            todo.append(n)
+    return seen
+
+
+@pytest.mark.parametrize("kind", ["hotel", "wellness"])
+def test_new_kinds_are_connected_reproducible_and_hold_their_room_types(kind: str) -> None:
+    for seed in range(6):
+        scene = generate_building(seed, kind)
+        assert scene == generate_building(seed, kind)
+        validate_scene(scene, "<procedural>", Issues(strict=True))
+        assert _reachable(scene) == {r.id for r in scene.rooms}, (kind, seed)
+        types = Counter(r.type for r in scene.rooms)
+        assert types["entryway"] == 1  # the lobby / reception
+        if kind == "hotel":
+            assert types["bedroom"] >= 6 and types["bathroom"] >= types["bedroom"]
+        else:
+            assert types["gym"] >= 1 and types["spa"] >= 1 and types["bathroom"] == 2
+    assert generate_building(1, kind) != generate_building(2, kind)
+
+
+def test_a_hotel_guest_room_is_entered_through_its_own_lobby() -> None:
+    scene = generate_building(3, "hotel")
+    rooms = {r.id: r for r in scene.rooms}
+    links: dict[str, set[str]] = {r: set() for r in rooms}
+    for a, b in scene.edges:
+        links[a].add(rooms[b].type or "")
+        links[b].add(rooms[a].type or "")
+    for room in scene.rooms:
+        if room.type == "bedroom":  # corridor -> entry (a small hallway) -> bedroom, bathroom off the entry
+            assert links[room.id] == {"hallway"}
+            assert {"bed", "nightstand"} <= {o.label for o in room.objects}
+
+
+def test_gyms_spas_and_bars_hold_what_such_rooms_hold() -> None:
+    scenes = [generate_building(seed, kind) for seed in range(8) for kind in ("hotel", "wellness")]
+    rooms = [r for s in scenes for r in s.rooms]
+    gyms = [{o.label for o in r.objects} for r in rooms if r.type == "gym"]
+    bars = [{o.label for o in r.objects} for r in rooms if r.type == "bar"]
+    saunas = [r for r in rooms if r.type == "spa" and r.bounds.size[0] * r.bounds.size[1] < 9.0]
+    changing = [{o.label for o in r.objects} for s in scenes if s.meta["kind"] == "wellness"
+                for r in s.rooms if r.type == "bathroom"]  # fmt: skip
+    assert len(gyms) >= 8 and all({"bench", "mirror"} <= g for g in gyms)
+    assert len(bars) >= 4 and all({"counter", "stool"} <= b for b in bars)
+    assert saunas and all(any(o.label == "bench" for o in r.objects) for r in saunas)
+    assert all({"shower", "toilet", "sink", "bench"} <= c for c in changing)
+
+
+def test_homes_stay_the_model_target() -> None:
+    assert sum(KIND_WEIGHTS[:2]) >= 0.8 and min(KIND_WEIGHTS) > 0.0
+    kinds = Counter(s.meta["kind"] for s in buildings())
+    assert kinds["apartment"] + kinds["house"] >= 0.75 * len(buildings())
+    assert kinds["hotel"] > 0 and kinds["wellness"] > 0

@@ -4,7 +4,8 @@ The generator's rules (which rooms get a bed, a sink, a sofa, and how often) are
 from commonsense and published figures, with ProcTHOR's annotations for flags; none is fitted to a
 real building. Omega[t, c] is the share of generated rooms of type t that hold at least one object
 of class c, over ``BUILDINGS`` plain (not domain-randomised: every object annotated) buildings of
-seed ``SEED``; about 5 s on one core, computed once per process. Room types the generator does not
+seed ``SEED`` (800: a few dozen rooms of each type the rarer kinds bring); about 10 s on one core,
+computed once per process. Room types the generator does not
 make take the row of a close analogue (``ANALOGUES``, written by hand) or are unknown. Unknown cells
 are ``NaN`` for the weighted ensemble and ``NEUTRAL`` in a stand-alone Omega.
 """
@@ -23,7 +24,7 @@ from beliefscene.core.labels import CLASSES
 from beliefscene.ontology.annotations import UNKNOWN, TableProvider
 from beliefscene.ontology.core import cooccurrence_ontology, scene_room_counts
 
-BUILDINGS = 400
+BUILDINGS = 800
 SEED = 123
 
 ANALOGUES: dict[str, str] = {
@@ -69,7 +70,7 @@ def presence_table(buildings: int = BUILDINGS, seed: int = SEED) -> dict[str, np
 
 
 class ProceduralProvider(TableProvider):
-    """Omega from the procedural generator's furnishing rules (no model; about 5 s the first time)."""
+    """Omega from the procedural generator's furnishing rules (no model; about 10 s the first time)."""
 
     name = "procedural"
     prompt = "share of generated rooms of the type holding the class"

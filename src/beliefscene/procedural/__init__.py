@@ -1,11 +1,13 @@
-"""Procedural furnished buildings (apartments, houses, offices, schools): the embedded default data.
+"""Procedural furnished buildings (apartments, houses, offices, schools, hotels, wellness centres): the
+embedded default data.
 
 ``generate_building(seed)`` draws a building kind (mostly homes), its rooms (counts and areas from
-HM3D statistics, see ``stats.py``), a floor plan along a hallway spine (``layout.py``), one style
-shared by all rooms (``style.py``) and furnishes every room by commonsense rules (``furnish.py``: one
-rule per room type, in ``rules/``). Everything is drawn from one ``np.random.default_rng(seed)``: the
-same seed gives the same scene. Coordinates are metres, z up; object size is (width, depth, height) in
-the object's frame, the front facing (-sin yaw, cos yaw) (see ``placement.py``).
+HM3D statistics and published planning guidance, see ``stats.py``), a floor plan along a hallway spine
+(``layout.py``), one style shared by all rooms (``style.py``) and furnishes every room by commonsense
+rules (``furnish.py``: one rule per room type, in ``rules/``). Everything is drawn from one
+``np.random.default_rng(seed)``: the same seed gives the same scene. Coordinates are metres, z up; object
+size is (width, depth, height) in the object's frame, the front facing (-sin yaw, cos yaw) (see
+``placement.py``).
 """
 
 from __future__ import annotations
@@ -24,18 +26,23 @@ from beliefscene.procedural.stats import (
     APARTMENT_COUNTS,
     BUILDING_KINDS,
     CEILING,
+    HOTEL_COUNTS,
     HOUSE_COUNTS,
     KIND_WEIGHTS,
     OFFICE_COUNTS,
     SCHOOL_COUNTS,
     TWO_LEVEL_HOUSE,
     UPSTAIRS_TYPES,
+    WELLNESS_COUNTS,
 )
 from beliefscene.procedural.style import Style, draw_style
 
 __all__ = ["BUILDING_KINDS", "building_seed", "generate_building", "generate_buildings"]
 
-COUNTS = {"apartment": APARTMENT_COUNTS, "house": HOUSE_COUNTS, "office": OFFICE_COUNTS, "school": SCHOOL_COUNTS}
+COUNTS = {
+    "apartment": APARTMENT_COUNTS, "house": HOUSE_COUNTS, "office": OFFICE_COUNTS, "school": SCHOOL_COUNTS,
+    "hotel": HOTEL_COUNTS, "wellness": WELLNESS_COUNTS,
+}  # fmt: skip
 
 
 def building_seed(seed: int, index: int) -> int:
@@ -50,12 +57,13 @@ def _draw_count(rng: np.random.Generator, table: dict[int, float]) -> int:
 
 
 def draw_rooms(rng: np.random.Generator, kind: str) -> list[tuple[str, float]]:
-    """(type, floor area m^2) of every non-hallway room of a building of ``kind``."""
+    """(type, floor area m^2) of every non-hallway room of a building of ``kind`` (a hotel's ``guest_room``
+    is a bedroom with its bathroom and entry, split by the layout)."""
     scale = APARTMENT_AREA_SCALE if kind == "apartment" else 1.0
     rooms: list[tuple[str, float]] = []
     for room_type, table in COUNTS[kind].items():
         for _ in range(_draw_count(rng, table)):
-            rooms.append((room_type, draw_area(rng, room_type, scale)))
+            rooms.append((room_type, draw_area(rng, room_type, scale, kind)))
     if kind in ("apartment", "house") and not any(t in ("living_room", "kitchen") for t, _ in rooms):
         rooms.append(("living_room", draw_area(rng, "living_room", scale)))
     return rooms
@@ -100,7 +108,7 @@ def _style_meta(style: Style) -> dict[str, object]:
 
 
 def generate_building(seed: int, kind: str | None = None) -> SceneGraph:
-    """One furnished building; ``kind`` in apartment/house/office/school, None = drawn (mostly homes)."""
+    """One furnished building; ``kind`` one of ``BUILDING_KINDS``, None = drawn (mostly homes, ``KIND_WEIGHTS``)."""
     rng = np.random.default_rng(seed)
     if kind is None:
         kind = str(BUILDING_KINDS[int(rng.choice(len(BUILDING_KINDS), p=np.array(KIND_WEIGHTS)))])

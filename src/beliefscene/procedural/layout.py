@@ -3,7 +3,10 @@
 A level is a *double-loaded corridor*: a hallway spine along x with a band of rooms on each side
 (y below and above it). Small rooms (toilets, closets, laundry, small bathrooms) may share one slot
 of a band, one behind the other; the back one opens into its neighbour (an ensuite bathroom or a
-walk-in closet) or into the room in front. Long spines are cut into several hallway rooms. Walls
+walk-in closet) or into the room in front. A hotel's guest room is one slot of three rooms: its
+bathroom and its entry (a small hallway, the door from the corridor) side by side at the front, the
+bedroom across the back; neighbouring guest rooms are mirrored so that their bathrooms share a wall.
+Long spines are cut into several hallway rooms. Walls
 are numbered 0 south (y = y_min), 1 east (x = x_max), 2 north (y = y_max), 3 west (x = x_min).
 A door's position ``t`` is the world x (walls 0, 2) or y (walls 1, 3) of its centre, metres.
 """
@@ -18,12 +21,14 @@ import numpy as np
 
 from beliefscene.procedural.stats import (
     AREA_QUANTILES,
+    GUEST_BATH,
     HALL_SEGMENT_MAX,
     HALL_WIDTH,
+    KIND_AREAS,
     MIN_WIDTH,
 )
 
-SMALL_TYPES = frozenset({"toilet", "closet", "laundry_room", "bathroom"})
+SMALL_TYPES = frozenset({"toilet", "closet", "laundry_room", "bathroom", "spa"})
 SOCIAL_PAIRS = frozenset(
     {
         frozenset({"kitchen", "dining_room"}),
@@ -32,6 +37,8 @@ SOCIAL_PAIRS = frozenset(
         frozenset({"bedroom", "bathroom"}),
         frozenset({"office", "meeting_room"}),
         frozenset({"lounge", "kitchen"}),
+        frozenset({"entryway", "bar"}),
+        frozenset({"bar", "dining_room"}),
     }
 )
 """Neighbours in a band that often get a connecting door or an open passage."""
@@ -39,11 +46,25 @@ SOCIAL_PAIRS = frozenset(
 ZONE = {
     "entryway": 0, "living_room": 1, "dining_room": 2, "kitchen": 3, "lounge": 3, "laundry_room": 4,
     "garage": 4, "toilet": 5, "meeting_room": 5, "bathroom": 6, "bedroom": 6, "closet": 6,
-    "office": 7, "classroom": 7, "library": 8,
+    "office": 7, "classroom": 7, "library": 8, "bar": 1, "gym": 6, "spa": 8, "guest_room": 10,
 }  # fmt: skip
 """Rough order of room types along the spine (plus noise): public rooms first, private ones later."""
 
-MAX_DEPTH = {"apartment": 5.5, "house": 6.0, "office": 6.5, "school": 9.0}
+MAX_DEPTH = {"apartment": 5.5, "house": 6.0, "office": 6.5, "school": 9.0, "hotel": 8.7, "wellness": 11.0}
+
+GUEST_DEPTH = (6.2, 8.4)
+"""Depth range (m) of a hotel band holding guest rooms: the rooms' depth with their bathrooms (``stats``)."""
+
+NARROW_DOOR = 0.75
+"""A door's width (m) where the usual one does not fit a room's front on one corridor segment."""
+
+NARROW_DOOR_KINDS = frozenset({"hotel", "wellness"})
+"""Kinds whose rooms fall back on ``NARROW_DOOR``. The older kinds do not yet: a narrow room of theirs (an
+office's or a school's toilet, a house's toilet behind a wide door) can be left with no door, and fixing
+that redraws every building after it (the shipped model was trained on them)."""
+
+DEEP_SHARE = 0.3
+"""In hotels and wellness centres a small room's slot is at least this share of its band's depth wide."""
 
 
 @dataclass(frozen=True)
@@ -90,9 +111,10 @@ class _Cell:
     doors: list[Door] = field(default_factory=list)
 
 
-def draw_area(rng: np.random.Generator, room_type: str, scale: float = 1.0) -> float:
-    """A log-normal floor area (m^2) through the type's p50 and p90, clipped to [0.7 p10, 1.2 p90]."""
-    p10, p50, p90 = AREA_QUANTILES[room_type]
+def draw_area(rng: np.random.Generator, room_type: str, scale: float = 1.0, kind: str = "") -> float:
+    """A log-normal floor area (m^2) through the type's p50 and p90 (of the building ``kind``'s own where
+    ``stats.KIND_AREAS`` has them), clipped to [0.7 p10, 1.2 p90]."""
+    p10, p50, p90 = KIND_AREAS.get(kind, {}).get(room_type, AREA_QUANTILES[room_type])
     sigma = math.log(p90 / p50) / 1.2816
     area = float(np.exp(rng.normal(math.log(p50), sigma)))
     return scale * min(max(area, 0.7 * p10), 1.2 * p90)
@@ -115,6 +137,8 @@ def _split_bands(rng: np.random.Generator, rooms: list[tuple[str, float]]) -> li
 
 
 def _band_depth(rng: np.random.Generator, band: list[tuple[str, float]], kind: str) -> float:
+    if any(t == "guest_room" for t, _ in band):
+        return float(rng.uniform(*GUEST_DEPTH))
     mains = [a for t, a in band if t not in SMALL_TYPES]
     base = math.sqrt(float(np.mean(mains))) if mains else 2.6
     return float(np.clip(base * rng.uniform(0.95, 1.2), 2.6, MAX_DEPTH[kind]))
@@ -125,18 +149,27 @@ def _order(rng: np.random.Generator, band: list[tuple[str, float]]) -> list[tupl
     return [(t, a) for _, t, a in sorted(keyed)]
 
 
-def _slots(rng: np.random.Generator, band: list[tuple[str, float]], depth: float) -> list[tuple[float, list]]:
+def _min_width(room_type: str, kind: str, depth: float) -> float:
+    """The least width (m) of a room's slot: the type's, and in the deep bands of hotels and wellness centres
+    a third of the depth for small rooms (a store or a toilet room, not a 1 m by 8 m slit)."""
+    deep = kind in ("hotel", "wellness") and room_type in SMALL_TYPES
+    return max(MIN_WIDTH[room_type], DEEP_SHARE * depth) if deep else MIN_WIDTH[room_type]
+
+
+def _slots(
+    rng: np.random.Generator, band: list[tuple[str, float]], depth: float, kind: str
+) -> list[tuple[float, list]]:
     """Slots of a band: (width, [(type, depth share)] front first); one or two rooms per slot."""
     slots: list[tuple[float, list]] = []
     queue = _order(rng, band)
     i = 0
     while i < len(queue):
         rtype, area = queue[i]
-        minw = MIN_WIDTH[rtype]
+        minw = _min_width(rtype, kind, depth)
         narrow = rtype in SMALL_TYPES and area / depth < 1.3 * minw
         if narrow and i + 1 < len(queue) and queue[i + 1][0] in SMALL_TYPES and depth >= 2.6:
             other, area2 = queue[i + 1]
-            width = max(minw, MIN_WIDTH[other], (area + area2) / depth)
+            width = max(minw, _min_width(other, kind, depth), (area + area2) / depth)
             front_share = float(np.clip(area / (area + area2), 1.2 / depth, 1 - 1.2 / depth))
             pair = [(rtype, front_share), (other, 1 - front_share)]
             if other != "closet" and rtype == "closet":
@@ -154,7 +187,7 @@ def _slots(rng: np.random.Generator, band: list[tuple[str, float]], depth: float
     return slots
 
 
-def _balance(slots: list[list[tuple[float, list]]], depths: list[float], moves: int = 3) -> None:
+def _balance(slots: list[list[tuple[float, list]]], depths: list[float], kind: str, moves: int = 3) -> None:
     """Move single-room slots from the longer band to the shorter one while that evens their lengths."""
     for _ in range(moves):
         lengths = [sum(w for w, _ in s) for s in slots]
@@ -165,18 +198,24 @@ def _balance(slots: list[list[tuple[float, list]]], depths: list[float], moves: 
         for i, (width, rooms) in enumerate(slots[long_band]):
             if len(rooms) != 1 or rooms[0][0] == "entryway":
                 continue
-            new_width = max(MIN_WIDTH[rooms[0][0]], width * depths[long_band] / depths[short_band])
+            least = _min_width(rooms[0][0], kind, depths[short_band])
+            new_width = max(least, width * depths[long_band] / depths[short_band])
             new_gap = abs(gap - width - new_width)
             if new_gap < best_gap - 0.3:
                 best, best_gap = i, new_gap
         if best < 0:
             return
         width, rooms = slots[long_band].pop(best)
-        new_width = max(MIN_WIDTH[rooms[0][0]], width * depths[long_band] / depths[short_band])
+        least = _min_width(rooms[0][0], kind, depths[short_band])
+        new_width = max(least, width * depths[long_band] / depths[short_band])
         slots[short_band].append((new_width, rooms))
 
 
 def _filler(kind: str, width: float, depth: float) -> str:
+    if kind == "hotel":
+        return "guest_room" if width >= MIN_WIDTH["guest_room"] and depth >= GUEST_DEPTH[0] else "closet"
+    if kind == "wellness":
+        return "office" if width >= 2.4 else "closet"
     if kind == "school":
         return "classroom" if width >= 6.0 else "closet"
     if kind == "office":
@@ -259,8 +298,8 @@ def plan_level(
     hall_w = float(rng.uniform(*HALL_WIDTH[kind]))
     bands = _split_bands(rng, rooms)
     depths = [_band_depth(rng, band, kind) for band in bands]
-    slots = [_slots(rng, band, d) for band, d in zip(bands, depths, strict=True)]
-    _balance(slots, depths)
+    slots = [_slots(rng, band, d, kind) for band, d in zip(bands, depths, strict=True)]
+    _balance(slots, depths, kind)
     length = max(sum(w for w, _ in s) for s in slots)
     length = max(length, 3.0)
     for band_slots, depth in zip(slots, depths, strict=True):
@@ -287,8 +326,19 @@ def plan_level(
     for band, (band_slots, depth) in enumerate(zip(slots, depths, strict=True)):
         x = 0.0
         full_depth: list[int] = []  # cell index of each slot's front room
+        guests = 0
         for n, (width, parts) in enumerate(band_slots):
             x_end = length if n == len(band_slots) - 1 else x + width
+            if parts[0][0] == "guest_room":
+                sides = {3} if n == 0 else set()
+                sides |= {1} if n == len(band_slots) - 1 else set()
+                band_y = (y_hall, -1.0) if band == 0 else (y_hall + hall_w, 1.0)
+                halls = [(h, cells[h]) for h in hall_ids]
+                _guest_room(rng, cells, edges, (x, x_end), band_y, depth, sides, halls, door_width, guests % 2 == 1)
+                full_depth.append(-1)
+                guests += 1
+                x = x_end
+                continue
             offset = 0.0
             slot_cells: list[int] = []
             for rtype, share in parts:
@@ -312,8 +362,9 @@ def plan_level(
             front = slot_cells[0]
             # the front room opens onto the hallway segment it overlaps most
             order = sorted(hall_ids, key=lambda h: -(min(cells[h].x1, x_end) - max(cells[h].x0, x)))
-            for h in order:
-                if _connect(rng, cells[front], cells[h], door_width, edges, (front, h)):
+            widths = (door_width, NARROW_DOOR) if kind in NARROW_DOOR_KINDS else (door_width,)
+            for width in widths:
+                if any(_connect(rng, cells[front], cells[h], width, edges, (front, h)) for h in order):
                     break
             for back in slot_cells[1:]:
                 neighbours = [full_depth[n - 1]] if n > 0 and full_depth[n - 1] >= 0 else []
@@ -336,6 +387,50 @@ def plan_level(
     if front_door:
         _add_front_door(rng, cells, hall_ids[0], door_width)
     return cells, edges
+
+
+def _guest_room(
+    rng: np.random.Generator,
+    cells: list[_Cell],
+    edges: list[tuple[int, int]],
+    span: tuple[float, float],
+    band_y: tuple[float, float],
+    depth: float,
+    sides: set[int],
+    halls: list[tuple[int, _Cell]],
+    door_width: float,
+    mirrored: bool,
+) -> None:
+    """A hotel guest room in the slot ``span`` (x0, x1): bathroom and entry at the front, bedroom behind.
+
+    ``band_y`` is (the band's edge on the corridor, +1 or -1: the direction away from it); ``sides`` the
+    exterior walls (1, 3) of the slot's ends; ``halls`` (cell index, cell) of the corridor; ``mirrored``
+    puts the bathroom at the slot's east end (neighbours mirror each other). Where the entry's front meets
+    two corridor segments with no room for a door on either, the room is mirrored, then the door narrowed."""
+    x0, x1 = span
+    edge, away = band_y
+    bath_w = min(float(rng.uniform(*GUEST_BATH["width"])), x1 - x0 - door_width - 0.35)
+    bath_d = min(float(rng.uniform(*GUEST_BATH["depth"])), depth - 3.0)
+    fy0, fy1 = min(edge, edge + away * bath_d), max(edge, edge + away * bath_d)
+    by0, by1 = min(edge + away * bath_d, edge + away * depth), max(edge + away * bath_d, edge + away * depth)
+    first = len(cells)
+    b, e, r = first, first + 1, first + 2
+    for width, east in ((door_width, mirrored), (door_width, not mirrored), (0.75, mirrored), (0.75, not mirrored)):
+        split = x1 - bath_w if east else x0 + bath_w
+        bath = _Cell("bathroom", split, fy0, x1, fy1) if east else _Cell("bathroom", x0, fy0, split, fy1)
+        entry = _Cell("hallway", x0, fy0, split, fy1) if east else _Cell("hallway", split, fy0, x1, fy1)
+        overlap = sorted(halls, key=lambda hc: -(min(hc[1].x1, entry.x1) - max(hc[1].x0, entry.x0)))
+        if any(_connect(rng, entry, hall, width, edges, (e, h)) for h, hall in overlap):
+            break
+    bed = _Cell("bedroom", x0, by0, x1, by1, exterior={0 if away < 0 else 2} | sides)
+    for cell in (bath, entry):
+        if 3 in sides and cell.x0 <= x0 + 1e-9:
+            cell.exterior.add(3)
+        if 1 in sides and cell.x1 >= x1 - 1e-9:
+            cell.exterior.add(1)
+    cells += [bath, entry, bed]
+    _connect(rng, bath, entry, door_width * 0.85, edges, (b, e))
+    _connect(rng, entry, bed, min(1.0, entry.x1 - entry.x0 - 0.25), edges, (e, r), leaf=False)
 
 
 def _add_front_door(rng: np.random.Generator, cells: list[_Cell], hall: int, door_width: float) -> None:

@@ -18,7 +18,8 @@ DECOR = ("plant", "vase", "clock", "picture", "mirror", "curtain", "cushion", "b
 class Style:
     """Per-building furnishing choices (one record; every field is a plain value)."""
 
-    public: bool  # an office or school building (lobbies, rows of toilets)
+    kind: str  # the building kind (``stats.BUILDING_KINDS``): which rule furnishes a room type
+    public: bool  # not a home: lobbies, rows of toilets
     scale: float  # furniture width factor
     door_width: float
     window_width: float
@@ -55,15 +56,16 @@ class Style:
 
 
 def draw_style(rng: np.random.Generator, kind: str) -> Style:
-    """One random style for a building of ``kind`` (apartment, house, office, school)."""
+    """One random style for a building of ``kind`` (``stats.BUILDING_KINDS``)."""
     home = kind in ("apartment", "house")
     decor_level = float(rng.uniform(0.3, 1.0))
     decor = {name: float(np.clip(decor_level * rng.uniform(0.5, 1.4), 0.05, 0.95)) for name in DECOR}
-    if not home:
+    if not home and kind != "hotel":  # a hotel's guest rooms are furnished like homes
         for name in ("cushion", "vase", "curtain"):
             decor[name] *= 0.4
     class_desk_width = float(rng.choice([0.6, 0.7, 1.2, 1.3]))
     return Style(
+        kind=kind,
         public=not home,
         scale=float(rng.uniform(0.92, 1.08)),
         door_width=float(rng.uniform(0.8, 0.92) if home else rng.uniform(0.9, 1.05)),

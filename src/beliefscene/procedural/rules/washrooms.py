@@ -1,4 +1,4 @@
-"""Rules of the washrooms: bathroom, toilet room and the public toilets of offices and schools."""
+"""Rules of the washrooms: bathroom, toilet room and the public toilets of buildings that are not homes."""
 
 from __future__ import annotations
 
@@ -158,8 +158,8 @@ def toilet_room(c: Canvas, rng: np.random.Generator, style: Style) -> None:
         floor_plant(c, rng)
 
 
-def public_toilet(c: Canvas, rng: np.random.Generator, style: Style) -> None:
-    """Office and school toilets: a row of toilets on one wall, sinks with mirrors on another."""
+def public_toilet(c: Canvas, rng: np.random.Generator, style: Style, most: int = 12) -> None:
+    """Public toilets: a row of up to ``most`` toilets on one wall, sinks with mirrors on another."""
     doors_and_windows(c, rng, style, sill=uni(rng, 1.5, 1.8), width=uni(rng, 0.6, 1.0), height=0.6)
     walls = walls_by(c, rng, "far_from_door")
     stall = uni(rng, 0.85, 1.0)
@@ -169,7 +169,7 @@ def public_toilet(c: Canvas, rng: np.random.Generator, style: Style) -> None:
         for k in range(int((hi - lo - 0.2) / stall)):
             t = lo + 0.1 + (k + 0.5) * stall
             r = wall_rect(c.plan, wall, t, 0.42, 0.68)
-            if is_free(c, r, 0.1):
+            if placed < most and is_free(c, r, 0.1):
                 add_floor(c, "toilet", r, 0.78, facing_yaw(wall))
                 placed += 1
         if placed:
