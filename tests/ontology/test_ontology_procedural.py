@@ -22,7 +22,8 @@ def test_presence_shares_follow_the_rules() -> None:
     bed, toilet = provider.score("bedroom", ["bed", "toilet"])
     assert bed > 0.9 and toilet < 0.05
     assert provider.score("tv_room", ["sofa"]) == provider.score("living_room", ["sofa"])  # analogue row
-    assert provider.score("gym", ["bench", "unicorn"]) == [UNKNOWN, UNKNOWN]
+    assert provider.score("gym", ["bench", "unicorn"]) == [1.0, UNKNOWN]  # wellness centres and hotels have gyms
+    assert provider.score("porch", ["bench"]) == [UNKNOWN]  # no building kind has porches
     z = provider.zscore(np.array([[0.9, UNKNOWN], [0.1, 0.5]]))
     assert np.isnan(z[0, 1]) and z[0, 0] > z[1, 1] > z[1, 0]
 
@@ -32,7 +33,7 @@ def test_ontology_build_with_the_procedural_provider(tmp_path: Path, capsys: pyt
     assert main(["ontology", "build", "--provider", "procedural", "--out", str(out), "--cache", str(cache)]) == 0
     omega = load_ontology(out)
     assert omega.value("kitchen", "stove") > 0.5 > omega.value("kitchen", "bed")
-    assert omega.value("gym", "bed") == NEUTRAL
+    assert omega.value("porch", "bed") == NEUTRAL
     assert "beliefscene.procedural rules" in omega.provenance["model"]
     assert "23 queries, 0 from cache" in capsys.readouterr().out
     stored = QueryCache(cache)
