@@ -41,7 +41,11 @@ from beliefscene.ontology import default_ontology
 
 ORIGIN = (0.0, 0.0, 0.0)
 
-IDENTITY = {"groups": {"known": [1.0, 0.0], "untyped": [1.0, 0.0]}, "room_mix": 0.0, "spot_mix": 0.0}
+IDENTITY = {
+    "groups": {"known": [1.0, 0.0], "weak": [1.0, 0.0], "untyped": [1.0, 0.0]},
+    "room_mix": 0.0,
+    "spot_mix": 0.0,
+}
 
 
 def test_conditioned_is_the_chance_of_a_room_given_one_somewhere():
@@ -66,9 +70,10 @@ def test_the_identity_table_keeps_the_claims_and_a_flat_one_hedges_them():
     cond = np.array([0.05, 0.3, 0.9])
     groups = np.array([0, 1, 2])
     assert calibrate_conditioned(cond, groups, IDENTITY) == pytest.approx(cond, abs=1e-6)
-    flat = {"groups": {"known": [0.0, 0.0], "untyped": [1.0, 0.0]}}
-    out = calibrate_conditioned(cond, np.array([0, 0, 2]), flat)
-    assert out[:2] == pytest.approx([0.5, 0.5])  # a slope of 0: the claim says nothing
+    flat = {"groups": {"known": [0.0, 0.0], "weak": [1.0, 1.0], "untyped": [1.0, 0.0]}}
+    out = calibrate_conditioned(cond, groups, flat)
+    assert out[0] == pytest.approx(0.5)  # a slope of 0: the claim says nothing
+    assert out[1] == pytest.approx(1 / (1 + np.exp(-np.log(0.3 / 0.7) - 1.0)))  # weak rooms: a map of their own
     assert out[2] == pytest.approx(0.9, abs=1e-6)
 
 

@@ -5,10 +5,11 @@ after ``beliefs.presence_probabilities`` and ``beliefs.search_maps``:
 
 1. **Calibration.** The evidence q_r (rooms independent) is conditioned on the target being in the building,
    ``conditioned``: ``q_r / (1 - prod_j (1 - q_j))``, P(room r holds one | one is somewhere). That goes
-   through a logistic map of its logit, one per ``MAPS``: ``known`` rooms (a type of the ontology's) and
-   ``untyped`` ones (no type, or one the ontology does not know). Rooms of a type the ontology and the
-   training world know little of (``WEAK_TYPES``) are judged as untyped rooms are (``trusted_types``: their
-   type is withheld, so their presence comes from what they show and their box) and take the untyped map.
+   through a logistic map of its logit, one per ``MAPS``: ``known`` rooms (a type of the ontology's),
+   ``untyped`` ones (no type, or one the ontology does not know) and ``weak`` ones: rooms of a type the
+   ontology and the training world know little of (``WEAK_TYPES``), judged as untyped rooms are
+   (``trusted_types``: their type is withheld, so their presence comes from what they show and their box),
+   with a map of their own (fitted on the generator's gyms, spas, bars, offices, classrooms ...).
    The maps are fitted on procedural buildings (``scripts/room_calibration.py``; measured on the given real
    buildings, and against leave-one-building-out fits, in ``docs/search.md``) and shipped in
    ``resources/room_calibration.json``.
@@ -47,16 +48,16 @@ from beliefscene.navigation.planner import TIME_BUDGET_MS, Plan, RoomBelief, Tra
 GROUPS = ("known", "weak", "untyped")
 """Room groups, measured apart (``room_calibration``)."""
 
-MAPS = ("known", "untyped")
-"""The calibration maps: a ``known`` room's own, and the ``untyped`` one (``weak`` rooms take it: their type is
-not trusted, ``trusted_types``)."""
+MAPS = ("known", "weak", "untyped")
+"""The calibration maps, one per group (``weak`` rooms are judged as untyped ones, ``trusted_types``, and are
+calibrated apart: the procedural world's weak rooms are under-confident where the untyped ones are not)."""
 
 WEAK_TYPES = frozenset(
     {"spa", "sauna", "gym", "lobby", "bar", "classroom", "meeting room", "meeting_room", "office", "garage",
      "porch", "outdoor"}
 )  # fmt: skip
 """Room types (as given, lower case, or as the ontology names them) that the ontology and the training world
-know little of (issue 31's list): their type is withheld (``trusted_types``) and the untyped map calibrates
+know little of (issue 31's list): their type is withheld (``trusted_types``) and the ``weak`` map calibrates
 them; they are measured as a group of their own."""
 
 TABLE = "resources/room_calibration.json"
@@ -78,7 +79,7 @@ def room_group(raw_type: str | None, ontology: OntologyLike) -> int:
 
 def map_index(group: int) -> int:
     """The index in ``MAPS`` of the map that calibrates a room of group ``group`` (index in ``GROUPS``)."""
-    return MAPS.index("known" if GROUPS[group] == "known" else "untyped")
+    return MAPS.index(GROUPS[group])
 
 
 def trusted_types(scene: SceneGraph, ontology: OntologyLike) -> SceneGraph:
