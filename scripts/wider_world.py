@@ -5,14 +5,13 @@
 Claims are those of ``navigation.room_calibration.room_claims`` (every room on every ``evaluate-search`` episode,
 the weak room types withheld as the search withholds them) on held-out domain-randomised procedural buildings of
 ``TEST_SEED``: ``--test`` hotels, ``--test`` wellness centres and ``3 --test`` buildings of the default mix.
-They are calibrated by two maps: ``before``, the shipped ``resources/room_calibration.json`` (fitted on the
-generator's buildings before it made hotels and wellness centres), and ``after``, fitted the way
-``scripts/room_calibration.py`` fits it (``--fit`` buildings of ``lab.given.PROCEDURAL_SEED``, ``--seeds`` hiding
-seeds, types given and withheld) on the current generator. For the weak types the generator now makes (gym,
-spa, bar), the raw claims with their types trusted are measured too (``trusted``): whether withholding them
-(``hedging.WEAK_TYPES``) still helps; and the claims with the weak rooms calibrated by a map of their own
-(``after_weak_map``: fitted on the fit's weak rooms, which the generator now makes) instead of the untyped
-rooms' map. No real building is read.
+They are calibrated by three tables: ``shipped`` (``resources/room_calibration.json``), ``shared`` and ``own``,
+both fitted the way ``scripts/room_calibration.py`` fits the shipped one (``--fit`` buildings of
+``lab.given.PROCEDURAL_SEED``, ``--seeds`` hiding seeds, types given and withheld) on the current generator:
+``shared`` with the weak rooms (``hedging.WEAK_TYPES``) on the untyped rooms' map (the scheme before they had
+one of their own), ``own`` with a map of their own (``hedging.MAPS``). For the weak types the generator now
+makes (gym, spa, bar) the raw claims with their types trusted are measured too (``trusted_raw``): whether
+withholding their types still helps. No real building is fitted on; ``--real`` measures the 20 given ones.
 """
 
 from __future__ import annotations
@@ -29,10 +28,10 @@ from numpy.typing import NDArray
 from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import SceneGraph
 from beliefscene.data.dataset import procedural_building
-from beliefscene.lab.given import PROCEDURAL_SEED
+from beliefscene.lab.given import PROCEDURAL_SEED, given_buildings, load_given
 from beliefscene.navigation.beliefs import presence_probabilities
 from beliefscene.navigation.evaluation import episode_scene, target_classes
-from beliefscene.navigation.hedging import GROUPS, conditioned, fit_group, shipped_table
+from beliefscene.navigation.hedging import GROUPS, conditioned, shipped_table
 from beliefscene.navigation.room_calibration import (
     RoomClaims,
     calibration_error,
@@ -49,7 +48,8 @@ from beliefscene.procedural.realism import randomise
 ROOT = Path(__file__).resolve().parents[1]
 TEST_SEED = 2027
 """Master seed of the held-out test buildings (not the fit's ``PROCEDURAL_SEED`` 7 nor the frequencies' 123)."""
-TYPES = ("gym", "spa", "bar", "entryway", "bedroom", "bathroom", "classroom", "office", "meeting_room", "untyped")
+TYPES = ("gym", "spa", "bar", "lobby", "entryway", "bedroom", "bathroom", "classroom", "office", "meeting room",
+         "meeting_room", "garage", "porch", "outdoor", "untyped")  # fmt: skip
 
 
 def test_building(index: int, kind: str | None) -> SceneGraph:
@@ -70,14 +70,15 @@ def trusted_claims(scene: SceneGraph, ontology: object, seeds: range) -> tuple[N
     return np.concatenate(types), np.concatenate(raw), np.concatenate(outcome).astype(bool)
 
 
-def with_weak_map(claims: RoomClaims, weak: list[float]) -> RoomClaims:
-    """The claims with the ``weak`` rooms' calibrated by a map of their own (``[slope, intercept]`` of
-    ``hedging.fit_group``) instead of the untyped one."""
-    rows = claims.group == GROUPS.index("weak")
-    p = np.clip(claims.raw[rows], 1e-6, 1 - 1e-6)
-    out = claims.calibrated.copy()
-    out[rows] = 1.0 / (1.0 + np.exp(-(weak[0] * np.log(p / (1 - p)) + weak[1])))
-    return replace(claims, calibrated=out)
+def shared_map_table(claims: RoomClaims) -> dict:
+    """The table fitted with the weak rooms calibrated by the untyped rooms' map (the scheme before the weak
+    rooms had a map of their own)."""
+    pooled = replace(
+        claims, group=np.where(claims.group == GROUPS.index("weak"), GROUPS.index("untyped"), claims.group)
+    )
+    table = fit_table(pooled)
+    table["groups"]["weak"] = table["groups"]["untyped"]
+    return table
 
 
 def per_type(claims: RoomClaims) -> dict[str, dict[str, float]]:
@@ -107,26 +108,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--test", type=int, default=40, help="held-out buildings of each new kind")
     parser.add_argument("--seeds", type=int, default=3, help="hiding seeds of the fit (the test uses one)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "wider_world.json")
+    parser.add_argument("--real", action="store_true", help="measure the 20 given real buildings too (no fit)")
     args = parser.parse_args(argv)
     ontology = default_ontology()
     fit_graphs = [procedural_building(i, PROCEDURAL_SEED) for i in range(args.fit)]
     seeds = range(args.seeds)
     fit = RoomClaims.joined([room_claims(g, ontology, seeds) for g in fit_graphs]
                             + [room_claims(untyped(g), ontology, seeds) for g in fit_graphs])  # fmt: skip
-    tables = {"before": dict(shipped_table()), "after": fit_table(fit)}
-    weak = fit.group == GROUPS.index("weak")
-    weak_map = fit_group(fit.raw[weak], fit.outcome[weak])
+    tables = {"shipped": dict(shipped_table()), "shared": shared_map_table(fit), "own": fit_table(fit)}
     sets = {
         "hotel": [test_building(i, "hotel") for i in range(args.test)],
         "wellness": [test_building(i, "wellness") for i in range(args.test)],
         "mix": [test_building(i, None) for i in range(3 * args.test)],
     }
+    if args.real:
+        sets["real (20 given)"] = [load_given(p) for p in given_buildings()]
     result: dict = {"fit_buildings": args.fit, "fit_seeds": args.seeds, "test_seed": TEST_SEED,
-                    "maps": {**{k: v["groups"] for k, v in tables.items()}, "weak": weak_map}, "sets": {}}  # fmt: skip
+                    "maps": {k: v["groups"] for k, v in tables.items()}, "sets": {}}  # fmt: skip
     for name, graphs in sets.items():
         claims = RoomClaims.joined([room_claims(g, ontology, range(1)) for g in graphs])
         entry = {m: per_type(recalibrated(claims, t)) for m, t in tables.items()}
-        entry["after_weak_map"] = per_type(with_weak_map(recalibrated(claims, tables["after"]), weak_map))
         parts = [trusted_claims(g, ontology, range(1)) for g in graphs]
         types, raw, outcome = (np.concatenate([p[k] for p in parts]) for k in range(3))
         entry["trusted_raw"] = {
@@ -136,18 +137,18 @@ def main(argv: list[str] | None = None) -> int:
             for kind in ("gym", "spa", "bar") if (m := types == kind).any()
         }  # fmt: skip
         result["sets"][name] = entry
-        before, after = entry["before"]["all"], entry["after"]["all"]
-        print(f"{name}: {len(graphs)} buildings, {len(claims.raw)} claims; ECE raw {before['ece_raw']:.4f}, "
-              f"map before {before['ece']:.4f}, after {after['ece']:.4f}, "
-              f"with a weak map {entry['after_weak_map']['all']['ece']:.4f}")  # fmt: skip
+        shipped, shared, own = (entry[m]["all"] for m in tables)
+        print(f"{name}: {len(graphs)} buildings, {len(claims.raw)} claims; ECE raw {shipped['ece_raw']:.4f}, "
+              f"shipped maps {shipped['ece']:.4f}, weak rooms on the untyped map {shared['ece']:.4f}, "
+              f"on their own {own['ece']:.4f}")  # fmt: skip
         for kind in TYPES:
-            if kind in entry["before"]:
-                b, a, w = entry["before"][kind], entry["after"][kind], entry["after_weak_map"][kind]
+            if kind in entry["shipped"]:
+                b, a, w = entry["shipped"][kind], entry["shared"][kind], entry["own"][kind]
                 trust = entry["trusted_raw"].get(kind)
                 extra = f"  trusted raw {trust['mean_raw']:.3f} (ECE {trust['ece_raw']:.3f})" if trust else ""
                 print(f"  {kind:13s} {b['claims']:6d}  observed {b['observed']:.3f}  raw {b['mean_raw']:.3f} "
-                      f"(ECE {b['ece_raw']:.3f})  before {b['mean_calibrated']:.3f} ({b['ece']:.3f})  "
-                      f"after {a['mean_calibrated']:.3f} ({a['ece']:.3f})  weak map {w['mean_calibrated']:.3f} "
+                      f"(ECE {b['ece_raw']:.3f})  shipped {b['mean_calibrated']:.3f} ({b['ece']:.3f})  "
+                      f"shared {a['mean_calibrated']:.3f} ({a['ece']:.3f})  own {w['mean_calibrated']:.3f} "
                       f"({w['ece']:.3f}){extra}")  # fmt: skip
     print("maps:", json.dumps(result["maps"]))
     args.out.parent.mkdir(parents=True, exist_ok=True)
