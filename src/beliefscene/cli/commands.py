@@ -201,7 +201,8 @@ def cli_predict(args: argparse.Namespace) -> int:
 
 
 def cli_live(args: argparse.Namespace) -> int:
-    """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]``."""
+    """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]
+    [--target LABEL] [--plan-pub URL] [--requests URL]``."""
     from beliefscene.io.dsg import spark
     from beliefscene.learning.inference import load_run
     from beliefscene.pipeline.live import MAX_MESSAGE_BYTES, LiveOptions, run_live, warm_up
@@ -223,7 +224,14 @@ def cli_live(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     predictor = load_run(args.run)
     warm_up(predictor)
-    return run_live(options, predictor)
+    search = None
+    if args.target is not None or args.requests is not None or args.plan_pub is not None:
+        from beliefscene.pipeline.live_search import LiveSearch, SearchOptions
+
+        search = LiveSearch(SearchOptions(args.target, args.plan_pub, args.requests, options.max_message_bytes),
+                            predictor)  # fmt: skip
+        search.warm_up()
+    return run_live(options, predictor, search)
 
 
 def cli_ontology_build(args: argparse.Namespace) -> int:

@@ -331,6 +331,12 @@ def _add_predict_live(sub: Subcommands) -> None:
                       help="refuse larger messages (ZMQ_MAXMSGSIZE; default 64 MiB)")  # fmt: skip
     live.add_argument("--curve-keys", default=None, metavar="DIR",
                       help="CURVE on --pub: DIR/server.key_secret, DIR/clients/*.key (docs/dsg.md)")  # fmt: skip
+    live.add_argument("--target", default=None, metavar="LABEL",
+                      help="plan the search for LABEL on every version (docs/navigation.md, live search)")  # fmt: skip
+    live.add_argument("--plan-pub", default=None, metavar="URL",
+                      help="ZMQ URL to publish the plans on (binds; JSON beliefscene.plan/1)")  # fmt: skip
+    live.add_argument("--requests", default=None, metavar="URL",
+                      help="ZMQ URL for JSON requests (binds; REQ clients): target, position, status")  # fmt: skip
 
 
 def start_point(text: str) -> str | tuple[float, float, float]:

@@ -50,6 +50,7 @@ from beliefscene.io.ros_bag import (
 )
 from beliefscene.pipeline.complete import complete_dsg
 from beliefscene.pipeline.live import decode_message
+from beliefscene.pipeline.live_search import robot_pose
 
 DSG_TOPIC = "/beliefscene/dsg"
 MARKERS_TOPIC = "/beliefscene/markers"
@@ -186,22 +187,6 @@ def marker_array(markers: Sequence[Marker], head: Any) -> Any:
     return types[MARKER_ARRAY](markers=[clear, *(ros_marker(m, head) for m in markers)])
 
 
-def robot_position(graph: Any) -> tuple[float, float, float] | None:
-    """The newest pose of the robot in a graph (the agent node with the latest timestamp, in any agent
-    layer), or None when the graph has no agent node."""
-    import spark_dsg
-
-    newest: tuple[Any, tuple[float, float, float]] | None = None
-    for part in graph.layer_partitions:
-        for node in part.nodes:
-            attrs = node.attributes
-            if isinstance(attrs, spark_dsg.AgentNodeAttributes):
-                stamp = attrs.timestamp  # a datetime.timedelta
-                if newest is None or stamp >= newest[0]:
-                    newest = (stamp, (float(attrs.position[0]), float(attrs.position[1]), float(attrs.position[2])))
-    return None if newest is None else newest[1]
-
-
 def _plan(completion: Any, graph: Any, target: str, predictor: Any, run: BagRun) -> dict[str, Any]:
     """The plan from the robot's newest pose (from the first room when the graph has none, or the pose is
     in no room: a warning)."""
@@ -209,7 +194,8 @@ def _plan(completion: Any, graph: Any, target: str, predictor: Any, run: BagRun)
     from beliefscene.ontology import default_ontology
 
     ontology = _ontology(default_ontology)
-    start = robot_position(graph)
+    pose = robot_pose(graph)
+    start = None if pose is None else pose.position
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

@@ -41,7 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, Protocol
 
 from beliefscene.composition.compose import count_placed
 from beliefscene.core.errors import BeliefSceneError, escape
@@ -61,6 +61,9 @@ DISCONNECTED = "disconnected"
 """``Inbox.problems`` entry: the SUB socket lost its sender (ZMQ's ``EVENT_DISCONNECTED``)."""
 RESUBSCRIBE_FAILED = "cannot subscribe again"
 """How an ``Inbox.problems`` entry starts when the new SUB socket could not be opened (tried again)."""
+_DECODING = threading.Lock()
+"""One decode at a time (the live search decodes in a thread of its own): ``bounded_memory`` sets the process's
+``RLIMIT_AS`` and puts it back, which two decodes at once could leave set."""
 ALL_INTERFACES = ("tcp://*:", "tcp://0.0.0.0:", "tcp://[::]:", "tcp://[*]:")
 """``--pub`` addresses that bind every network interface (a warning without ``--curve-keys``)."""
 
@@ -130,7 +133,7 @@ def decode_message(message: bytes, source: str) -> Any:
     spark_dsg = spark()
     try:
         check_json_depth(message)
-        with bounded_memory(len(message)):
+        with _DECODING, bounded_memory(len(message)):
             return spark_dsg.DynamicSceneGraph.from_binary(message)
     except Exception as error:  # the C++ decoder raises ValueError, IndexError, RuntimeError, MemoryError, ...
         reason = str(error) if isinstance(error, BeliefSceneError) else decode_error(error)
@@ -280,11 +283,10 @@ class Inbox:
             self._thread.join()
 
 
-def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
-    """Make ``socket`` a CURVE server with ``folder/server.key_secret`` that accepts the clients whose
-    public keys lie in ``folder/clients``; returns the running authenticator (stop it before closing)."""
+def curve_keys(folder: Path) -> tuple[bytes, bytes]:
+    """The server's ``(public, secret)`` CURVE keys of ``folder/server.key_secret`` (``folder/clients`` must
+    exist); one clear error otherwise."""
     import zmq.auth
-    from zmq.auth.thread import ThreadAuthenticator
 
     secret, clients = folder / "server.key_secret", folder / "clients"
     if not secret.is_file() or not clients.is_dir():
@@ -295,10 +297,25 @@ def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
         raise BeliefSceneError(f"not a CURVE key file ({error})", secret) from None
     if secret_key is None:
         raise BeliefSceneError("holds no secret key", secret)
+    return public_key, secret_key
+
+
+def make_curve_server(socket: Any, keys: tuple[bytes, bytes]) -> None:
+    """Make ``socket`` a CURVE server with ``keys`` (``curve_keys``); its context's authenticator decides."""
+    socket.curve_publickey, socket.curve_secretkey, socket.curve_server = keys[0], keys[1], True
+
+
+def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
+    """Make ``socket`` a CURVE server with ``folder/server.key_secret`` that accepts the clients whose
+    public keys lie in ``folder/clients``; returns the running authenticator of ``context`` (it serves every
+    CURVE server socket of the context; stop it before closing)."""
+    from zmq.auth.thread import ThreadAuthenticator
+
+    keys = curve_keys(folder)
     authenticator = ThreadAuthenticator(context)
     authenticator.start()
-    authenticator.configure_curve(domain="*", location=str(clients))
-    socket.curve_secretkey, socket.curve_publickey, socket.curve_server = secret_key, public_key, True
+    authenticator.configure_curve(domain="*", location=str(folder / "clients"))
+    make_curve_server(socket, keys)
     return authenticator
 
 
@@ -368,8 +385,24 @@ def _open(action: Callable[[str], Any], url: str, what: str) -> None:
         raise BeliefSceneError(f"cannot {what} {url}: {error}") from None
 
 
-def run_live(options: LiveOptions, predictor: Any) -> int:
-    """The receive -> complete -> publish loop until SIGINT or SIGTERM (or ``options.max_versions``)."""
+class Search(Protocol):
+    """What the loop asks of the live search (``pipeline.live_search.LiveSearch``), which plans in a thread of its
+    own on a SUB socket of its own."""
+
+    def open(self, state: LiveState, context: Any, options: LiveOptions) -> None:
+        """Open its sockets on ``context`` (``options``: ``--sub``, CURVE keys, message limit) and start."""
+
+    def annotate(self, graph: Any, message: bytes) -> str:
+        """Put the plan of ``message`` in the completed ``graph``'s metadata; a status-line part."""
+
+    def close(self) -> None:
+        """Stop and close its sockets (before the context is destroyed)."""
+
+
+def run_live(options: LiveOptions, predictor: Any, search: Search | None = None) -> int:
+    """The receive -> complete -> publish loop until SIGINT or SIGTERM (or ``options.max_versions``); ``search``
+    plans each version in a thread of its own, and its plan goes in the completed graph's metadata
+    (``pipeline.live_search``)."""
     import zmq
 
     stop = {"now": False}
@@ -378,9 +411,15 @@ def run_live(options: LiveOptions, predictor: Any) -> int:
         stop["now"] = True
 
     sockets = open_sockets(options.sub, options.pub, options.max_message_bytes, options.curve_keys)
+    state = LiveState()
+    try:
+        if search is not None:
+            search.open(state, sockets.context, options)
+    except BaseException:
+        sockets.close()
+        raise
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     inbox = Inbox(sockets.receiver, lambda: subscriber(sockets.context, options.sub, options.max_message_bytes))
-    state = LiveState()
     if options.pub.startswith(ALL_INTERFACES) and options.curve_keys is None:
         state.warn(f"--pub {options.pub} binds every network interface without --curve-keys: anyone on the "
                    "network can read the completed graphs; bind 127.0.0.1 or use --curve-keys")  # fmt: skip
@@ -398,6 +437,7 @@ def run_live(options: LiveOptions, predictor: Any) -> int:
             outcome = complete_message(message, predictor, state, options.sub, options.threshold, options.propose)
             if outcome is None:
                 continue
+            planned = search.annotate(outcome.graph, message) if search is not None else ""
             try:
                 sockets.publisher.send(outcome.graph.to_binary(include_mesh=options.mesh))
             except zmq.ZMQError as error:
@@ -405,9 +445,11 @@ def run_live(options: LiveOptions, predictor: Any) -> int:
                 continue
             latency = (time.perf_counter() - arrived) * 1000
             skipped = f", dropped {dropped} stale" if dropped else ""
-            print(f"{outcome.line}, latency {latency:.1f} ms{skipped}", flush=True)
+            print(f"{outcome.line}{planned}, latency {latency:.1f} ms{skipped}", flush=True)
     finally:
         inbox.stop()
+        if search is not None:
+            search.close()
         sockets.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
