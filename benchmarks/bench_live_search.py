@@ -3,8 +3,11 @@
 1. **Latency**: a 50-room building (``bench_live.building``) sent with spark_dsg's DsgSender at 5 Hz, the robot
    walking through it (a new AGENTS-layer node per version, 0.5 m on, timestamp k s, as Hydra's agent layer
    grows); each plan read on ``--plan-pub`` is matched to the version sent by its ``live.agent_time_ns``.
-   Reported per version: plan received - graph sent (p50 / p99 / max), the versions planned and dropped as
-   stale, live's CPU time per version (user + system, all its threads: the latency on a core of its own).
+   Reported per version: plan received - graph sent (p50 / p99 / max), the versions sent that got no plan
+   (skipped as stale by the planning thread), the versions completed by the loop (it lags: completion takes
+   longer than planning) and dropped as stale, live's CPU time per completed version (user + system, all its
+   threads), the planning thread's own CPU time per planned version (``status``: the latency on a core of
+   its own, were it not sharing Python's GIL with the completion) and the plans' ``live.latency_ms``.
 2. **Target change**: halfway, ``set_target plant`` on ``--requests``; every plan of a version before the one
    the reply names must be the towel's, every one from it the plant's; reported: the plans checked and the
    seconds from the request to the first plant plan.
@@ -16,6 +19,7 @@
    live's loop (the embedding model, seconds each): live runs with a cache folder of its own.
 
     python benchmarks/bench_live_search.py                   # about 2 minutes
+    python benchmarks/bench_live_search.py --cpus 0          # live pinned to one core, as bench_live.py
     python benchmarks/bench_live_search.py --versions 300 --fuzz 5000
 """
 
@@ -191,6 +195,7 @@ def main() -> None:
     parser.add_argument("--versions", type=int, default=200)
     parser.add_argument("--fuzz", type=int, default=3000, help="hostile requests")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cpus", default=None, help="pin live to these CPUs (taskset -c), e.g. 0")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "live_search.json"))
     args = parser.parse_args()
     rng = random.Random(args.seed)
@@ -200,8 +205,8 @@ def main() -> None:
     command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--threads", "1", "--target", "towel",
                "--sub", url["sub"], "--pub", url["pub"], "--plan-pub", url["plan"], "--requests", url["requests"],
                "--max-message-bytes", str(MAX_MESSAGE_BYTES)]  # fmt: skip
-    if shutil.which("taskset"):
-        command = ["taskset", "-c", "0", *command]
+    if args.cpus and shutil.which("taskset"):
+        command = ["taskset", "-c", args.cpus, *command]
     context = zmq.Context()
     sender = DsgSender(url["sub"])
     env = {**os.environ, "XDG_CACHE_HOME": tempfile.mkdtemp(prefix="bench_live_search_cache_")}
@@ -217,7 +222,7 @@ def main() -> None:
     time.sleep(0.5)  # let the subscriptions settle
     send_versions(graph, sender, args.rate, 0, 10, sent)  # warm-up, not reported
     time.sleep(1.0)
-    results: dict[str, Any] = {"machine": os.uname().machine, "cpus": os.cpu_count(),
+    results: dict[str, Any] = {"machine": os.uname().machine, "cpus": os.cpu_count(), "pinned_to": args.cpus,
                                "load_average_before": os.getloadavg()[0], "rooms": args.rooms,
                                "rate_hz": args.rate}  # fmt: skip
 
@@ -232,12 +237,16 @@ def main() -> None:
             change["reply"] = request(context, url["requests"], [b'{"command": "set_target", "target": "plant"}'],
                                       holder)  # fmt: skip
 
+    status_before = request(context, url["requests"], [b'{"command": "status"}'], holder) or {}
     received_before = len(plans.got)
     lines_before = len(log.read_text().splitlines())
     cpu_before, memory_before = cpu_seconds(process.pid), rss_mb(process.pid)
     send_versions(graph, sender, args.rate, first, args.versions, sent, change_target)
     time.sleep(1.5)
     cpu = cpu_seconds(process.pid) - cpu_before
+    status_after = request(context, url["requests"], [b'{"command": "status"}'], holder) or {}
+    planned = status_after.get("planned_version", 0) - status_before.get("planned_version", 0)
+    planning_cpu = status_after.get("planning_cpu_s", 0.0) - status_before.get("planning_cpu_s", 0.0)
     lines = log.read_text().splitlines()[lines_before:]
     processed = sum(1 for line in lines if re.match(r"version \d+:", line))
     dropped = sum(int(m.group(1)) for line in lines if (m := re.search(r"dropped (\d+) stale", line)))
@@ -255,10 +264,13 @@ def main() -> None:
     results["latency"] = {
         "versions_sent": args.versions,
         "plans_received": len(latencies),
-        "versions_processed": processed,
-        "dropped_stale": dropped,
+        "versions_without_a_plan": args.versions - len(latencies),
+        "versions_completed": processed,
+        "completion_dropped_stale": dropped,
         "plan_received_minus_graph_sent_ms": percentiles(latencies),
-        "live_cpu_ms_per_version": round(1000 * cpu / max(1, processed), 1),
+        "own_latency_ms": percentiles([p["live"]["latency_ms"] for _, p in got]),
+        "planning_thread_cpu_ms_per_version": round(1000 * planning_cpu / max(1, planned), 1),
+        "live_cpu_ms_per_completed_version": round(1000 * cpu / max(1, processed), 1),
         "rss_mb_before": round(memory_before, 1),
         "rss_mb_after": round(rss_mb(process.pid), 1),
     }

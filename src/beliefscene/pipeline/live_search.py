@@ -17,7 +17,8 @@ completion: ``pipeline.live.Inbox``), and for each version:
 The completed graph of the same message carries that plan in ``metadata["beliefscene"]["plan"]`` (the newest
 plan when the thread skipped that message as stale). The plan gains ``"live"``: ``version`` (the versions
 the thread planned), ``position_source`` (``agents``, ``request`` or ``none``), ``agent_time_ns`` (the agent
-node's timestamp, null without one) and ``walked_positions`` (the path so far). A position in no room plans
+node's timestamp, null without one), ``walked_positions`` (the path so far) and ``latency_ms`` (the message
+had arrived whole -> the plan is published). A position in no room plans
 from the nearest room (a warning).
 
 ``--requests URL`` binds a request socket for ZMQ REQ clients (it answers as a REP socket does), served by
@@ -144,6 +145,8 @@ class Control:
     walked: int = 0
     requests: int = 0
     refused: int = 0
+    planning_cpu_s: float = 0.0
+    """CPU time the planning thread has used (s)."""
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def take(self, version: int) -> tuple[str | None, Vec3 | None]:
@@ -164,6 +167,7 @@ class Control:
                 "last_plan": self.last_plan,
                 "requests": self.requests,
                 "refused": self.refused,
+                "planning_cpu_s": round(self.planning_cpu_s, 3),
             }
 
 
@@ -448,13 +452,22 @@ class LiveSearch:
                 self.state.warn(f"--requests {self.options.requests}: {problem}; bound again")
             taken = self._inbox.take(POLL_MS / 1000)
             if taken is not None:
-                message, _, dropped = taken
+                message, arrived, dropped = taken
                 self.state.dropped += dropped
-                self.plan_message(message)
+                self.plan_message(message, arrived)
 
-    def plan_message(self, message: bytes) -> dict[str, Any] | None:
+    def plan_message(self, message: bytes, arrived: float | None = None) -> dict[str, Any] | None:
         """Decode one message, plan it and publish the plan; the plan, or None (no target, or a message or version
-        that cannot be planned: counted and warned). Never raises."""
+        that cannot be planned: counted and warned). ``arrived``: when the message had arrived whole
+        (``time.perf_counter`` s; the plan's ``live.latency_ms`` counts from it). Never raises."""
+        began = time.thread_time()
+        try:
+            return self._plan_message(message, time.perf_counter() if arrived is None else arrived)
+        finally:
+            with self.control.lock:
+                self.control.planning_cpu_s += time.thread_time() - began
+
+    def _plan_message(self, message: bytes, arrived: float) -> dict[str, Any] | None:
         try:
             read = self._read(message)
         except BeliefSceneError as error:
@@ -468,6 +481,7 @@ class LiveSearch:
             return None
         if plan is None:
             return None
+        plan["live"]["latency_ms"] = round((time.perf_counter() - arrived) * 1000, 1)
         with self._plans_lock:
             self._plans[hashlib.sha1(message).digest()] = plan
             while len(self._plans) > PLANS_KEPT:
