@@ -32,6 +32,7 @@ from beliefscene.pipeline.live_search import (  # noqa: E402
     LiveSearch,
     Requests,
     SearchOptions,
+    SearchProcess,
     answer,
     robot_pose,
 )
@@ -110,12 +111,13 @@ class Robot:
         self.context.destroy(linger=0)
 
 
-def _drive(predictor: Any, target: str | None, scenario: Callable[[Robot], None]) -> None:
-    """Run live with search in this thread and ``scenario`` in another, which stops live with SIGTERM."""
+def _drive(predictor: Any, target: str | None, scenario: Callable[[Robot], None], process: bool = False) -> None:
+    """Run live with search in this thread and ``scenario`` in another, which stops live with SIGTERM; the search
+    plans in a thread (``LiveSearch``) or, with ``process``, in a process of its own as the CLI runs it."""
     ports = {name: _free_port() for name in ("sub", "pub", "plan", "requests")}
     options = LiveOptions(URL.format(ports["sub"]), URL.format(ports["pub"]), max_message_bytes=1 << 20)
-    search = LiveSearch(SearchOptions(target, URL.format(ports["plan"]), URL.format(ports["requests"]), 1 << 20),
-                        predictor)  # fmt: skip
+    wanted = SearchOptions(target, URL.format(ports["plan"]), URL.format(ports["requests"]), 1 << 20)
+    search = SearchProcess(wanted, threads=1) if process else LiveSearch(wanted, predictor)
     failure: list[BaseException] = []
     default = signal.getsignal(signal.SIGTERM)
 
@@ -164,7 +166,7 @@ def test_a_plan_per_version_from_the_agents_pose_in_the_plan_socket_and_the_meta
     assert seen["outside"]["start_room"] == "R2"
 
 
-def test_a_target_change_by_request_applies_from_the_next_version(predictor: Any) -> None:
+def test_a_target_change_by_request_applies_from_the_next_version_in_the_planning_process(predictor: Any) -> None:
     graph = hydra_graph(2)
     graph.remove_node(S("a", 0))  # no agent: the position comes from the request
     replies: dict[str, Any] = {}
@@ -182,7 +184,7 @@ def test_a_target_change_by_request_applies_from_the_next_version(predictor: Any
         replies["clear"] = robot.request({"command": "clear_target"})
         replies["status"] = robot.request({"command": "status"})
 
-    _drive(predictor, None, scenario)
+    _drive(predictor, None, scenario, process=True)
     assert replies["before"]["ok"] and replies["before"]["target"] is None and replies["before"]["last_plan"] is None
     assert replies["position"]["ok"] and replies["position"]["position"] == [6.0, 1.0, 0.0]
     applies = replies["towel"]["applies_from_version"]

@@ -226,11 +226,10 @@ def cli_live(args: argparse.Namespace) -> int:
     warm_up(predictor)
     search = None
     if args.target is not None or args.requests is not None or args.plan_pub is not None:
-        from beliefscene.pipeline.live_search import LiveSearch, SearchOptions
+        from beliefscene.pipeline.live_search import SearchOptions, SearchProcess
 
-        search = LiveSearch(SearchOptions(args.target, args.plan_pub, args.requests, options.max_message_bytes),
-                            predictor)  # fmt: skip
-        search.warm_up()
+        wanted = SearchOptions(args.target, args.plan_pub, args.requests, options.max_message_bytes)
+        search = SearchProcess(wanted, args.run, args.threads)
     return run_live(options, predictor, search)
 
 

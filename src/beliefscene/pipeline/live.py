@@ -309,13 +309,20 @@ def _curve_server(socket: Any, context: Any, folder: Path) -> Any:
     """Make ``socket`` a CURVE server with ``folder/server.key_secret`` that accepts the clients whose
     public keys lie in ``folder/clients``; returns the running authenticator of ``context`` (it serves every
     CURVE server socket of the context; stop it before closing)."""
+    keys = curve_keys(folder)
+    authenticator = curve_authenticator(context, folder)
+    make_curve_server(socket, keys)
+    return authenticator
+
+
+def curve_authenticator(context: Any, folder: Path) -> Any:
+    """The running authenticator of ``context`` that accepts the clients whose public keys lie in
+    ``folder/clients``, for every CURVE server socket of the context (stop it before closing)."""
     from zmq.auth.thread import ThreadAuthenticator
 
-    keys = curve_keys(folder)
     authenticator = ThreadAuthenticator(context)
     authenticator.start()
     authenticator.configure_curve(domain="*", location=str(folder / "clients"))
-    make_curve_server(socket, keys)
     return authenticator
 
 

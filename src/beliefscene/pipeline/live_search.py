@@ -1,9 +1,10 @@
 """``beliefscene live ... --target LABEL``: a building search plan for every graph version (issue 34).
 
-A thread of its own (``LiveSearch``) plans while ``pipeline.live``'s loop completes: completing a 50-room
-graph takes longer than the 200 ms between Hydra's versions at 5 Hz, planning it far less. The thread reads
-the robot's graphs on a SUB socket of its own connected to ``--sub`` (the newest message wins, as for
-completion: ``pipeline.live.Inbox``), and for each version:
+The planner (``LiveSearch``) runs beside ``pipeline.live``'s loop, in a process of its own for the command line
+(``SearchProcess``: the completion holds Python's GIL, so a thread beside it plans at half speed) or in a
+thread: completing a 50-room graph takes longer than the 200 ms between Hydra's versions at 5 Hz, planning it
+far less. It reads the robot's graphs on a SUB socket of its own connected to ``--sub`` (the newest message
+wins, as for completion: ``pipeline.live.Inbox``), and for each version:
 
 - reads the robot's position from the graph's AGENTS layer (the agent node with the latest timestamp,
   ``robot_pose``), else the position last given on the request socket, else none (the plan starts in the
@@ -15,7 +16,7 @@ completion: ``pipeline.live.Inbox``), and for each version:
 - publishes the ``beliefscene.plan/1`` JSON (one frame, UTF-8) on ``--plan-pub`` (a PUB socket it binds).
 
 The completed graph of the same message carries that plan in ``metadata["beliefscene"]["plan"]`` (the newest
-plan when the thread skipped that message as stale). The plan gains ``"live"``: ``version`` (the versions
+plan when the planner skipped that message as stale: ``Plans``). The plan gains ``"live"``: ``version`` (the versions
 the thread planned), ``position_source`` (``agents``, ``request`` or ``none``), ``agent_time_ns`` (the agent
 node's timestamp, null without one), ``walked_positions`` (the path so far) and ``latency_ms`` (the message
 had arrived whole -> the plan is published). A position in no room plans
@@ -36,9 +37,11 @@ sockets are CURVE servers, as ``--pub``.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
+import signal
 import threading
 import time
 import warnings
@@ -341,6 +344,34 @@ def nearest_room(scene: SceneGraph, point: Vec3) -> str:
     return min(scene.rooms, key=gap).id
 
 
+class Plans:
+    """The plans of the last ``PLANS_KEPT`` planned versions (None where a version got none), by their message's
+    SHA-1 digest, shared by the planning and the completion threads."""
+
+    def __init__(self) -> None:
+        self._plans: OrderedDict[bytes, dict[str, Any] | None] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def put(self, digest: bytes, plan: dict[str, Any] | None) -> None:
+        with self._lock:
+            self._plans[digest] = plan
+            self._plans.move_to_end(digest)
+            while len(self._plans) > PLANS_KEPT:
+                self._plans.popitem(last=False)
+
+    def annotate(self, graph: Any, message: bytes) -> str:
+        """Put the plan of ``message`` (the newest version's when the planner skipped it as stale, or has not
+        reached it yet) in the completed ``graph``'s metadata; the status line's part about it."""
+        digest = hashlib.sha1(message).digest()
+        with self._lock:
+            plan = self._plans[digest] if digest in self._plans else next(reversed(self._plans.values()), None)
+        _set_plan(graph, plan)
+        if plan is None:
+            return ""
+        first = plan["rooms"][0]["name"] if plan["rooms"] else "none"
+        return f", plan {plan['live']['version']} for {plan['target']}: first {first}"
+
+
 class LiveSearch:
     """The search part of ``beliefscene live`` (see the module docstring): a thread that plans the newest graph
     of its own SUB socket, the plan socket and the request socket. ``open`` before the loop, ``annotate`` per
@@ -371,9 +402,10 @@ class LiveSearch:
         self._last: tuple[Any, ...] | None = None
         self._last_plan: dict[str, Any] | None = None
         self._last_read: tuple[bytes, Any, SceneGraph] | None = None
-        self._plans: OrderedDict[bytes, dict[str, Any]] = OrderedDict()
-        """The last ``PLANS_KEPT`` plans published, by their message's digest (for ``annotate``)."""
-        self._plans_lock = threading.Lock()
+        self.plans = Plans()
+        """The plans of the last versions, for ``annotate``."""
+        self.on_plan: Callable[[bytes, dict[str, Any] | None], None] | None = None
+        """Called with each planned version's message digest and plan (None: none), from the planning thread."""
 
     def warm_up(self) -> None:
         """Plan once in a two-room scene, so the first version does not pay for the first planning (imports,
@@ -478,14 +510,15 @@ class LiveSearch:
             plan = self._plan(*read)
         except Exception as error:  # a planner failure must not stop the thread: the next version is planned
             self.state.warn(f"a version not planned ({type(error).__name__}: {error})")
-            return None
+            plan = None
+        if plan is not None:
+            plan["live"]["latency_ms"] = round((time.perf_counter() - arrived) * 1000, 1)
+        digest = hashlib.sha1(message).digest()
+        self.plans.put(digest, plan)
+        if self.on_plan is not None:
+            self.on_plan(digest, plan)
         if plan is None:
             return None
-        plan["live"]["latency_ms"] = round((time.perf_counter() - arrived) * 1000, 1)
-        with self._plans_lock:
-            self._plans[hashlib.sha1(message).digest()] = plan
-            while len(self._plans) > PLANS_KEPT:
-                self._plans.popitem(last=False)
         if self._publisher is not None:
             import zmq
 
@@ -534,17 +567,8 @@ class LiveSearch:
         return plan
 
     def annotate(self, graph: Any, message: bytes) -> str:
-        """Put the plan of ``message`` (the newest plan when the planning thread skipped it as stale) in the
-        completed ``graph``'s metadata; the status line's part about it (empty without a target)."""
-        with self._plans_lock:
-            plan = self._plans.get(hashlib.sha1(message).digest())
-            if plan is None and self._plans and self.control.target is not None:
-                plan = next(reversed(self._plans.values()))
-        _set_plan(graph, plan)
-        if plan is None:
-            return ""
-        first = plan["rooms"][0]["name"] if plan["rooms"] else "none"
-        return f", plan {plan['live']['version']} for {plan['target']}: first {first}"
+        """``Plans.annotate`` with this thread's plans."""
+        return self.plans.annotate(graph, message)
 
     def _walk(self, position: Vec3 | None) -> None:
         """Append ``position`` to the walked path when it moved ``WALK_STEP_M`` from the last one kept."""
@@ -638,3 +662,132 @@ def _set_plan(graph: Any, plan: dict[str, Any] | None) -> None:
         entry[PLAN_KEY] = plan
     metadata["beliefscene"] = entry
     graph.metadata.set(metadata)
+
+
+START_TIMEOUT_S = 600.0
+"""How long ``SearchProcess.open`` waits for the planning process to load the model and bind its sockets."""
+
+
+def _planning_process(options: SearchOptions, live: LiveOptions, run: str | None, threads: int | None,
+                      conn: Any) -> None:  # fmt: skip
+    """The planning process (``SearchProcess``): load the model, open a ``LiveSearch`` on a context of its own,
+    send each planned version's digest and plan to ``conn`` until it says stop or closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: live stops it
+    import zmq
+
+    from beliefscene.learning.inference import load_run
+    from beliefscene.pipeline.live import curve_authenticator
+
+    if threads:
+        import torch
+
+        torch.set_num_threads(threads)
+    context = zmq.Context()
+    authenticator = None
+    search: LiveSearch | None = None
+    try:
+        predictor = load_run(run)
+        search = LiveSearch(options, predictor)
+        search.warm_up()
+        if live.curve_keys is not None:
+            authenticator = curve_authenticator(context, live.curve_keys)
+        search.on_plan = lambda digest, plan: conn.send(("plan", digest, plan))
+        search.open(LiveState(), context, live)
+    except BeliefSceneError as error:
+        conn.send(("error", str(error), None))
+        return
+    conn.send(("ready", None, None))
+    try:
+        while conn.recv() != "stop":
+            pass
+    except EOFError:  # live is gone
+        pass
+    finally:
+        search.close()
+        if authenticator is not None:
+            authenticator.stop()
+        context.destroy(linger=0)
+
+
+class SearchProcess:
+    """``LiveSearch`` in a process of its own, for ``beliefscene live``: the completion holds Python's lock (the
+    GIL) for most of its 0.3-0.8 s per 50-room version, so a planning thread beside it runs at about half speed;
+    a process plans at full speed on another core. Its plans come back through a pipe for ``annotate``. A
+    planning process that dies is started again (a warning; the walked path starts afresh)."""
+
+    def __init__(self, options: SearchOptions, run: str | None = None, threads: int | None = None) -> None:
+        self.options, self._run, self._threads = options, run, threads
+        self.plans = Plans()
+        self._process: Any = None
+        self._conn: Any = None
+        self._reader: threading.Thread | None = None
+        self._stopping = threading.Event()
+        self._state: LiveState | None = None
+        self._live: LiveOptions | None = None
+
+    def open(self, state: LiveState, context: Any, live: LiveOptions) -> None:
+        """Start the planning process (it binds ``--plan-pub`` and ``--requests`` and subscribes to ``--sub``) and
+        wait until it is ready; its error, if it fails, as a ``BeliefSceneError``. ``context`` is not used."""
+        self._state, self._live = state, live
+        self._start()
+        self._reader = threading.Thread(target=self._read, name="live-search-plans", daemon=True)
+        self._reader.start()
+
+    def _start(self) -> None:
+        import multiprocessing
+
+        assert self._live is not None
+        spawn = multiprocessing.get_context("spawn")
+        parent, child = spawn.Pipe()
+        self._process = spawn.Process(target=_planning_process, name="beliefscene-live-search", daemon=True,
+                                      args=(self.options, self._live, self._run, self._threads, child))  # fmt: skip
+        self._process.start()
+        child.close()
+        if not parent.poll(START_TIMEOUT_S):
+            self._process.kill()
+            raise BeliefSceneError(f"the planning process did not start within {START_TIMEOUT_S:.0f} s")
+        try:
+            kind, detail, _ = parent.recv()
+        except EOFError:
+            raise BeliefSceneError(f"the planning process stopped (exit code {self._process.exitcode})") from None
+        if kind == "error":
+            self._process.join()
+            raise BeliefSceneError(str(detail))
+        self._conn = parent
+
+    def _read(self) -> None:
+        """Keep the plans the planning process sends; start it again when it dies."""
+        while not self._stopping.is_set():
+            try:
+                if self._conn.poll(POLL_MS / 1000):
+                    _, digest, plan = self._conn.recv()
+                    self.plans.put(digest, plan)
+            except (EOFError, OSError):
+                if self._stopping.is_set():
+                    return
+                self._process.join(timeout=5)
+                assert self._state is not None
+                self._state.warn(f"the planning process stopped (exit code {self._process.exitcode}); started again")
+                try:
+                    self._start()
+                except BeliefSceneError as error:
+                    self._state.warn(f"no more plans: {error}")
+                    return
+
+    def annotate(self, graph: Any, message: bytes) -> str:
+        """``Plans.annotate`` with the planning process's plans."""
+        return self.plans.annotate(graph, message)
+
+    def close(self) -> None:
+        """Stop the planning process (it closes its sockets) and the reading thread."""
+        self._stopping.set()
+        if self._reader is not None:
+            self._reader.join()
+        if self._conn is not None:
+            with contextlib.suppress(OSError):
+                self._conn.send("stop")
+        if self._process is not None:
+            self._process.join(timeout=10)
+            if self._process.is_alive():
+                self._process.kill()
+                self._process.join()
