@@ -60,6 +60,12 @@ REPLY_TIMEOUT_MS = 5000
 COMMANDS = ["status", "set_target", "clear_target", "set_position"]
 
 
+def children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (Linux ``/proc``; the planning process and multiprocessing's helper)."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(c) for c in path.read_text().split()] if path.is_file() else []
+
+
 def walk(k: int) -> tuple[float, float, float]:
     """The robot's k-th position: 0.5 m per version along the rows of rooms (y = 2, 6, ...), back and forth."""
     row, along = divmod(k * 0.5, 36.0)
@@ -273,6 +279,7 @@ def main() -> None:
         "live_cpu_ms_per_completed_version": round(1000 * cpu / max(1, processed), 1),
         "rss_mb_before": round(memory_before, 1),
         "rss_mb_after": round(rss_mb(process.pid), 1),
+        "planning_process_rss_mb": [round(rss_mb(child), 1) for child in children(process.pid)],
     }
     results["target_change"] = {
         "reply_ok": bool(reply.get("ok")),
