@@ -689,6 +689,8 @@ def _planning_process(options: SearchOptions, live: LiveOptions, run: str | None
         predictor = load_run(run)
         search = LiveSearch(options, predictor)
         search.warm_up()
+        state = search.state  # the planner's warnings as live prints its own (no other thread here warns)
+        warnings.showwarning = lambda message, *_: state.warn(str(message))
         if live.curve_keys is not None:
             authenticator = curve_authenticator(context, live.curve_keys)
         search.on_plan = lambda digest, plan: conn.send(("plan", digest, plan))
