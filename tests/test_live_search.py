@@ -26,16 +26,9 @@ zmq = pytest.importorskip("zmq")
 from spark_dsg.zmq import DsgReceiver, DsgSender  # noqa: E402
 
 from beliefscene.pipeline.live import LiveOptions, run_live  # noqa: E402
-from beliefscene.pipeline.live_search import (  # noqa: E402
-    MAX_REQUEST_BYTES,
-    Control,
-    LiveSearch,
-    Requests,
-    SearchOptions,
-    SearchProcess,
-    answer,
-    robot_pose,
-)
+from beliefscene.pipeline.live_process import SearchProcess  # noqa: E402
+from beliefscene.pipeline.live_requests import MAX_REQUEST_BYTES, Control, Requests, answer  # noqa: E402
+from beliefscene.pipeline.live_search import LiveSearch, SearchOptions, robot_pose  # noqa: E402
 from dsg_graphs import L, S, hydra_graph  # noqa: E402
 
 TIMEOUT_S = 30.0

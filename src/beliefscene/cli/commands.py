@@ -226,7 +226,8 @@ def cli_live(args: argparse.Namespace) -> int:
     warm_up(predictor)
     search = None
     if args.target is not None or args.requests is not None or args.plan_pub is not None:
-        from beliefscene.pipeline.live_search import SearchOptions, SearchProcess
+        from beliefscene.pipeline.live_process import SearchProcess
+        from beliefscene.pipeline.live_search import SearchOptions
 
         wanted = SearchOptions(args.target, args.plan_pub, args.requests, options.max_message_bytes)
         search = SearchProcess(wanted, args.run, args.threads)

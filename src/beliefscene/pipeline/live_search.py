@@ -1,7 +1,7 @@
 """``beliefscene live ... --target LABEL``: a building search plan for every graph version (issue 34).
 
 The planner (``LiveSearch``) runs beside ``pipeline.live``'s loop, in a process of its own for the command line
-(``SearchProcess``: the completion holds Python's GIL, so a thread beside it plans at half speed) or in a
+(``pipeline.live_process``: the completion holds Python's GIL, so a thread beside it plans at half speed) or in a
 thread: completing a 50-room graph takes longer than the 200 ms between Hydra's versions at 5 Hz, planning it
 far less. It reads the robot's graphs on a SUB socket of its own connected to ``--sub`` (the newest message
 wins, as for completion: ``pipeline.live.Inbox``), and for each version:
@@ -19,42 +19,36 @@ The completed graph of the same message carries that plan in ``metadata["beliefs
 plan when the planner skipped that message as stale: ``Plans``). The plan gains ``"live"``: ``version`` (the versions
 the thread planned), ``position_source`` (``agents``, ``request`` or ``none``), ``agent_time_ns`` (the agent
 node's timestamp, null without one), ``walked_positions`` (the path so far) and ``latency_ms`` (the message
-had arrived whole -> the plan is published). A position in no room plans
-from the nearest room (a warning).
+had arrived whole -> the plan is published). A position in no room plans from the nearest room (a warning).
 
 ``--requests URL`` binds a request socket for ZMQ REQ clients (it answers as a REP socket does), served by
-its own thread (``Requests``), that takes JSON requests
-(``answer``): ``{"command": "status"}``, ``{"command": "set_target", "target": "towel"}``,
-``{"command": "clear_target"}`` and ``{"command": "set_position", "position": [x, y, z]}`` (metres; null
-clears it). Every request gets exactly one reply, ``{"ok": true, ...}`` or ``{"ok": false, "error":
-"URL (request): what is wrong"}``; garbage (not one frame, over ``MAX_REQUEST_BYTES``, not UTF-8, not JSON,
-nested too deeply, wrong types, unknown commands or keys) is answered with an error and changes nothing.
-A target change applies from the next version whose planning has not begun (the reply names it); the
-label is read then (``targets.read_target``, which may load the embedding model: seconds the first time),
-and a label nothing reads is dropped with a warning (``status`` says why). With ``--curve-keys`` both
-sockets are CURVE servers, as ``--pub``.
+its own thread (``pipeline.live_requests``), that takes JSON requests: ``{"command": "status"}``,
+``{"command": "set_target", "target": "towel"}``, ``{"command": "clear_target"}`` and
+``{"command": "set_position", "position": [x, y, z]}`` (metres; null clears it). Every request gets exactly
+one reply, ``{"ok": true, ...}`` or ``{"ok": false, "error": "URL (request): what is wrong"}``; garbage (not
+one frame, too long, not UTF-8, not JSON, nested too deeply, wrong types, unknown commands or keys) is
+answered with an error and changes nothing. A target change applies from the next version whose planning
+has not begun (the reply names it); the label is read then (``targets.read_target``, which may load the
+embedding model: seconds the first time), and a label nothing reads is dropped with a warning (``status``
+says why). With ``--curve-keys`` both sockets are CURVE servers, as ``--pub``.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
-import signal
 import threading
 import time
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from beliefscene.core.errors import BeliefSceneError
-from beliefscene.core.limits import MAX_LABEL_CHARS, text_problem
 from beliefscene.core.scene import SceneGraph, Vec3
 from beliefscene.io.dsg import spark
-from beliefscene.io.dsg_guard import check_json_depth
 from beliefscene.navigation.planner import TIME_BUDGET_MS
 from beliefscene.navigation.session import MAX_WALKED, SearchSession
 from beliefscene.pipeline.live import (
@@ -71,15 +65,11 @@ from beliefscene.pipeline.live import (
     make_curve_server,
     subscriber,
 )
+from beliefscene.pipeline.live_requests import Control, Requests
 
-MAX_REQUEST_BYTES = 64 << 10
-"""Longest request read (bytes); a longer one gets an error reply unread. ZMQ itself refuses messages over
-``--max-message-bytes`` (``ZMQ_MAXMSGSIZE``) by dropping the sender, as for ``--sub``."""
 WALK_STEP_M = 0.1
 """A position joins the walked path when it lies at least this far (metres) from the last one kept (the
 coverage samples the path every 0.25 m)."""
-COMMANDS = ("clear_target", "set_position", "set_target", "status")
-"""What the request socket answers."""
 PLANS_KEPT = 8
 """Plans remembered for ``LiveSearch.annotate`` (the completion loop lags the planning thread)."""
 PLAN_KEY = "plan"
@@ -130,208 +120,6 @@ def robot_pose(graph: Any) -> RobotPose | None:
                     position = (float(attrs.position[0]), float(attrs.position[1]), float(attrs.position[2]))
                     newest = RobotPose(position, ns)
     return newest
-
-
-@dataclass
-class Control:
-    """What the request thread and the loop share (under ``lock``): the target and the position asked for,
-    the last version whose planning began, and what ``status`` reports."""
-
-    target: str | None = None
-    position: Vec3 | None = None
-    planned: int = 0
-    """The last version whose planning began (a target change applies from the next one)."""
-    target_error: str | None = None
-    """Why the last target was dropped (a label nothing reads), or None."""
-    last_plan: dict[str, Any] | None = None
-    """A summary of the last plan published (``_summary``)."""
-    walked: int = 0
-    requests: int = 0
-    refused: int = 0
-    planning_cpu_s: float = 0.0
-    """CPU time the planning thread has used (s)."""
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def take(self, version: int) -> tuple[str | None, Vec3 | None]:
-        """The target and requested position for ``version``, whose planning begins now."""
-        with self.lock:
-            self.planned = version
-            return self.target, self.position
-
-    def status(self) -> dict[str, Any]:
-        """What a ``status`` request is answered."""
-        with self.lock:
-            return {
-                "target": self.target,
-                "target_error": self.target_error,
-                "position": None if self.position is None else list(self.position),
-                "planned_version": self.planned,
-                "walked_positions": self.walked,
-                "last_plan": self.last_plan,
-                "requests": self.requests,
-                "refused": self.refused,
-                "planning_cpu_s": round(self.planning_cpu_s, 3),
-            }
-
-
-def _position(value: Any) -> Vec3 | None:
-    """A request's ``position``: three finite numbers (metres), or None; ``ValueError`` saying why otherwise."""
-    if value is None:
-        return None
-    numbers = isinstance(value, list) and len(value) == 3 and all(type(v) in (int, float) for v in value)
-    if not numbers or not all(math.isfinite(v) for v in value):
-        raise ValueError(f"position is [x, y, z], three finite numbers in metres, or null; not {_shown(value)}")
-    return (float(value[0]), float(value[1]), float(value[2]))
-
-
-def _target(value: Any) -> str:
-    """A request's ``target``: a label (text with a letter, at most ``MAX_LABEL_CHARS``); ``ValueError`` else."""
-    if not isinstance(value, str):
-        raise ValueError(f"target is a label (a string), not {_shown(value)}")
-    if problem := text_problem(value, MAX_LABEL_CHARS):
-        raise ValueError(f"target {problem}")
-    if not any(ch.isalpha() for ch in value):
-        raise ValueError(f"target {_shown(value)} is not a word")
-    return value.strip()
-
-
-def _shown(value: Any) -> str:
-    """A value of a request as an error shows it: its JSON, cut to 40 characters."""
-    text = json.dumps(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-KEYS = {"status": set(), "clear_target": set(), "set_target": {"target"}, "set_position": {"position"}}
-"""The keys each command takes besides ``command`` (all required)."""
-
-
-def _request(frames: list[bytes]) -> dict[str, Any]:
-    """One request, checked: a JSON object with a known ``command`` and its keys; ``ValueError`` saying why."""
-    if len(frames) != 1:
-        raise ValueError(f"a request is one frame, not {len(frames)}")
-    data = frames[0]
-    if len(data) > MAX_REQUEST_BYTES:
-        raise ValueError(f"a request of {len(data)} bytes: more than the limit of {MAX_REQUEST_BYTES}")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ValueError("not UTF-8 text") from None
-    try:
-        check_json_depth(data)
-        request = json.loads(text)
-    except (BeliefSceneError, ValueError, RecursionError) as error:
-        raise ValueError(f"not JSON ({str(error)[:80]})") from None
-    if not isinstance(request, dict):
-        raise ValueError(f'expected a JSON object such as {{"command": "status"}}, not {_shown(request)}')
-    command = request.get("command")
-    if not isinstance(command, str) or command not in KEYS:
-        raise ValueError(f"unknown command {_shown(command)} (commands: {', '.join(COMMANDS)})")
-    given = set(request) - {"command"}
-    if missing := sorted(KEYS[command] - given):
-        raise ValueError(f"{command} needs {', '.join(missing)}")
-    if extra := sorted(given - KEYS[command]):
-        raise ValueError(f"{command} takes no {_shown(extra[0])}")
-    return request
-
-
-def answer(frames: list[bytes], control: Control, source: str = "request socket") -> dict[str, Any]:
-    """The reply to one request (``frames``: its ZMQ frames); applies it to ``control``. Never raises: anything
-    wrong is an ``{"ok": false, "error": ...}`` reply in the project's error style (``source (request): ...``)."""
-    try:
-        request = _request(frames)
-        command = request["command"]
-        if command == "set_target":
-            target = _target(request["target"])
-        elif command == "set_position":
-            position = _position(request["position"])
-    except (ValueError, TypeError) as error:
-        with control.lock:
-            control.requests += 1
-            control.refused += 1
-        return {"ok": False, "error": str(BeliefSceneError(str(error), source, "request"))}
-    with control.lock:
-        control.requests += 1
-        if command == "set_target":
-            control.target, control.target_error = target, None
-        elif command == "clear_target":
-            control.target, control.target_error = None, None
-        elif command == "set_position":
-            control.position = position
-        applies = control.planned + 1
-    reply: dict[str, Any] = {"ok": True, "command": command}
-    if command != "status":
-        reply["applies_from_version"] = applies
-    return {**reply, **control.status()}
-
-
-class Requests:
-    """The request socket of ``--requests``, answered by a thread (``answer``): one reply per request of a REQ
-    client, always. It is a ROUTER socket that speaks REP's envelope (the routing frames up to the empty one
-    come back before the reply) rather than a REP socket, whose state machine a peer that is not a ZMQ client
-    (raw bytes taken for a ZMTP 1.0 message) can leave answering the wrong peer; a message without the
-    envelope comes from no REQ client, nothing waits for its answer and it is dropped (counted as refused). A
-    socket error closes the socket and binds a new one (retried until it binds or ``stop``)."""
-
-    def __init__(self, bind: Callable[[], Any], control: Control, source: str) -> None:
-        self._bind, self._control, self._source = bind, control, source
-        self._socket = bind()
-        self._stop = threading.Event()
-        self._problems: list[str] = []
-        self._lock = threading.Lock()
-        self._thread = threading.Thread(target=self._serve, name="live-requests", daemon=True)
-
-    def _serve(self) -> None:
-        import zmq
-
-        while not self._stop.is_set():
-            try:
-                if self._socket.poll(POLL_MS, zmq.POLLIN):
-                    self._answer(self._socket.recv_multipart(zmq.NOBLOCK))
-            except zmq.Again:  # readable, then nothing: ZMQ dropped a malformed message
-                continue
-            except zmq.ZMQError as error:
-                self._rebind(f"a socket error ({error})")
-
-    def _answer(self, frames: list[bytes]) -> None:
-        """Answer one message of the ROUTER socket: ``[peer, envelope..., b"", request frames...]``."""
-        try:
-            bottom = frames.index(b"", 1)
-        except ValueError:
-            with self._control.lock:
-                self._control.requests += 1
-                self._control.refused += 1
-            return
-        reply = answer(frames[bottom + 1 :], self._control, self._source)
-        self._socket.send_multipart([*frames[: bottom + 1], json.dumps(reply).encode("utf-8")])
-
-    def _rebind(self, why: str) -> None:
-        import zmq
-
-        self._socket.close(linger=0)
-        with self._lock:
-            self._problems.append(why)
-        while not self._stop.is_set():
-            try:
-                self._socket = self._bind()
-                return
-            except (BeliefSceneError, zmq.ZMQError):
-                self._stop.wait(POLL_MS / 1000)
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def problems(self) -> list[str]:
-        """Why the socket was bound again since the last call."""
-        with self._lock:
-            problems, self._problems = self._problems, []
-        return problems
-
-    def stop(self) -> None:
-        """Stop the thread (within ``POLL_MS``) and close the socket."""
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join()
-        self._socket.close(linger=0)
 
 
 def nearest_room(scene: SceneGraph, point: Vec3) -> str:
@@ -662,134 +450,3 @@ def _set_plan(graph: Any, plan: dict[str, Any] | None) -> None:
         entry[PLAN_KEY] = plan
     metadata["beliefscene"] = entry
     graph.metadata.set(metadata)
-
-
-START_TIMEOUT_S = 600.0
-"""How long ``SearchProcess.open`` waits for the planning process to load the model and bind its sockets."""
-
-
-def _planning_process(options: SearchOptions, live: LiveOptions, run: str | None, threads: int | None,
-                      conn: Any) -> None:  # fmt: skip
-    """The planning process (``SearchProcess``): load the model, open a ``LiveSearch`` on a context of its own,
-    send each planned version's digest and plan to ``conn`` until it says stop or closes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: live stops it
-    import zmq
-
-    from beliefscene.learning.inference import load_run
-    from beliefscene.pipeline.live import curve_authenticator
-
-    if threads:
-        import torch
-
-        torch.set_num_threads(threads)
-    context = zmq.Context()
-    authenticator = None
-    search: LiveSearch | None = None
-    try:
-        predictor = load_run(run)
-        search = LiveSearch(options, predictor)
-        search.warm_up()
-        state = search.state  # the planner's warnings as live prints its own (no other thread here warns)
-        warnings.showwarning = lambda message, *_: state.warn(str(message))
-        if live.curve_keys is not None:
-            authenticator = curve_authenticator(context, live.curve_keys)
-        search.on_plan = lambda digest, plan: conn.send(("plan", digest, plan))
-        search.open(LiveState(), context, live)
-    except BeliefSceneError as error:
-        conn.send(("error", str(error), None))
-        return
-    conn.send(("ready", None, None))
-    try:
-        while conn.recv() != "stop":
-            pass
-    except EOFError:  # live is gone
-        pass
-    finally:
-        search.close()
-        if authenticator is not None:
-            authenticator.stop()
-        context.destroy(linger=0)
-
-
-class SearchProcess:
-    """``LiveSearch`` in a process of its own, for ``beliefscene live``: the completion holds Python's lock (the
-    GIL) for most of its 0.3-0.8 s per 50-room version, so a planning thread beside it runs at about half speed;
-    a process plans at full speed on another core. Its plans come back through a pipe for ``annotate``. A
-    planning process that dies is started again (a warning; the walked path starts afresh)."""
-
-    def __init__(self, options: SearchOptions, run: str | None = None, threads: int | None = None) -> None:
-        self.options, self._run, self._threads = options, run, threads
-        self.plans = Plans()
-        self._process: Any = None
-        self._conn: Any = None
-        self._reader: threading.Thread | None = None
-        self._stopping = threading.Event()
-        self._state: LiveState | None = None
-        self._live: LiveOptions | None = None
-
-    def open(self, state: LiveState, context: Any, live: LiveOptions) -> None:
-        """Start the planning process (it binds ``--plan-pub`` and ``--requests`` and subscribes to ``--sub``) and
-        wait until it is ready; its error, if it fails, as a ``BeliefSceneError``. ``context`` is not used."""
-        self._state, self._live = state, live
-        self._start()
-        self._reader = threading.Thread(target=self._read, name="live-search-plans", daemon=True)
-        self._reader.start()
-
-    def _start(self) -> None:
-        import multiprocessing
-
-        assert self._live is not None
-        spawn = multiprocessing.get_context("spawn")
-        parent, child = spawn.Pipe()
-        self._process = spawn.Process(target=_planning_process, name="beliefscene-live-search", daemon=True,
-                                      args=(self.options, self._live, self._run, self._threads, child))  # fmt: skip
-        self._process.start()
-        child.close()
-        if not parent.poll(START_TIMEOUT_S):
-            self._process.kill()
-            raise BeliefSceneError(f"the planning process did not start within {START_TIMEOUT_S:.0f} s")
-        try:
-            kind, detail, _ = parent.recv()
-        except EOFError:
-            raise BeliefSceneError(f"the planning process stopped (exit code {self._process.exitcode})") from None
-        if kind == "error":
-            self._process.join()
-            raise BeliefSceneError(str(detail))
-        self._conn = parent
-
-    def _read(self) -> None:
-        """Keep the plans the planning process sends; start it again when it dies."""
-        while not self._stopping.is_set():
-            try:
-                if self._conn.poll(POLL_MS / 1000):
-                    _, digest, plan = self._conn.recv()
-                    self.plans.put(digest, plan)
-            except (EOFError, OSError):
-                if self._stopping.is_set():
-                    return
-                self._process.join(timeout=5)
-                assert self._state is not None
-                self._state.warn(f"the planning process stopped (exit code {self._process.exitcode}); started again")
-                try:
-                    self._start()
-                except BeliefSceneError as error:
-                    self._state.warn(f"no more plans: {error}")
-                    return
-
-    def annotate(self, graph: Any, message: bytes) -> str:
-        """``Plans.annotate`` with the planning process's plans."""
-        return self.plans.annotate(graph, message)
-
-    def close(self) -> None:
-        """Stop the planning process (it closes its sockets) and the reading thread."""
-        self._stopping.set()
-        if self._reader is not None:
-            self._reader.join()
-        if self._conn is not None:
-            with contextlib.suppress(OSError):
-                self._conn.send("stop")
-        if self._process is not None:
-            self._process.join(timeout=10)
-            if self._process.is_alive():
-                self._process.kill()
-                self._process.join()
