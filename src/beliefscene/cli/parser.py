@@ -332,7 +332,7 @@ def _add_predict_live(sub: Subcommands) -> None:
     live.add_argument("--curve-keys", default=None, metavar="DIR",
                       help="CURVE on --pub: DIR/server.key_secret, DIR/clients/*.key (docs/dsg.md)")  # fmt: skip
     live.add_argument("--target", default=None, metavar="LABEL",
-                      help="plan the search for LABEL on every version (docs/navigation.md, live search)")  # fmt: skip
+                      help="plan the search for LABEL on every version (docs/usage.md, live search)")  # fmt: skip
     live.add_argument("--plan-pub", default=None, metavar="URL",
                       help="ZMQ URL to publish the plans on (binds; JSON beliefscene.plan/1)")  # fmt: skip
     live.add_argument("--requests", default=None, metavar="URL",

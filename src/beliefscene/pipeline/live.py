@@ -393,8 +393,8 @@ def _open(action: Callable[[str], Any], url: str, what: str) -> None:
 
 
 class Search(Protocol):
-    """What the loop asks of the live search (``pipeline.live_search.LiveSearch``), which plans in a thread of its
-    own on a SUB socket of its own."""
+    """What the loop asks of the live search (``pipeline.live_search.LiveSearch``, in a thread, or
+    ``pipeline.live_process.SearchProcess``), which plans beside the loop on a SUB socket of its own."""
 
     def open(self, state: LiveState, context: Any, options: LiveOptions) -> None:
         """Open its sockets on ``context`` (``options``: ``--sub``, CURVE keys, message limit) and start."""
