@@ -65,8 +65,8 @@ def trusted_claims(scene: SceneGraph, ontology: object, seeds: range) -> tuple[N
         for target in target_classes(scene):
             seen = episode_scene(scene, target, np.random.default_rng([seed, CLASSES.index(target)]))
             raw.append(conditioned(presence_probabilities(seen, target, ontology)))  # type: ignore[arg-type]
-            outcome.append([any(o.class_name == target for o in room.objects) for room in scene.rooms])
-            types.append([room.type or "untyped" for room in scene.rooms])
+            outcome.append(np.array([any(o.class_name == target for o in room.objects) for room in scene.rooms]))
+            types.append(np.array([room.type or "untyped" for room in scene.rooms]))
     return np.concatenate(types), np.concatenate(raw), np.concatenate(outcome).astype(bool)
 
 

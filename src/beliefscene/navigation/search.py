@@ -339,10 +339,10 @@ def plan_search(
         size = half_size(mapped)
         beliefs = room_beliefs(scene, hedged.planning, hedged.maps, sensing_radius, predictor.grid, size)
         beliefs, seen = covered(beliefs, travel, searched, walked, sensing_radius, detection)
-        even, _ = covered(room_beliefs(scene, hedged.planning, None, sensing_radius, predictor.grid, size), travel,
-                          searched, walked, sensing_radius, detection)  # fmt: skip
-        prior = with_shares(even, missed(ontology_probabilities(scene, mapped, ontology), seen))
-        check = check_orders(point, start_room, missed(hedged.planning, seen), beliefs, even, prior, travel,
+        even_beliefs = room_beliefs(scene, hedged.planning, None, sensing_radius, predictor.grid, size)
+        even_spots, _ = covered(even_beliefs, travel, searched, walked, sensing_radius, detection)
+        prior = with_shares(even_spots, missed(ontology_probabilities(scene, mapped, ontology), seen))
+        check = check_orders(point, start_room, missed(hedged.planning, seen), beliefs, even_spots, prior, travel,
                              time_budget_ms=time_budget_ms)  # fmt: skip
         plan = check.plan
         probabilities = {b.room: float(q) for b, q in zip(beliefs, missed(hedged.evidence, seen), strict=True)}

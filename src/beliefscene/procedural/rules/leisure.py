@@ -148,11 +148,11 @@ def spa(c: Canvas, rng: np.random.Generator, style: Style) -> None:
         if r is not None:
             add_floor(c, "bathtub", r, 0.8, 0.0)
     for _ in range(int(np.clip(area / 5.0, 2, 8))):
-        r = against_wall(c, rng, "chair", 0.7, uni(rng, 1.8, 2.0), 0.5)  # loungers, head to the wall
-        if r is not None and chance(rng, 0.4):
-            side = try_wall(c, rng, wall_of(r), 0.4, 0.4, 0.5, 0.02, 4)
+        lounger = against_wall(c, rng, "chair", 0.7, uni(rng, 1.8, 2.0), 0.5)  # head to the wall
+        if lounger is not None and chance(rng, 0.4):
+            side = try_wall(c, rng, wall_of(lounger), 0.4, 0.4, 0.5, 0.02, 4)
             if side is not None:
-                add_floor(c, "table", side, 0.45, r.yaw)
+                add_floor(c, "table", side, 0.45, lounger.yaw)
     if chance(rng, 0.5):
         shelf = against_wall(c, rng, "shelf", uni(rng, 0.8, 1.4), 0.4, uni(rng, 1.2, 1.8), "no_window")
         if shelf is not None:
