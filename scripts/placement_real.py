@@ -112,12 +112,12 @@ def prior_cell(room: Room, label: str, predictor: Predictor) -> tuple[float, flo
 
 def random_admissible(room: Room, label: str, grid: int, rng: np.random.Generator) -> tuple[float, float] | None:
     """The (x, y) of a random admissible pose of the class in the room (observed objects only), or None."""
-    poses = [p for cell in cell_poses(room, label, grid) for p in cell]
+    poses = cell_poses(room, label, grid)
     ok = np.flatnonzero(admissible(room, poses, obstacles(room, label)))
     if not len(ok):
         return None
-    pose = poses[int(rng.choice(ok))]
-    return pose.centre[0], pose.centre[1]
+    pick = int(rng.choice(ok))
+    return float(poses.centres[pick, 0]), float(poses.centres[pick, 1])
 
 
 def _xy(a: tuple[float, ...], b: ObjectNode) -> float:

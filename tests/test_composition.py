@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from beliefscene.composition.calibration import calibrate
-from beliefscene.composition.compose import compose_scene, place_blind_nodes
+from beliefscene.composition.compose import compose_scene, expected_distance, place_blind_nodes
 from beliefscene.composition.presence import REPEATS, another_probability, room_type_posterior, unseen_presence
 from beliefscene.composition.proposals import PROPOSAL_PROBABILITY, propose_blind_nodes
 from beliefscene.composition.room_layout import EMPTY, layout, resolve_threshold
+from beliefscene.composition.support import judge
 from beliefscene.core.errors import BeliefSceneWarning
 from beliefscene.core.heatmaps import cell_centres, expected_occupancy, room_footprints
 from beliefscene.core.labels import CLASS_INDEX, CLASSES
@@ -69,7 +70,9 @@ def test_one_instance_per_cell_with_cell_and_position() -> None:
     maps = _maps(lamp=[(3, 3, 0.9)], plant=[(3, 3, 0.8), (5, 1, 0.3)])
     out = place_blind_nodes(room, maps, S)
     lamp, plant = out.blind
-    assert lamp.cell == (3, 3) and plant.cell == (5, 1)  # the lamp took (3, 3) first
+    # the lamp took (3, 3) first; the plant stands beside it, where its map's weight is, not at (5, 1)
+    assert lamp.cell == (3, 3) and plant.cell != (3, 3)
+    assert max(abs(plant.cell[0] - 3), abs(plant.cell[1] - 3)) == 1
     assert plant.probability == 0.7 and lamp.count == plant.count == 1
     xs, ys = cell_centres(room.bounds, S)
     assert lamp.position is not None and lamp.position[:2] == pytest.approx((xs[3], ys[3]))
@@ -89,11 +92,13 @@ def test_several_instances_spread_on_distinct_cells() -> None:
     assert min(dists) >= 0.6 - 1e-9  # min distance between instances of a class
 
 
-def test_occupied_cell_avoided_when_free_one_is_similar() -> None:
+def test_a_chair_whose_map_peaks_on_a_table_stands_beside_it() -> None:
     table = ObjectNode("o1", "table", (1.25, 1.25, 0.38), (0.4, 0.4, 0.76))  # cell (2, 2) of an 8-grid
     room = _room((BlindNode("chair"),), (table,))
     maps = _maps(chair=[(2, 2, 0.80), (6, 6, 0.75)])
-    assert place_blind_nodes(room, maps, S).blind[0].cell == (6, 6)  # no chair inside the table
+    (chair,) = place_blind_nodes(room, maps, S).blind
+    assert chair.position is not None and judge(room, chair)[1]["free"]  # not inside the table
+    assert np.hypot(chair.position[0] - 1.25, chair.position[1] - 1.25) < 0.8  # beside it, not at (6, 6)
 
 
 def test_a_table_top_class_goes_on_the_table_not_into_the_sofa() -> None:
@@ -102,9 +107,12 @@ def test_a_table_top_class_goes_on_the_table_not_into_the_sofa() -> None:
     sofa = ObjectNode("o1", "sofa", (1.25, 1.25, 0.4), (0.4, 0.4, 0.8))  # cell (2, 2)
     table = ObjectNode("o2", "table", (3.25, 3.25, 0.38), (0.4, 0.4, 0.76))  # cell (6, 6)
     room = _room((BlindNode("lamp"),), (sofa, table))
-    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)]), S).blind[0]
+    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.30), (6, 6, 0.80)]), S).blind[0]
     assert lamp.cell == (6, 6) and lamp.position is not None
     assert lamp.position[2] == pytest.approx(0.76 + 0.25)  # on the table top
+    lamp = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.30)]), S).blind[0]
+    rule, checks = judge(room, lamp)
+    assert rule == "floor" and all(checks.values())  # a floor lamp beside the sofa, not in it
 
 
 def test_a_tall_shelf_lifts_nothing() -> None:
@@ -114,7 +122,8 @@ def test_a_tall_shelf_lifts_nothing() -> None:
     room = _room((BlindNode("lamp"), BlindNode("vase")), (shelf,))
     out = place_blind_nodes(room, _maps(lamp=[(2, 2, 0.80), (6, 6, 0.75)], vase=[(2, 2, 0.9)]), S)
     lamp, vase = out.blind
-    assert lamp.cell == (6, 6)  # the free cell, within 10 % of the shelf's
+    rule, checks = judge(room, lamp, out.blind)
+    assert rule == "floor" and all(checks.values())  # on the floor beside the shelf, not on its top
     assert vase.cell == (2, 2) and vase.position is not None and vase.position[2] == pytest.approx(0.9)
 
 
@@ -127,11 +136,28 @@ def test_occupied_cell_used_when_far_better() -> None:
     assert lamp.position is not None and lamp.position[2] == pytest.approx(0.76 + 0.25)  # on the table top
 
 
-def test_open_space_preferred_among_similar_cells() -> None:
-    # (1, 1) is claimed by a much more likely sofa in the layout; (6, 6) is open and similar for the plant
+def test_placed_where_the_map_weighs_most_not_at_an_isolated_peak() -> None:
+    # one cell at 0.5 in a corner, five around (6, 6) at 0.45: the expected distance is least at (6, 6)
     room = _room((BlindNode("plant"),))
-    maps = _maps(plant=[(1, 1, 0.50), (6, 6, 0.47)], sofa=[(1, 1, 0.9)])
+    maps = _maps(plant=[(1, 1, 0.50), (6, 6, 0.45), (5, 6, 0.45), (7, 6, 0.45), (6, 5, 0.45), (6, 7, 0.45)])
     assert place_blind_nodes(room, maps, S).blind[0].cell == (6, 6)
+
+
+def test_expected_distance() -> None:
+    xs, ys = cell_centres(Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.5)), S)
+    centres = np.meshgrid(xs, ys)
+    inside = np.ones((S, S), bool)
+    one = _maps(plant=[(2, 5, 0.3)])[CLASS_INDEX["plant"]]
+    point = np.array([[0.0, 0.0]])
+    assert expected_distance(point, one, inside, centres)[0] == pytest.approx(np.hypot(xs[5], ys[2]))
+    two = _maps(plant=[(0, 0, 0.4), (7, 7, 0.2)])[CLASS_INDEX["plant"]]
+    d = [np.hypot(xs[0], ys[0]), np.hypot(xs[7], ys[7])]
+    for sharpness, w in ((1.0, 0.2 / 0.6), (2.0, 0.04 / 0.2)):  # weights are the map to the power
+        got = expected_distance(point, two, inside, centres, sharpness)[0]
+        assert got == pytest.approx((1 - w) * d[0] + w * d[1])
+    assert expected_distance(point, np.zeros((S, S)), inside, centres)[0] == pytest.approx(
+        np.mean(np.hypot(*centres))
+    )  # a zero map: every inside cell alike
 
 
 def test_unknown_label_warns_and_stays_unplaced() -> None:

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from beliefscene.composition.compose import CANDIDATES, place_blind_nodes
+from beliefscene.composition.compose import CANDIDATES, expected_distance, place_blind_nodes
 from beliefscene.composition.plans import HALF_SIZES, STRICT_FRACTION, half_size_prior, plan_scores
+from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.scene import BlindNode, Bounds, Room
 from beliefscene.data.dataset import build_from_scenes
 from beliefscene.io.scene_json import load_scene, scene_schema, scene_to_dict
@@ -107,8 +108,13 @@ def test_candidates_are_the_ranked_search_list() -> None:
         assert [c.cell for c in node.candidates] == [(int(i // 16), int(i % 16)) for i in best_first]
         assert [c.probability for c in node.candidates] == pytest.approx(search[lamp].ravel()[best_first].tolist())
         assert all(0 <= c.position[0] <= 4 and 0 <= c.position[1] <= 4 for c in node.candidates)
-    # the placed cell is the most likely one; the two instances take different cells
-    assert placed.blind[0].cell == tuple(int(v) for v in np.unravel_index(search[lamp].argmax(), (16, 16)))
+    # in a free room the first lamp stands where the expected distance under its map is least (no cell
+    # centre less); the two instances take different cells
+    px, py = np.meshgrid(*cell_centres(_room().bounds, 16))
+    inside = np.ones((16, 16), bool)
+    cost = expected_distance(np.stack([px.ravel(), py.ravel()], 1), search[lamp], inside, (px, py))
+    first = expected_distance(np.array([placed.blind[0].position[:2]]), search[lamp], inside, (px, py))[0]
+    assert first <= cost.min() + 1e-9
     assert placed.blind[0].cell != placed.blind[1].cell
 
 

@@ -8,7 +8,6 @@ The rules and their thresholds are explained in ``docs/composition.md``.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -19,10 +18,9 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import NDArray
 
 from beliefscene.composition.plans import half_size_prior, plan_scores
-from beliefscene.composition.room_layout import EMPTY, layout
+from beliefscene.composition.room_layout import EMPTY
 from beliefscene.composition.support import (
     Boxes,
-    Pose,
     admissible,
     blind_obstacles,
     cell_poses,
@@ -32,15 +30,17 @@ from beliefscene.composition.support import (
 )
 from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, FACTS, OTHER_CLASSES
 from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning
-from beliefscene.core.heatmaps import cell_centres, cell_of
+from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.labels import CLASSES, OTHER, map_label
 from beliefscene.core.scene import BlindNode, Candidate, Room, SceneGraph
 
-SIMILAR_FRACTION = 0.10
-"""Among admissible cells, those within 10 % of the best probability are "similar": open space first."""
-
 CANDIDATES = 8
 """Length of each placed blind node's ranked search list (``candidates`` in the completed JSON)."""
+
+SHARPNESS = 2.0
+"""Blind nodes go to the admissible pose of least expected distance to an object drawn from the class's map
+raised to this power (1: the map as it is, its weighted median; infinity: the pose nearest its best cell);
+chosen on the procedural validation split (``docs/composition.md``)."""
 
 MIN_DISTANCE_M = 0.6
 """Instances of one class are at least this far apart (cell centres, metres) while cells allow it."""
@@ -57,23 +57,23 @@ def inside_mask(room: Room, grid: int) -> NDArray[np.bool_]:
     return mask if mask.any() else np.ones((grid, grid), bool)
 
 
-def _pick_cell(
+def expected_distance(
+    points: NDArray[np.floating],
     scores: NDArray[np.floating],
-    eligible: NDArray[np.bool_],
-    open_space: NDArray[np.bool_],
-    similar_fraction: float,
-) -> tuple[int, int]:
-    """The cell for one instance among ``eligible`` ``[S, S]`` cells (see ``place_blind_nodes``)."""
-    grid = scores.shape[0]
-    best = float(scores[eligible].max())
-    pool = eligible & (scores >= best * (1.0 - similar_fraction) - 1e-12)
-    preferred = pool & open_space
-    pool = preferred if preferred.any() else pool
-    rows, cols = np.nonzero(pool)
-    centre = (grid - 1) / 2
-    # highest probability, then nearest the room's centre, then lowest (row, col)
-    order = np.lexsort((cols, rows, (rows - centre) ** 2 + (cols - centre) ** 2, -scores[rows, cols]))
-    return int(rows[order[0]]), int(cols[order[0]])
+    inside: NDArray[np.bool_],
+    centres: tuple[NDArray[np.floating], NDArray[np.floating]],
+    sharpness: float = SHARPNESS,
+) -> NDArray[np.float64]:
+    """``[m]``: the expected XY distance (metres) from each of m points ``[m, 2]`` to an object standing in a
+    cell drawn with weights ``scores ** sharpness`` (``[S, S]``, the ``inside`` cells only; all alike where
+    the map is zero), the cells' centres ``centres`` (x and y, ``[S, S]`` each)."""
+    q = np.where(inside, np.clip(np.asarray(scores, np.float64), 0.0, None), 0.0)
+    weights = (q / q.max()) ** sharpness if q.max() > 0 else inside.astype(np.float64)
+    keep = np.flatnonzero(weights.ravel() > 1e-6)  # a few dozen cells carry the weight that matters
+    w = weights.ravel()[keep] / weights.ravel()[keep].sum()
+    x, y = (np.asarray(c, np.float64).ravel()[keep] for c in centres)
+    points = np.asarray(points, np.float64)
+    return np.hypot(points[:, 0, None] - x[None], points[:, 1, None] - y[None]) @ w
 
 
 def _eligible(space: NDArray[np.bool_], taken: NDArray[np.bool_], near: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -182,31 +182,28 @@ def place_blind_nodes(
     room: Room,
     heatmaps: NDArray[np.floating],
     grid: int | None = None,
-    threshold: float | None = None,
     classes: Sequence[str] = CLASSES,
     min_distance: float = MIN_DISTANCE_M,
-    similar_fraction: float = SIMILAR_FRACTION,
     source: str | Path | None = None,
     search: NDArray[np.floating] | None = None,
     plans: Mapping[int, Plan] | None = None,
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
     ``count=1``, a ``position`` (x, y, z), a ``size`` and ``yaw`` (the box it stands as), a ``cell``
-    (row, col) and its ``candidates`` (the top cells of the search list, best first).
+    (row, col: the cell whose rule gave its pose) and its ``candidates`` (the top cells of the search
+    list, best first).
 
-    ``heatmaps`` ``[C, S, S]`` are the room's predicted occupancy maps (they decide the layout);
-    ``search`` ``[C, S, S]`` the model's search distributions (None: the occupancy maps), which rank
-    the cells of each blind node. The support rules (``composition.support``) decide which cells a class
-    may take and the pose each gives (a wall point, a support's top, free floor): a cell is admissible when
-    its first admissible pose exists (inside the room, between floor and ceiling, overlapping no observed
-    object, doorway or blind node placed before). Per instance, greedily (blind nodes in order, instances
-    one by one), among admissible cells not yet given to another blind node and at least ``min_distance``
-    metres from the instances of the same class (relaxed when no cell is left), the cells within
-    ``similar_fraction`` of the best probability are similar; among them open space (the ``threshold``
-    layout gives the cell to the class or to none) first, then the highest probability. A node with no
-    admissible cell stays unplaced with one warning; so does a label that is no class (naming ``source``,
-    the scene's file, when given). Placed input nodes are kept (and block the later ones). ``plans``: the
-    search plans (``plan_cells``) of the classes of ``ranking_maps``, when already computed.
+    ``heatmaps`` ``[C, S, S]`` are the room's predicted occupancy maps; ``search`` ``[C, S, S]`` the model's
+    search distributions (None: the occupancy maps), which rank the poses of each blind node. The support
+    rules (``composition.support``) give every cell's poses (a wall point, a support's top, free floor); a
+    pose is admissible when it is inside the room, between floor and ceiling and overlaps no observed
+    object, doorway or blind node placed before. Per instance, greedily (structure first, ``_order``, then
+    instances one by one), among the admissible poses of cells not yet given to another blind node and at
+    least ``min_distance`` metres from the instances of the same class (relaxed when no cell is left), the
+    one of least ``expected_distance`` under the class's map. A node with no admissible pose stays unplaced
+    with one warning; so does a label that is no class (naming ``source``, the scene's file, when given).
+    Placed input nodes are kept (and block the later ones). ``plans``: the search plans (``plan_cells``) of
+    the classes of ``ranking_maps``, when already computed.
     """
     size = heatmaps.shape[-1]
     if grid is not None and grid != size:
@@ -215,7 +212,6 @@ def place_blind_nodes(
         return replace(room, blind=tuple(room.blind))
     index = {name: i for i, name in enumerate(classes)}
     inside = inside_mask(room, size)
-    room_layout = layout(heatmaps, threshold)
     xs, ys = cell_centres(room.bounds, size)
     px, py = np.meshgrid(xs, ys)
     taken = np.zeros((size, size), bool)
@@ -247,7 +243,6 @@ def place_blind_nodes(
             continue
         label = node.class_name or OTHER
         scores = ranking[c]
-        open_space = (room_layout == c) | (room_layout == EMPTY)
         fixed = obstacles(room, label)
         for done in range(max(1, node.count)):
             blocked = _stack(fixed, blind_obstacles(label, placed))
@@ -256,42 +251,29 @@ def place_blind_nodes(
             typical = (typical[0], typical[1], min(typical[2], max(room.bounds.size[2], 1e-3)))
             for box in dict.fromkeys([node_size(room, label), typical]):
                 poses = cell_poses(room, label, size, box)
-                flat = [p for in_cell in poses for p in in_cell]
-                ok = admissible(room, flat, blocked)
-                first = np.full(size * size, -1, np.int64)  # the first admissible pose of each cell
-                offset = 0
-                for cell_index, in_cell in enumerate(poses):
-                    hits = np.flatnonzero(ok[offset : offset + len(in_cell)])
-                    first[cell_index] = offset + hits[0] if len(hits) else -1
-                    offset += len(in_cell)
-                allowed = inside & (first >= 0).reshape(size, size)
-                if allowed.any():
+                ok = admissible(room, poses, blocked) & inside.ravel()[poses.cells]
+                if ok.any():
                     break
-            if not allowed.any():
+            if not ok.any():
                 left = max(1, node.count) - done
                 _warn(f"blind node {node.label!r}: no admissible cell ({' or '.join(rules(label))}); "
                       f"{left} instance(s) kept unplaced", source, room)  # fmt: skip
                 out.append(replace(node, count=left))
                 break
+            allowed = np.zeros(size * size, bool)
+            allowed[poses.cells[ok]] = True
             near = np.zeros((size, size), bool)
             for r, q in placed_at.get(c, []):
                 near |= np.hypot(px - px[r, q], py - py[r, q]) < min_distance - 1e-9
-            # a cell is judged by the probability where its pose stands (a wall point, a support's top): its
-            # own when the pose covers it, else that of the cell under the pose's centre
-            at = np.zeros((size, size))
-            for j in np.flatnonzero(allowed.ravel()):
-                pose = flat[first[j]]
-                at.flat[j] = (
-                    scores.flat[j]
-                    if _covers(pose, px.flat[j], py.flat[j])
-                    else scores[cell_of(room.bounds, size, pose.centre[0], pose.centre[1])]
-                )
-            cell = _pick_cell(at, _eligible(allowed, taken, near), open_space, similar_fraction)
-            pose = flat[first[cell[0] * size + cell[1]]]
+            eligible = _eligible(allowed.reshape(size, size), taken, near).ravel()
+            picks = np.flatnonzero(ok & eligible[poses.cells])
+            best = int(picks[int(np.argmin(expected_distance(poses.centres[picks, :2], scores, inside, (px, py))))])
+            cell = (int(poses.cells[best]) // size, int(poses.cells[best]) % size)
+            centre = (float(poses.centres[best, 0]), float(poses.centres[best, 1]), float(poses.centres[best, 2]))
             taken[cell] = True
             placed_at.setdefault(c, []).append(cell)
-            new = replace(node, count=1, position=pose.centre, cell=cell, size=pose.size, yaw=pose.yaw,
-                          candidates=candidates_at(plans[c], xs, ys, pose.centre[2]))  # fmt: skip
+            new = replace(node, count=1, position=centre, cell=cell, size=poses.size, yaw=float(poses.yaws[best]),
+                          candidates=candidates_at(plans[c], xs, ys, centre[2]))  # fmt: skip
             placed.append(new)
             out.append(new)
     return replace(room, blind=tuple(n for k in range(len(room.blind)) for n in done_nodes[k]))
@@ -304,13 +286,6 @@ def _order(label: str) -> int:
     if facts is None:
         return 2
     return 0 if facts.opening else 1 if facts.stands == "wall" else 2
-
-
-def _covers(pose: Pose, x: float, y: float) -> bool:
-    """Whether the point (x, y) lies in the pose's oriented footprint."""
-    dx, dy = x - pose.centre[0], y - pose.centre[1]
-    cos, sin = math.cos(pose.yaw), math.sin(pose.yaw)
-    return abs(cos * dx + sin * dy) <= pose.size[0] / 2 and abs(-sin * dx + cos * dy) <= pose.size[1] / 2
 
 
 def _warn(problem: str, source: str | Path | None, room: Room) -> None:
@@ -328,7 +303,6 @@ def _stack(fixed: Boxes, more: Sequence[Boxes]) -> Boxes:
 def compose_scene(
     scene: SceneGraph,
     heatmaps: NDArray[np.floating],
-    threshold: float | None = None,
     classes: Sequence[str] = CLASSES,
     source: str | Path | None = None,
     search: NDArray[np.floating] | None = None,
@@ -357,7 +331,7 @@ def compose_scene(
             plans[r][c] = plan
     rooms = tuple(
         place_blind_nodes(
-            room, maps, threshold=threshold, classes=classes, source=source,
+            room, maps, classes=classes, source=source,
             search=None if search is None else search[r], plans=plans[r],
         )
         for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))

@@ -12,7 +12,7 @@ section 2 says where each comes from):
   the graph does not show (a side table, a sideboard, a counter a COCO detector does not name) or on a board
   of an observed tall support (a book in a shelf): a free spot, its centre at the class's usual height.
 
-A pose (``Pose``) is a box: centre (x, y, z) in metres, full size (dx, dy, dz) in the object's frame and yaw
+A pose (one of ``Poses``) is a box: centre (x, y, z) in metres, full size (dx, dy, dz) in the object's frame and yaw
 (radians about z). A pose is *admissible* when its footprint lies inside the room, it is between floor and
 ceiling, and its box overlaps no obstacle (``obstacles``: the observed objects of a known class, a door's
 doorway, the blind nodes placed before it). ``judge`` checks a placed node again, rule by rule, from its
@@ -56,16 +56,6 @@ MAX_SUPPORT_TOP_M = 1.5
 
 
 @dataclass(frozen=True)
-class Pose:
-    """A placed box: ``centre`` (x, y, z) and full ``size`` (dx, dy, dz) in metres, ``yaw`` in radians."""
-
-    rule: Rule
-    centre: tuple[float, float, float]
-    size: Size
-    yaw: float
-
-
-@dataclass(frozen=True)
 class Boxes:
     """``n`` oriented boxes: centres ``[n, 3]``, half sizes ``[n, 3]``, yaws ``[n]`` (metres, radians)."""
 
@@ -84,6 +74,25 @@ class Boxes:
 
     def __len__(self) -> int:
         return len(self.yaws)
+
+
+@dataclass(frozen=True)
+class Poses:
+    """m candidate boxes of one full ``size`` (dx, dy, dz): the cell whose rule gives each (flat index,
+    row-major) ``cells [m]``, centres ``[m, 3]`` and yaws ``[m]`` (metres, radians)."""
+
+    cells: NDArray[np.int64]
+    centres: NDArray[np.float64]
+    yaws: NDArray[np.float64]
+    size: Size
+
+    def __len__(self) -> int:
+        return len(self.yaws)
+
+    def boxes(self) -> Boxes:
+        """The poses as ``Boxes``."""
+        halves = np.tile(np.abs(np.asarray(self.size, np.float64)) / 2, (len(self), 1))
+        return Boxes(self.centres, halves, self.yaws)
 
 
 def rules(label: str) -> tuple[Rule, ...]:
@@ -308,9 +317,9 @@ def _z_range(room: Room, z: NDArray[np.float64], half: float) -> NDArray[np.floa
     return np.clip(z, floor + half, max(floor + half, ceiling - half))
 
 
-def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> list[list[Pose]]:
-    """For each cell (flat index, row-major ``[S * S]``) the poses its rules give a blind node of ``label``,
-    in order of preference (the first admissible one is taken), before any obstacle is considered:
+def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> Poses:
+    """The poses the rules of ``label`` give a blind node of full ``size`` (None: ``node_size``) in each cell
+    of an S x S grid, before any obstacle is considered, cell by cell (``Poses.cells`` ascending):
 
     - a cell whose centre is on a low support's top (a class with the ``support`` rule): that support's top,
       centred on the cell;
@@ -327,43 +336,46 @@ def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> l
     allowed = rules(label)
     xs, ys = cell_centres(room.bounds, grid)
     px, py = (a.ravel() for a in np.meshgrid(xs, ys))
-    points = np.stack([px, py], 1)
     cell = max((room.bounds.max[0] - room.bounds.min[0]) / grid, (room.bounds.max[1] - room.bounds.min[1]) / grid)
     floor = room.bounds.min[2]
-    out: list[list[Pose]] = [[] for _ in range(grid * grid)]
+    parts: list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]] = []  # cells, centres, yaws
+
+    def add(cells: NDArray[np.int64], x: NDArray[np.floating], y: NDArray[np.floating], z: float, yaw) -> None:
+        centres = np.stack([x, y, np.full(len(cells), z)], 1).astype(np.float64)
+        parts.append((cells, centres, np.broadcast_to(np.asarray(yaw, np.float64), len(cells)).copy()))
+
     if "support" in allowed:
         for s in supports(room):
-            if s.size is None:
-                continue
-            top = s.position[2] + abs(s.size[2]) / 2
-            for k in np.flatnonzero(_footprint_contains(s, px, py)):
-                out[k].append(Pose("support", (float(px[k]), float(py[k]), top + size[2] / 2), size, s.yaw))
+            assert s.size is not None
+            k = np.flatnonzero(_footprint_contains(s, px, py))
+            add(k, px[k], py[k], s.position[2] + abs(s.size[2]) / 2 + size[2] / 2, s.yaw)
     if "unseen_support" in allowed:  # in a tall support (a shelf's board), at the class's usual height
         for s in tall_supports(room):
-            if s.size is None:
-                continue
+            assert s.size is not None
             bottom, top = s.position[2] - abs(s.size[2]) / 2, s.position[2] + abs(s.size[2]) / 2
             z = min(max(floor + (facts.height_m if facts else size[2] / 2), bottom + size[2] / 2), top - size[2] / 2)
-            for k in np.flatnonzero(_footprint_contains(s, px, py)):
-                out[k].append(Pose("support", (float(px[k]), float(py[k]), z), size, s.yaw))
+            k = np.flatnonzero(_footprint_contains(s, px, py))
+            add(k, px[k], py[k], z, s.yaw)
     wall_rule = next((r for r in allowed if r in ("wall", "against_wall")), None)
     if wall_rule is not None:
         starts, ends = walls(room)
         head = facts is not None and facts.wall_side == "head"
         width, depth = (size[1], size[0]) if head else (size[0], size[1])
-        distance, index, along = wall_distance(room, points)
+        distance, index, along = wall_distance(room, np.stack([px, py], 1))
         band = WALL_BAND_CELLS * cell + (depth if wall_rule == "against_wall" else 0.0)
         height = facts.height_m if facts is not None and wall_rule != "against_wall" else size[2] / 2
         z = float(_z_range(room, np.array([floor + height]), size[2] / 2)[0])
-        for k in np.flatnonzero(distance <= band):
-            start, end = starts[index[k]], ends[index[k]]
-            length = float(np.hypot(*(end - start)))
-            unit = (end - start) / length
-            t = min(max(along[k], width / 2), length - width / 2) if length >= width else length / 2
-            normal = np.array([-unit[1], unit[0]])  # into the room (counter-clockwise walls)
-            centre = start + t * unit + normal * (depth / 2 + TOLERANCE_M / 2)
-            yaw = math.atan2(normal[1], normal[0]) if head else math.atan2(unit[1], unit[0])
-            out[k].append(Pose(wall_rule, (float(centre[0]), float(centre[1]), z), size, yaw))
+        k = np.flatnonzero(distance <= band)
+        start, end = starts[index[k]], ends[index[k]]  # [n, 2]
+        length = np.hypot(*(end - start).T)
+        unit = (end - start) / length[:, None]
+        t = np.where(
+            length >= width, np.clip(along[k], width / 2, np.maximum(length - width / 2, width / 2)), length / 2
+        )
+        normal = np.stack([-unit[:, 1], unit[:, 0]], 1)  # into the room (counter-clockwise walls)
+        centre = start + t[:, None] * unit + normal * (depth / 2 + TOLERANCE_M / 2)
+        yaw = np.arctan2(normal[:, 1], normal[:, 0]) if head else np.arctan2(unit[:, 1], unit[:, 0])
+        add(k, centre[:, 0], centre[:, 1], z, yaw)
     free = next((r for r in allowed if r in ("floor", "unseen_support")), None)
     if free is not None:
         height = facts.height_m if free == "unseen_support" and facts is not None else size[2] / 2
@@ -371,18 +383,27 @@ def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> l
         steps = [(0.0, 0.0)] + [(sx * f, sy * f) for f in NUDGES[1:] for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1))]
         cx = (room.bounds.max[0] - room.bounds.min[0]) / grid
         cy = (room.bounds.max[1] - room.bounds.min[1]) / grid
-        for cell in range(grid * grid):
-            out[cell] += [Pose(free, (float(px[cell] + u * cx), float(py[cell] + v * cy), z), size, yaw)
-                       for u, v in steps for yaw in (0.0, math.pi / 2)]  # fmt: skip
-    return out
+        # per cell: every step, each at both yaws
+        u = np.repeat([u for u, _ in steps], 2)
+        v = np.repeat([v for _, v in steps], 2)
+        turns = np.tile([0.0, math.pi / 2], len(steps))
+        k = np.repeat(np.arange(grid * grid), len(u))
+        add(k, px[k] + np.tile(u, grid * grid) * cx, py[k] + np.tile(v, grid * grid) * cy, z,
+            np.tile(turns, grid * grid))  # fmt: skip
+    if not parts:
+        return Poses(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0), size)
+    cells = np.concatenate([p[0] for p in parts]).astype(np.int64)
+    order = np.argsort(cells, kind="stable")  # cell by cell, each cell's poses in the rules' order
+    centres = np.concatenate([p[1] for p in parts])
+    return Poses(cells[order], centres[order], np.concatenate([p[2] for p in parts])[order], size)
 
 
-def admissible(room: Room, poses: Sequence[Pose], blocked: Boxes) -> NDArray[np.bool_]:
+def admissible(room: Room, poses: Poses, blocked: Boxes) -> NDArray[np.bool_]:
     """``[m]`` whether each pose's footprint is inside the room, its box between floor and ceiling and free
     of every ``blocked`` box (``obstacles`` and the blind nodes placed before)."""
-    if not poses:
+    if not len(poses):
         return np.zeros(0, bool)
-    boxes = Boxes.of([(p.centre, p.size, p.yaw) for p in poses])
+    boxes = poses.boxes()
     points = outline_points(boxes.centres[:, :2], boxes.halves[:, :2], boxes.yaws)
     inside = inside_room(room, points.reshape(-1, 2)).reshape(len(poses), -1).all(1)
     floor, ceiling = room.bounds.min[2], room.bounds.max[2]

@@ -109,7 +109,7 @@ def complete_scene(
     expected = (len(scene.rooms), len(predictor.classes), predictor.grid, predictor.grid)
     if heatmaps.shape != expected or (search is not None and search.shape != expected):
         raise BeliefSceneError(f"predictor returned heatmaps of shape {heatmaps.shape}, expected {expected}")
-    completed = compose_scene(scene, heatmaps, threshold, predictor.classes, source, search=search)
+    completed = compose_scene(scene, heatmaps, predictor.classes, source, search=search)
     presence = room_presence(scene, ontology, predictor.classes).astype(np.float32)
     return Completion(scene, completed, heatmaps, maps.classes, proposed, search, report, presence)
 
