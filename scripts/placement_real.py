@@ -14,11 +14,12 @@ their rooms as blind nodes (label and count), placed by ``complete_scene`` (no p
   procedural training set (seed 1), hidden by the dataset's own rule (``core.hiding.blind``).
 
 Every placed node is judged (``composition.support.judge``: the rule it stands by and whether each check
-holds) and scored by its XY distance (metres) to the nearest hidden object of its class in its room: centre
-to centre (``median_m``, ``within_1m``) and to the object's footprint (``footprint_median_m``, the earlier
-number). Two baselines per node: the class prior's best cell of the room (the training data's mean map,
-``Predictor.search_prior``) and a random admissible cell (a pose the support rules allow, seeded). Without
-the data it measures the procedural set only.
+holds; doors and windows also by whether they keep ``ClassFacts.neighbour_wall``, a preference, not a
+check: ``neighbour_wall``, "kept of placed") and scored by its XY distance (metres) to the nearest hidden
+object of its class in its room: centre to centre (``median_m``, ``within_1m``) and to the object's
+footprint (``footprint_median_m``, the earlier number). Two baselines per node: the class prior's best cell
+of the room (the training data's mean map, ``Predictor.search_prior``) and a random admissible cell (a pose
+the support rules allow, seeded). Without the data it measures the procedural set only.
 """
 
 from __future__ import annotations
@@ -37,7 +38,15 @@ import numpy as np
 
 from beliefscene.composition.compose import inside_mask
 from beliefscene.composition.proposals import NOT_PROPOSED
-from beliefscene.composition.support import admissible, cell_poses, judge, obstacles
+from beliefscene.composition.support import (
+    admissible,
+    cell_poses,
+    judge,
+    neighbour_rooms,
+    neighbour_wall_ok,
+    obstacles,
+)
+from beliefscene.core.classes import FACTS
 from beliefscene.core.files import atomic_write_text
 from beliefscene.core.heatmaps import cell_centres
 from beliefscene.core.hiding import blind
@@ -134,6 +143,7 @@ def measure(seeds: int, procedural: int) -> dict[str, Any]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             completion = complete_scene(seen, predictor, propose="never", open_vocabulary=False)
+        neighbours = neighbour_rooms(completion.completed)
         for room in completion.completed.rooms:
             for node in room.blind:
                 if node.position is None:
@@ -141,6 +151,11 @@ def measure(seeds: int, procedural: int) -> dict[str, Any]:
                     continue
                 rule, checks = judge(room, node, room.blind)
                 row: dict[str, Any] = {"label": node.label, "rule": rule, "checks": checks}
+                facts = FACTS.get(node.label)
+                if facts is not None and facts.neighbour_wall is not None:  # a door in a shared wall, a window not
+                    row["neighbour_wall"] = bool(
+                        neighbour_wall_ok(node.label, np.array([node.position[:2]]), room, neighbours[room.id])[0]
+                    )
                 truth = [o for o in hidden.get(room.id, []) if o.class_name == node.label]
                 if truth and node.label in predictor.classes:
                     prior = prior_cell(room, node.label, predictor)
@@ -176,6 +191,9 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {"placed": len(rows), "rules": dict(by_rule), "violations": sum(violations.values()),
                            "violations_by_check": dict(violations), "violations_by_class": dict(failing),
                            "scored": len(scored)}  # fmt: skip
+    walled = Counter((r["label"], r["neighbour_wall"]) for r in rows if "neighbour_wall" in r)
+    out["neighbour_wall"] = {label: f"{walled[(label, True)]} of {walled[(label, True)] + walled[(label, False)]}"
+                             for label in sorted({label for label, _ in walled})}  # fmt: skip
     if scored:
         chance = [r["random_metres"] for r in scored if r["random_metres"] is not None]
         out["placed_error"] = _errors([r["metres"] for r in scored])

@@ -208,3 +208,22 @@ def test_every_node_of_the_example_holds_its_rule() -> None:
     assert count_placed(completion.completed)[0] >= 3
     for room in completion.completed.rooms:
         _holds(room)
+
+
+def test_a_door_stands_in_the_wall_shared_with_its_neighbour_and_a_window_in_an_outer_wall() -> None:
+    """Two 4 m rooms side by side (the wall x = 4 shared) joined by an edge: the door's map peaks at the
+    outer wall x = 0, the window's at the shared wall; each goes to the wall its fact asks for (the window to
+    the nearest outer wall). Without the edge each stays where its map peaks."""
+    blind = (BlindNode("door"), BlindNode("window"))
+    left = Room(id="a", bounds=Bounds((0.0, 0.0, 0.0), (4.0, 4.0, 2.5)), blind=blind)
+    right = Room(id="b", bounds=Bounds((4.0, 0.0, 0.0), (8.0, 4.0, 2.5)))
+    maps = np.stack([_maps(door=[(4, 0, 0.9)], window=[(4, 7, 0.9)]), _maps()])
+    joined = compose_scene(SceneGraph("two", (left, right), edges=(("a", "b"),)), maps).rooms[0]
+    door, window = (node.position for node in joined.blind)
+    assert door is not None and window is not None
+    assert abs(door[0] - 4.0) < 0.1  # in the shared wall
+    assert window[0] < 4.0 - 0.3 and min(window[1], 4.0 - window[1]) < 0.1  # on the wall y = 0 or y = 4
+    _holds(joined)
+    alone = compose_scene(SceneGraph("two", (left, right)), maps).rooms[0]
+    door, window = (node.position for node in alone.blind)
+    assert door is not None and window is not None and door[0] < 0.1 and window[0] > 3.9

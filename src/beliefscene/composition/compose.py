@@ -24,6 +24,8 @@ from beliefscene.composition.support import (
     admissible,
     blind_obstacles,
     cell_poses,
+    neighbour_rooms,
+    neighbour_wall_ok,
     node_size,
     obstacles,
     rules,
@@ -187,6 +189,7 @@ def place_blind_nodes(
     source: str | Path | None = None,
     search: NDArray[np.floating] | None = None,
     plans: Mapping[int, Plan] | None = None,
+    neighbours: Sequence[Room] = (),
 ) -> Room:
     """A new Room whose blind nodes are placed: each (label, count) becomes ``count`` BlindNodes with
     ``count=1``, a ``position`` (x, y, z), a ``size`` and ``yaw`` (the box it stands as), a ``cell``
@@ -203,7 +206,9 @@ def place_blind_nodes(
     one of least ``expected_distance`` under the class's map. A node with no admissible pose stays unplaced
     with one warning; so does a label that is no class (naming ``source``, the scene's file, when given).
     Placed input nodes are kept (and block the later ones). ``plans``: the search plans (``plan_cells``) of
-    the classes of ``ranking_maps``, when already computed.
+    the classes of ``ranking_maps``, when already computed. ``neighbours``: the rooms an edge joins this one
+    to: a door takes a pose in a wall shared with one of them (where the room shares one), a window one in a
+    wall shared with none, where such a pose is admissible (``support.neighbour_wall_ok``; else any wall).
     """
     size = heatmaps.shape[-1]
     if grid is not None and grid != size:
@@ -252,6 +257,8 @@ def place_blind_nodes(
             for box in dict.fromkeys([node_size(room, label), typical]):
                 poses = cell_poses(room, label, size, box)
                 ok = admissible(room, poses, blocked) & inside.ravel()[poses.cells]
+                keep = ok & neighbour_wall_ok(label, poses.centres[:, :2], room, neighbours)
+                ok = keep if keep.any() else ok  # where none is admissible, any wall
                 if ok.any():
                     break
             if not ok.any():
@@ -317,6 +324,7 @@ def compose_scene(
     if search is not None and search.shape != heatmaps.shape:
         raise ValueError(f"search maps {search.shape} do not match the heatmaps {heatmaps.shape}")
     size = heatmaps.shape[-1]
+    neighbours = neighbour_rooms(scene)
     rankings = [ranking_maps(room, maps if search is None else search[r], classes)
                 for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))]  # fmt: skip
     pairs = [(r, c) for r, ranking in enumerate(rankings) for c in ranking]
@@ -332,7 +340,7 @@ def compose_scene(
     rooms = tuple(
         place_blind_nodes(
             room, maps, classes=classes, source=source,
-            search=None if search is None else search[r], plans=plans[r],
+            search=None if search is None else search[r], plans=plans[r], neighbours=neighbours[room.id],
         )
         for r, (room, maps) in enumerate(zip(scene.rooms, heatmaps, strict=True))
     )  # fmt: skip

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from beliefscene.core.classes import CLASS_SIZE_M, DEFAULT_SIZE_M, FACTS, SUPPORT_CLASSES, Size
 from beliefscene.core.heatmaps import cell_centres
-from beliefscene.core.scene import BlindNode, ObjectNode, Room
+from beliefscene.core.scene import BlindNode, ObjectNode, Room, SceneGraph
 
 Rule = Literal["wall", "against_wall", "floor", "support", "unseen_support"]
 
@@ -51,6 +51,9 @@ support's footprint is this much smaller on every side."""
 NUDGES = (0.0, 0.25)
 """A free-floor pose is tried at its cell's centre and moved by these fractions of a cell along each axis
 (the nearest free spot of the cell, beside the furniture)."""
+SHARED_WALL_M = 0.3
+"""A wall point this close (metres) to a neighbour room's outline is in a wall the two rooms share (a wall's
+thickness and some slack): where a door stands, and a window does not (``ClassFacts.neighbour_wall``)."""
 MAX_SUPPORT_TOP_M = 1.5
 """A support whose top is higher above the floor (a tall shelf, a wardrobe) carries no blind node."""
 
@@ -142,6 +145,54 @@ def wall_distance(
     best = np.argmin(distance, axis=1)
     rows = np.arange(len(best))
     return distance[rows, best], best, along[rows, best]
+
+
+def neighbour_rooms(scene: SceneGraph) -> dict[str, tuple[Room, ...]]:
+    """Per room id, the rooms an edge of the scene joins it to (``SceneGraph.edges``)."""
+    rooms = {room.id: room for room in scene.rooms}
+    out: dict[str, list[Room]] = {room.id: [] for room in scene.rooms}
+    for a, b in scene.edges:
+        if a in rooms and b in rooms and a != b:
+            out[a].append(rooms[b])
+            out[b].append(rooms[a])
+    return {k: tuple(dict.fromkeys(v)) for k, v in out.items()}
+
+
+def in_shared_wall(points: NDArray[np.floating], neighbours: Sequence[Room]) -> NDArray[np.bool_]:
+    """``[m]`` whether points ``[m, 2]`` lie within ``SHARED_WALL_M`` of a neighbour room's outline."""
+    points = np.asarray(points, np.float64).reshape(-1, 2)
+    out = np.zeros(len(points), bool)
+    for room in neighbours:
+        if len(points):
+            out |= wall_distance(room, points)[0] <= SHARED_WALL_M
+    return out
+
+
+def shares_a_wall(room: Room, neighbours: Sequence[Room], step: float = 0.1) -> bool:
+    """Whether any point of the room's wall lines (every ``step`` metres) is in a wall shared with one of
+    ``neighbours``."""
+    if not neighbours:
+        return False
+    starts, ends = walls(room)
+    points = [start + (end - start) * t for start, end in zip(starts, ends, strict=True)
+              for t in np.linspace(0.0, 1.0, max(2, int(np.hypot(*(end - start)) / step) + 1))]  # fmt: skip
+    return bool(in_shared_wall(np.array(points), neighbours).any())
+
+
+def neighbour_wall_ok(
+    label: str, points: NDArray[np.floating], room: Room, neighbours: Sequence[Room]
+) -> NDArray[np.bool_]:
+    """``[m]`` whether wall poses of ``label`` centred at points ``[m, 2]`` keep its ``neighbour_wall`` fact:
+    a door in a wall shared with a neighbour (any wall where the room shares none), a window in a wall
+    shared with none; all points for the other classes."""
+    facts = FACTS.get(label)
+    points = np.asarray(points, np.float64).reshape(-1, 2)
+    if facts is None or facts.neighbour_wall is None:
+        return np.ones(len(points), bool)
+    shared = in_shared_wall(points, neighbours)
+    if facts.neighbour_wall:
+        return shared if shares_a_wall(room, neighbours) else np.ones(len(points), bool)
+    return ~shared
 
 
 def inside_room(room: Room, points: NDArray[np.floating], tolerance: float = TOLERANCE_M) -> NDArray[np.bool_]:

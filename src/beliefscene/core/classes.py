@@ -33,7 +33,9 @@ class ClassFacts:
     floor (a shower's head and tray): left where it was built. ``opening``: a door or window, structure
     one walks or looks through, not an object. ``wall_side``: the side a floor object stands against a wall
     with (None: it may stand anywhere on free floor). ``floor_too``: a support-standing class that may also
-    stand on the floor when no support is free (a floor lamp, a tv on its stand). ``docs/composition.md``
+    stand on the floor when no support is free (a floor lamp, a tv on its stand). ``neighbour_wall``: a wall
+    class that stands in a wall shared with a neighbour room where the room has one (True: a door) or in
+    one shared with none (False: a window), None: in any wall. ``docs/composition.md``
     (section 2, the support rules) says where each of these comes from.
     """
 
@@ -46,6 +48,7 @@ class ClassFacts:
     opening: bool = False
     wall_side: WallSide | None = None
     floor_too: bool = False
+    neighbour_wall: bool | None = None
 
 
 FACTS: dict[str, ClassFacts] = {
@@ -82,8 +85,8 @@ FACTS: dict[str, ClassFacts] = {
     "curtain": ClassFacts((1.5, 0.1, 2.2), 1.3, "wall"),
     "cushion": ClassFacts((0.45, 0.45, 0.15), 0.5),
     "fireplace": ClassFacts((1.5, 0.5, 1.0), 0.5, wall_side="back"),
-    "window": ClassFacts((1.2, 0.1, 1.2), 1.4, "wall", opening=True),
-    "door": ClassFacts((0.9, 0.1, 2.1), 1.0, "wall", opening=True),
+    "window": ClassFacts((1.2, 0.1, 1.2), 1.4, "wall", opening=True, neighbour_wall=False),
+    "door": ClassFacts((0.9, 0.1, 2.1), 1.0, "wall", opening=True, neighbour_wall=True),
 }
 """The facts of every class of ``labels.CLASSES``, in its order."""
 
