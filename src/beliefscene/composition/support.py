@@ -391,7 +391,8 @@ def cell_poses(room: Room, label: str, grid: int, size: Size | None = None) -> P
     floor = room.bounds.min[2]
     parts: list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]] = []  # cells, centres, yaws
 
-    def add(cells: NDArray[np.int64], x: NDArray[np.floating], y: NDArray[np.floating], z: float, yaw) -> None:
+    def add(cells: NDArray[np.int64], x: NDArray[np.floating], y: NDArray[np.floating], z: float,
+            yaw: float | NDArray[np.float64]) -> None:  # fmt: skip
         centres = np.stack([x, y, np.full(len(cells), z)], 1).astype(np.float64)
         parts.append((cells, centres, np.broadcast_to(np.asarray(yaw, np.float64), len(cells)).copy()))
 
