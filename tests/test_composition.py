@@ -71,7 +71,7 @@ def test_one_instance_per_cell_with_cell_and_position() -> None:
     out = place_blind_nodes(room, maps, S)
     lamp, plant = out.blind
     # the lamp took (3, 3) first; the plant stands beside it, where its map's weight is, not at (5, 1)
-    assert lamp.cell == (3, 3) and plant.cell != (3, 3)
+    assert lamp.cell == (3, 3) and plant.cell is not None and plant.cell != (3, 3)
     assert max(abs(plant.cell[0] - 3), abs(plant.cell[1] - 3)) == 1
     assert plant.probability == 0.7 and lamp.count == plant.count == 1
     xs, ys = cell_centres(room.bounds, S)

@@ -113,6 +113,7 @@ def test_candidates_are_the_ranked_search_list() -> None:
     px, py = np.meshgrid(*cell_centres(_room().bounds, 16))
     inside = np.ones((16, 16), bool)
     cost = expected_distance(np.stack([px.ravel(), py.ravel()], 1), search[lamp], inside, (px, py))
+    assert placed.blind[0].position is not None
     first = expected_distance(np.array([placed.blind[0].position[:2]]), search[lamp], inside, (px, py))[0]
     assert first <= cost.min() + 1e-9
     assert placed.blind[0].cell != placed.blind[1].cell

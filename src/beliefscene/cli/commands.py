@@ -169,7 +169,7 @@ def cli_predict(args: argparse.Namespace) -> int:
         scene = load_scene(args.scene, issues)
     predictor = load_run(args.run, bfloat16=args.bf16)
     completion = complete_scene(  # unknown labels are mapped by meaning there, unless --strict-labels
-        scene, predictor, args.threshold, args.propose, source=args.scene, open_vocabulary=not args.strict_labels
+        scene, predictor, args.propose, source=args.scene, open_vocabulary=not args.strict_labels
     )
     for line in completion.labels:
         print(escape(line))
@@ -201,7 +201,7 @@ def cli_predict(args: argparse.Namespace) -> int:
 
 
 def cli_live(args: argparse.Namespace) -> int:
-    """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--threshold T] [--propose P]
+    """``beliefscene live --sub URL --pub URL [--run RUN] [--threads N] [--propose P]
     [--target LABEL] [--plan-pub URL] [--requests URL]``."""
     from beliefscene.io.dsg import spark
     from beliefscene.learning.inference import load_run
@@ -211,7 +211,6 @@ def cli_live(args: argparse.Namespace) -> int:
     options = LiveOptions(
         sub=args.sub,
         pub=args.pub,
-        threshold=args.threshold,
         propose=args.propose,
         mesh=args.mesh,
         max_versions=args.max_versions,

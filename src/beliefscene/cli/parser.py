@@ -208,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_lab,
     ):
         add(sub)
-    add_ros(sub, positive_int, positive_float, unit_float)
+    add_ros(sub, positive_int, positive_float)
     return parser
 
 
@@ -307,7 +307,7 @@ def _add_predict_live(sub: Subcommands) -> None:
     pred.add_argument("--figures", default=None, help="folder for PNG/HTML figures")
     pred.add_argument("--figures-limit", type=positive_int, default=None, metavar="K",
                       help="per-room figures for up to K rooms (default 50; above it the floor plan only)")  # fmt: skip
-    pred.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
+    pred.add_argument("--threshold", type=unit_float, default=None, help="figures: the layout's 'empty' threshold")
     propose = Registry("beliefscene.pipeline.complete:PROPOSE_MODES", describe=str)
     registry_argument(pred, "--propose", registry=propose, default="auto", metavar="WHEN",
                       help="propose blind nodes from the ontology")  # fmt: skip
@@ -321,7 +321,6 @@ def _add_predict_live(sub: Subcommands) -> None:
     live.add_argument("--pub", required=True, help="ZMQ URL to publish completed graphs on (binds)")
     live.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     live.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
-    live.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     registry_argument(live, "--propose", registry=propose, default="auto", metavar="WHEN",
                       help="propose blind nodes from the ontology")  # fmt: skip
     live.add_argument("--mesh", action="store_true", help="include the mesh in the published graphs")

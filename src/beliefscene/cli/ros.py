@@ -14,7 +14,6 @@ def add_ros(
     sub: Any,
     positive_int: Callable[[str], int],
     positive_float: Callable[[str], float],
-    unit_float: Callable[[str], float],
 ) -> None:
     """``beliefscene`` subcommands: ``bag`` and ``view`` (the argparse types are ``cli.parser``'s)."""
     bag = sub.add_parser("bag", help="complete the scene graphs of a Hydra-ROS bag into a new ROS 2 bag")
@@ -28,7 +27,6 @@ def add_ros(
     bag.add_argument("--topic", action="append", default=[], help="graph topic to read (default: every DsgUpdate)")
     bag.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage of the output bag")
     bag.add_argument("--run", default=None, help="run folder (default: the shipped model)")
-    bag.add_argument("--threshold", type=unit_float, default=None, help="layout 'empty' threshold")
     bag.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     view = sub.add_parser("view", help="show a Belief Scene Graph in Foxglove (WebSocket server, MCAP recording)")
@@ -56,7 +54,7 @@ def cli_bag(args: argparse.Namespace) -> int:
 
     predictor = load_run(args.run)
     run = complete_bag(args.bag_in, args.out, predictor, args.target, args.every, args.period, args.storage,
-                       args.topic, args.threshold, progress=not args.no_progress)  # fmt: skip
+                       args.topic, progress=not args.no_progress)  # fmt: skip
     written = ", ".join(f"{topic} {count}" for topic, count in sorted(run.written.items())) or "nothing"
     print(escape(f"{run.versions} graph versions read, {run.completed} completed, {run.skipped} not completed; "
                  f"{len(run.seen)} distinct warnings"))  # fmt: skip

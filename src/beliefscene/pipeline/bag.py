@@ -225,7 +225,6 @@ def complete_bag(
     period_s: float | None = None,
     storage: str = "mcap",
     topics: Sequence[str] = (),
-    threshold: float | None = None,
     propose: str = "auto",
     progress: bool = True,
     echo: bool = True,
@@ -244,7 +243,7 @@ def complete_bag(
             versions = graph_versions(messages, str(source), run.warn)
             bar = tqdm(desc="bag", unit="graph", disable=not progress)
             for message, graph in chosen(_counted(versions, run, bar), every, period_s):
-                _complete_one(message, graph, bag, predictor, target, threshold, propose, str(source), run)
+                _complete_one(message, graph, bag, predictor, target, propose, str(source), run)
             bar.close()
             run.written = dict(bag.counts)
         if out.exists():
@@ -263,12 +262,12 @@ def _counted(versions: Iterator[Version], run: BagRun, bar: Any) -> Iterator[Ver
 
 
 def _complete_one(message: GraphMessage, graph: Any, bag: BagWriter, predictor: Any, target: str | None,
-                  threshold: float | None, propose: str, source: str, run: BagRun) -> None:  # fmt: skip
+                  propose: str, source: str, run: BagRun) -> None:  # fmt: skip
     at = f"{source}: {where(message.topic, message.time_ns)}"
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            completed, completion = complete_dsg(graph, predictor, threshold, propose, source=at)
+            completed, completion = complete_dsg(graph, predictor, propose, source=at)
         for warning in caught:
             run.warn(str(warning.message))
         plan = _plan(completion, graph, target, predictor, run) if target is not None else None

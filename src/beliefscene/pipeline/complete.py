@@ -77,7 +77,6 @@ def has_blind_nodes(scene: SceneGraph) -> bool:
 def complete_scene(
     scene: SceneGraph,
     predictor: PredictorLike | None = None,
-    threshold: float | None = None,
     propose: str = "auto",
     ontology: OntologyLike | None = None,
     source: str | Path | None = None,
@@ -117,7 +116,6 @@ def complete_scene(
 def complete_dsg(
     graph: Any,
     predictor: PredictorLike | None = None,
-    threshold: float | None = None,
     propose: str = "auto",
     name: str = "dsg",
     source: str | Path = "<dsg>",
@@ -130,7 +128,7 @@ def complete_dsg(
     from beliefscene.io.dsg_writer import add_predictions
 
     scene = from_dsg(graph, name, source, issues)
-    completion = complete_scene(scene, predictor, threshold, propose, source=source)
+    completion = complete_scene(scene, predictor, propose, source=source)
     completed = graph.clone()
     add_predictions(completed, completion.completed, completion.maps)
     return completed, completion

@@ -76,8 +76,6 @@ class LiveOptions:
     """ZMQ URL the SUB socket connects to (the robot's graphs)."""
     pub: str
     """ZMQ URL the PUB socket binds (the completed graphs)."""
-    threshold: float | None = None
-    """Layout 'empty' threshold (None: the model's)."""
     propose: str = "auto"
     """When to propose blind nodes from the ontology (``pipeline.complete.PROPOSE_MODES``)."""
     mesh: bool = False
@@ -140,8 +138,9 @@ def decode_message(message: bytes, source: str) -> Any:
         raise BeliefSceneError(f"not a Spark-DSG graph message, skipped ({reason})", source) from None
 
 
-def complete_message(message: bytes, predictor: Any, state: LiveState, source: str,
-                     threshold: float | None = None, propose: str = "auto") -> Outcome | None:  # fmt: skip
+def complete_message(
+    message: bytes, predictor: Any, state: LiveState, source: str, propose: str = "auto"
+) -> Outcome | None:
     """Decode and complete one message (the part of the loop after receiving it); None when it is skipped
     (warned, counted in ``state.skipped``). Updates ``state``; never raises for any message."""
     version = state.versions + 1
@@ -156,7 +155,7 @@ def complete_message(message: bytes, predictor: Any, state: LiveState, source: s
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            completed, completion = complete_dsg(graph, predictor, threshold, propose, "live", source)
+            completed, completion = complete_dsg(graph, predictor, propose, "live", source)
         except BeliefSceneError as error:
             completed, completion = graph, None
             state.warn(f"a version published unchanged: {error}")
@@ -441,7 +440,7 @@ def run_live(options: LiveOptions, predictor: Any, search: Search | None = None)
                 continue
             message, arrived, dropped = taken
             state.dropped += dropped
-            outcome = complete_message(message, predictor, state, options.sub, options.threshold, options.propose)
+            outcome = complete_message(message, predictor, state, options.sub, options.propose)
             if outcome is None:
                 continue
             planned = search.annotate(outcome.graph, message) if search is not None else ""
