@@ -52,9 +52,9 @@ def test_the_three_named_settings_claim_differently_for_an_unseen_class() -> Non
 
 
 def test_a_seen_class_claims_another_one_in_every_setting() -> None:
-    sink = CLASSES.index("sink")  # no REPEATS share: no second sink
+    refrigerator = CLASSES.index("refrigerator")  # no REPEATS share: no second refrigerator
     for settings in (STATED, replace(STATED, calibrated=False), EXPECTED, SEARCHED):
-        assert unseen_presence(ROOM, ONTOLOGY, CLASSES, settings)[sink] == 0.0
+        assert unseen_presence(ROOM, ONTOLOGY, CLASSES, settings)[refrigerator] == 0.0
 
 
 def test_the_presence_table_is_the_searched_claims_of_every_room() -> None:

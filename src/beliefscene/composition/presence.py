@@ -57,12 +57,13 @@ ROOM_TYPE_EPSILON = 0.05
 """Added to Omega before the room-type likelihood, so one unexpected class does not veto a type."""
 
 REPEATS: dict[str, float] = {
-    "book": 0.45, "cabinet": 0.08, "chair": 0.56, "clock": 0.05, "counter": 0.26, "curtain": 0.34, "cushion": 0.57,
-    "desk": 0.19, "lamp": 0.42, "microwave": 0.08, "mirror": 0.03, "nightstand": 0.38, "picture": 0.46, "plant": 0.35,
-    "shelf": 0.17, "table": 0.23, "toilet": 0.06, "towel": 0.45, "tv": 0.08, "vase": 0.43,
+    "bench": 0.09, "book": 0.45, "cabinet": 0.08, "chair": 0.55, "clock": 0.04, "counter": 0.25, "curtain": 0.34,
+    "cushion": 0.56, "desk": 0.22, "lamp": 0.42, "microwave": 0.08, "mirror": 0.05, "nightstand": 0.37,
+    "picture": 0.45, "plant": 0.36, "shelf": 0.18, "shower": 0.03, "sink": 0.01, "stool": 0.37, "table": 0.23,
+    "toilet": 0.06, "towel": 0.42, "tv": 0.04, "vase": 0.42,
 }  # fmt: skip
 """Objects that come in sets: the share of rooms holding one object of the class that hold two or
-more, in the domain-randomised procedural world the model is trained on (``beliefscene
+more, in the domain-randomised procedural world (homes, offices, schools, hotels, wellness centres; ``beliefscene
 lab derive-repeats``; no real data; curtains counted per window). A seen class is proposed
 once more when ``another_probability`` of its share reaches ``min_probability``."""
 
