@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,8 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from beliefscene.navigation.beliefs import with_shares
+from beliefscene.navigation.hedging import check_orders
 from beliefscene.navigation.planner import ORDERS, TIME_BUDGET_MS, RoomBelief, Vec3, plan_independent, plan_orders
 from beliefscene.navigation.spots import room_spots
 
@@ -39,9 +42,12 @@ COLUMNS = 10  # rooms per grid row
 GRID = 16  # heatmap cells per side
 RADIUS = 1.0  # sensing radius, metres
 # name, rooms, share of rooms without probability, orders planned together (``plan_orders``; "search": the two
-# rounds of ``plan_independent`` on presence probabilities, as ``beliefscene search`` plans)
+# rounds of ``plan_independent`` on presence probabilities; "checked": that plan checked against planner-even
+# and latency-ontology, ``hedging.check_orders``, as ``beliefscene search`` plans)
 CASES = (
     ("50 rooms, search", 50, 0.2, ("search",)),
+    ("50 rooms, checked", 50, 0.2, ("checked",)),
+    ("13 rooms, checked", 13, 0.0, ("checked",)),
     ("15 rooms, search", 15, 0.0, ("search",)),
     ("13 rooms, search", 13, 0.0, ("search",)),
     ("50 rooms, heuristic", 50, 0.2, ("optimal",)),
@@ -149,10 +155,15 @@ def time_case(
     this process's CPU time (on a shared machine the CPU time is the better measure of one core's work)."""
     wall, cpu = [], []
     for _ in range(runs):
-        search = orders == ("search",)
+        search = orders in (("search",), ("checked",))
         travel, beliefs = building(rng, rooms, zero, presence=search)
+        even = [replace(b, spot_probability=np.full(len(b.spots), 1.0 / len(b.spots))) for b in beliefs]
+        prior = with_shares(even, rng.dirichlet(np.ones(rooms)))  # Omega's room shares stand-in
+        presence = np.array([b.probability for b in beliefs])
         start, start_cpu = time.perf_counter(), time.process_time()
-        if search:
+        if orders == ("checked",):
+            check_orders(START, "r0", presence, beliefs, even, prior, travel)
+        elif search:
             plan_independent(START, "r0", beliefs, travel)
         else:
             plan_orders(START, "r0", beliefs, travel, orders)
