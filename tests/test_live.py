@@ -38,6 +38,19 @@ def _free_port() -> int:
         return int(probe.getsockname()[1])
 
 
+def _bound(bind: Callable[[], Any]) -> Any:
+    """``bind()`` again while the port is still held: ZMQ closes the previous test's socket on the same
+    port in its I/O thread, after ``close`` returns."""
+    deadline = time.monotonic() + 5.0
+    while True:
+        try:
+            return bind()
+        except zmq.ZMQError as error:
+            if error.errno != zmq.EADDRINUSE or time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
+
+
 @dataclass
 class Live:
     process: subprocess.Popen[str]
@@ -108,7 +121,7 @@ def test_garbage_then_a_good_graph(live: Live) -> None:
     context = zmq.Context.instance()
     raw = context.socket(zmq.PUB)
     raw.setsockopt(zmq.LINGER, 0)
-    raw.bind(f"tcp://127.0.0.1:{live.sub_port}")
+    _bound(lambda: raw.bind(f"tcp://127.0.0.1:{live.sub_port}"))
     good = hydra_graph(3).to_binary()
     bad = [b"\x00garbage", good[: len(good) // 2]]  # not a graph; a cut-off graph
     deadline = time.monotonic() + ANSWER_TIMEOUT_S
@@ -134,7 +147,7 @@ def test_matterport_house_graph_from_a_reconnected_sender(live: Live, shared_dat
         pytest.skip("the Matterport house is not present")
     graph, _ = scene_to_dsg(load_house(house))
     rooms = len(list(graph.get_layer(L.ROOMS).nodes))
-    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    sender = _bound(lambda: DsgSender(f"tcp://127.0.0.1:{live.sub_port}"))
     try:
         answer = _answer(live, lambda: sender.send(graph), _rooms(rooms))
     finally:
@@ -144,7 +157,7 @@ def test_matterport_house_graph_from_a_reconnected_sender(live: Live, shared_dat
 
 
 def test_rooms_that_vanish_between_versions(live: Live) -> None:
-    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    sender = _bound(lambda: DsgSender(f"tcp://127.0.0.1:{live.sub_port}"))
     try:
         _answer(live, lambda: sender.send(hydra_graph(4)), _rooms(4))
         answer = _answer(live, lambda: sender.send(hydra_graph(1)), _rooms(1))
@@ -157,7 +170,7 @@ def test_rooms_that_vanish_between_versions(live: Live) -> None:
 def test_after_a_flood_the_last_message_sent_is_completed(live: Live) -> None:
     """1 000 messages/s for 2 s: the reading thread keeps only the newest, so the graph live completes
     after the flood is the last one sent (within 1 s of the flood's end)."""
-    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    sender = _bound(lambda: DsgSender(f"tcp://127.0.0.1:{live.sub_port}"))
     graph = hydra_graph(2)
     try:
         _answer(live, lambda: sender.send(graph), _rooms(2))  # connected both ways
@@ -180,7 +193,7 @@ def test_after_a_flood_the_last_message_sent_is_completed(live: Live) -> None:
 def test_an_oversized_message_then_a_good_graph_is_answered(live: Live) -> None:
     """ZMQ drops a sender whose message is over ``--max-message-bytes`` and never connects to it again; live
     subscribes again, warns once, and answers the sender's next graph (issue 32: it used to go deaf)."""
-    sender = DsgSender(f"tcp://127.0.0.1:{live.sub_port}")
+    sender = _bound(lambda: DsgSender(f"tcp://127.0.0.1:{live.sub_port}"))
     try:
         _answer(live, lambda: sender.send(hydra_graph(2)), _rooms(2))  # connected both ways
         sender._socket.send(b"\x00" * (2 * MAX_MESSAGE_BYTES))

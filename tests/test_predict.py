@@ -130,8 +130,9 @@ def test_predict_on_the_real_matterport_house_with_objects_removed(shared_data: 
     completed = load_scene(out)
     placed = [b for room in completed.rooms for b in room.blind if b.position is not None]
     unplaced = sum(b.count for room in completed.rooms for b in room.blind if b.position is None)
-    # a node with no admissible cell (composition.support) stays unplaced: here a shelf in a full closet
-    assert len(placed) + unplaced == sum(len(objects) for objects in hidden.values()) > 10 and unplaced <= 1
+    # a node with no admissible cell (composition.support) stays unplaced, with a warning: here a shelf in a
+    # full kitchen and a cabinet in a bathroom whose free wall the placed towel and mirrors hold
+    assert len(placed) + unplaced == sum(len(objects) for objects in hidden.values()) > 10 and unplaced <= 2
     kept = replace(completed, rooms=tuple(replace(r, blind=tuple(b for b in r.blind if b.position is not None))
                                           for r in completed.rooms))  # fmt: skip
     assert _inside(kept)
