@@ -12,7 +12,10 @@ the setting is chosen on the other 19 (the smallest mean of their mean distances
 building, the planner before (raw, no mix), after (the setting chosen without it) and the best baseline,
 with the paired 95 % bootstrap interval of the difference. ``--table`` writes the setting chosen on all 20.
 ``--grid check``: the planner's plan checked against ``planner-even`` and ``latency-ontology``
-(``hedging.check_orders``) with each Omega weight of ``CHECK_WEIGHTS``, and unchecked (``raw 0.0 0.0``).
+(``hedging.check_orders``) with each Omega weight of ``CHECK_WEIGHTS``, and unchecked (``raw 0.0 0.0``);
+``--split S ...``: besides, the planner on rooms split into their likely part of share S and the rest
+(``hedging.split_rooms``; ``split S`` alone, ``split-even S`` with even masses in the parts) and the check with
+it as a fourth candidate (``check W split S``). ``--only STEM ...``: a subset of the given buildings.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ SPOT_MIX = (0.0, 0.5, 1.0)
 TEMPER = (0.5, 1.0, 1.5, 2.5)
 PRIOR_MIX = (0.25, 0.5)
 CHECK_WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7)
+SPLIT_SHARES: tuple[float, ...] = ()
 GRID = "mix"
 ROOT = Path(__file__).resolve().parents[1]
 BASELINES = ("ontology", "nearest", "greedy", "latency-ontology")
@@ -115,6 +119,13 @@ def checked(
 
     plans = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed)
     checks = [(f"check {w}", choose_plan(plans, raw, even, prior, w).plan) for w in CHECK_WEIGHTS]
+    for share, spots in itertools.product(SPLIT_SHARES, ("split", "split-even")):
+        split = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed, split=share,
+                                split_even=spots == "split-even")[CHECKED[3]]  # fmt: skip
+        with_split = {**plans, CHECKED[3]: split}
+        checks.append((f"{spots} {share}", split))
+        checks.extend((f"check {w} {spots} {share}", choose_plan(with_split, raw, even, prior, w).plan)
+                      for w in CHECK_WEIGHTS)  # fmt: skip
     return [("raw 0.0 0.0", plans[CHECKED[0]]), *checks]
 
 
@@ -146,8 +157,13 @@ def variants(raw: np.ndarray, cal: np.ndarray, omega: np.ndarray) -> dict[str, t
 def setting_table(name: str) -> dict[str, Any] | None:
     """The ``hedging`` table entries of a setting's name, or None for one it cannot express (``prior``)."""
     if name.startswith("check "):
+        words = name.split()
         return {"calibrated": False, "temper": 1.0, "room_mix": 0.0, "spot_mix": 0.0,
-                "check_omega_weight": float(name.split()[1])}  # fmt: skip
+                "check_omega_weight": float(words[1]),
+                "check_split_share": float(words[3]) if len(words) > 3 else None,
+                "check_split_even": len(words) > 3 and words[2] == "split-even"}  # fmt: skip
+    if name.startswith("split"):
+        return None
     kind, value, beta = name.split()
     if kind == "prior":
         return None
@@ -173,14 +189,22 @@ def main(argv: list[str] | None = None) -> int:
         "--grid", choices=("mix", "temper", "short", "check"), default="mix", help="which family of settings"
     )
     parser.add_argument("--procedural", type=int, default=0, help="run on this many procedural buildings instead")
+    parser.add_argument(
+        "--split",
+        type=float,
+        nargs="*",
+        default=[],
+        help="--grid check: also the planner on rooms split into likely parts of these shares",
+    )
+    parser.add_argument("--only", nargs="*", default=None, help="only these buildings (file stems; iterating)")
     parser.add_argument("--table", type=Path, default=None, help="write the setting chosen on all buildings here")
     args = parser.parse_args(argv)
-    global GRID
-    GRID = args.grid
+    global GRID, SPLIT_SHARES
+    GRID, SPLIT_SHARES = args.grid, tuple(args.split)
     if args.raw is not None:
         data = json.loads(args.raw.read_text())["episodes"]
     else:
-        paths: list[Path | SceneGraph] = list(given_buildings())
+        paths: list[Path | SceneGraph] = [p for p in given_buildings() if args.only is None or p.stem in args.only]
         if args.procedural:
             from beliefscene.data.dataset import procedural_building
 

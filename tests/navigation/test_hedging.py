@@ -23,9 +23,11 @@ from beliefscene.navigation.hedging import (
     expected_walk,
     fit_group,
     hedge,
+    merged,
     mixed_maps,
     room_group,
     room_groups,
+    split_rooms,
     trusted_types,
 )
 from beliefscene.navigation.planner import RoomBelief, Vec3, plan_order
@@ -213,13 +215,13 @@ def test_the_check_keeps_the_planner_unless_the_judge_prefers_another():
     prior = [replace(b, probability=p) for b, p in zip(even, (0.0, 0.9, 0.1), strict=True)]
     q = np.array([0.0, 0.05, 0.9])
     plans = candidate_plans(ORIGIN, "s", q, model, even, prior, _Line())
-    assert set(plans) == set(CHECKED) and plans["latency-ontology"].room_order[0] == "n"
+    assert set(plans) == set(CHECKED[:3]) and plans["latency-ontology"].room_order[0] == "n"
     assert plans["planner"].room_order[0] == "f"
     trusted = choose_plan(plans, q, even, prior, 0.0)
     assert trusted.chosen in CHECKED[:2] and trusted.omega_weight == 0.0
     assert trusted.expected_m[trusted.chosen] == min(trusted.expected_m.values())
     assert choose_plan(plans, q, even, prior, 1.0).chosen == "latency-ontology"  # Omega alone judges
-    same = {name: plans["planner"] for name in CHECKED}
+    same = {name: plans["planner"] for name in CHECKED[:3]}
     assert choose_plan(same, q, even, prior, 0.5).chosen == "planner"  # a tie goes to the planner
     checked = check_orders(ORIGIN, "s", q, model, even, prior, _Line(), omega_weight=1.0)
     assert checked.chosen == "latency-ontology" and checked.plan.room_order == plans["latency-ontology"].room_order
@@ -233,3 +235,42 @@ def test_without_a_weight_the_plan_is_unchecked(monkeypatch: pytest.MonkeyPatch)
     beliefs = [_room("s", 0.0, 0.0), _room("f", 9.0, 0.0)]
     checked = check_orders(ORIGIN, "s", np.array([0.1, 0.8]), beliefs, beliefs, beliefs, _Line())
     assert (checked.chosen, checked.expected_m, checked.omega_weight) == ("planner", {}, None)
+
+
+def _column(room: str, x: float, ys: Sequence[float], mass: Sequence[float]) -> RoomBelief:
+    return RoomBelief(room, 0.0, np.array([[x, y, 0.0] for y in ys]), np.asarray(mass, float))
+
+
+def test_split_rooms_parts_a_room_into_its_likely_spots_and_the_rest():
+    room = replace(_column("a", 0.0, (0, 1, 2, 3), (0.1, 0.6, 0.2, 0.1)), probability=0.5)
+    likely, rest = split_rooms([room], 0.5)
+    assert (likely.room, likely.probability, likely.spots[:, 1].tolist()) == ("a", pytest.approx(0.3), [1.0])
+    assert rest.room == "a" + hedging.PART and rest.probability == pytest.approx(0.2)
+    assert sorted(rest.spots[:, 1].tolist()) == [0.0, 2.0, 3.0] and rest.spot_probability.sum() == pytest.approx(1)
+    likely, rest = split_rooms([room], 0.5, even=True)  # the model's ranking, even masses
+    assert (likely.probability, rest.probability) == (pytest.approx(0.125), pytest.approx(0.375))
+    whole = _room("b", 0.0, 0.5)  # two spots: too few to split
+    assert split_rooms([whole], 0.5) == [whole]
+
+
+def test_the_split_plan_leaves_the_rest_of_a_room_for_later():
+    # start in s; room a's likely spot is beside the start, its rest far up; room b beside the start holds the
+    # target often: unsplit, a is swept whole before or after b; split, a's likely spot, then b, then a's rest
+    model = [_column("s", 0.0, (0,), (1,)), _column("a", 1.0, (0, 30, 31, 32), (0.97, 0.01, 0.01, 0.01)),
+             _column("b", -1.0, (0, 1, 2), (1 / 3, 1 / 3, 1 / 3))]  # fmt: skip
+    q = np.array([0.0, 0.5, 0.5])
+    plans = candidate_plans(ORIGIN, "s", q, model, model, model, _Line(), split=0.5)
+    split = plans[CHECKED[3]]
+    rooms = [w.room for w in split.waypoints]
+    assert set(rooms) == {"s", "a", "b"} and len(rooms) == 8  # every spot once, in its own room
+    assert rooms.index("b") < rooms.index("a", rooms.index("b"))  # a's rest after b
+    assert split.room_order == tuple(dict.fromkeys(rooms)) == merged(split).room_order
+    assert split.expected_distance < plans[CHECKED[0]].expected_distance
+
+
+def test_a_table_with_a_split_share_checks_the_split_plan_too(monkeypatch: pytest.MonkeyPatch):
+    table = {**hedging.shipped_table(), "check_omega_weight": 0.0, "check_split_share": 0.5}
+    monkeypatch.setattr(hedging, "shipped_table", lambda: table)
+    model = [_column("s", 0.0, (0,), (1,)), _column("a", 1.0, (0, 30, 31, 32), (0.97, 0.01, 0.01, 0.01))]
+    checked = check_orders(ORIGIN, "s", np.array([0.0, 0.5]), model, model, model, _Line())
+    assert set(checked.expected_m) == set(CHECKED)

@@ -23,7 +23,9 @@ after ``beliefs.presence_probabilities`` and ``beliefs.search_maps``:
    is scored by ``expected_walk`` under beliefs that trust neither the model's in-room maps nor its room
    probabilities alone: the evidence's room shares mixed with Omega's by ``check_omega_weight``, even spots;
    the lowest wins. The weight is chosen on procedural buildings and by leave-one-building-out on the given
-   ones (``scripts/hedge_planner.py --grid check``).
+   ones (``scripts/hedge_planner.py --grid check``). A fourth candidate, where the table names a
+   ``check_split_share``: the planner on rooms split into their likely spots and the rest (``split_rooms``),
+   two stops the sequencer may order apart (measured with ``--split``; not shipped, see ``docs/search.md``).
 """
 
 from __future__ import annotations
@@ -205,8 +207,62 @@ def hedge(
     return Hedged(given, c, planning, spots)
 
 
-CHECKED = ("planner", "planner-even", "latency-ontology")
-"""The candidate orders of ``check_orders``, as ``evaluate-search`` names the methods that plan them."""
+CHECKED = ("planner", "planner-even", "latency-ontology", "planner-split")
+"""The candidate orders of ``check_orders``, as ``evaluate-search`` names the methods that plan them; the last
+(``split_rooms``) only where a split share is given."""
+
+PART = "\x1frest"
+"""Suffix of the room id of a room's second part (``split_rooms``); ``merged`` drops it."""
+
+
+def split_rooms(model: Sequence[RoomBelief], share: float, even: bool = False) -> list[RoomBelief]:
+    """Each room of ``model`` as two stops the planner may order apart: its likely part, the fewest spots that
+    hold ``share`` of the model's in-room mass, and the rest (room id + ``PART``), each with its part of the
+    room's probability and its spots' masses renormalised (``even``: the parts as the model ranks them, the
+    masses even over the room's spots). Rooms of fewer than 3 spots, or whose likely part would hold all but
+    one spot, stay whole."""
+    out: list[RoomBelief] = []
+    for belief in model:
+        mass = np.asarray(belief.spot_probability, np.float64)
+        mass = mass / mass.sum() if mass.sum() > 0 else np.full(len(mass), 1.0 / len(mass))
+        ranked = np.argsort(-mass, kind="stable")
+        k = int(np.searchsorted(np.cumsum(mass[ranked]), share - EPS)) + 1
+        if len(mass) < 3 or k >= len(mass) - 1:
+            out.append(replace(belief, spot_probability=np.full(len(mass), 1.0 / len(mass))) if even else belief)
+            continue
+        if even:
+            mass = np.full(len(mass), 1.0 / len(mass))
+        for part, room in ((ranked[:k], belief.room), (ranked[k:], belief.room + PART)):
+            inside = float(mass[part].sum())
+            out.append(RoomBelief(room, belief.probability * inside, np.asarray(belief.spots)[part],
+                                  mass[part] / max(inside, EPS)))  # fmt: skip
+    return out
+
+
+def _room(room: str) -> str:
+    return room.removesuffix(PART)
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """A ``Travel`` over ``split_rooms``' parts: each part travels as its room."""
+
+    travel: Travel
+
+    def distances(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> NDArray:
+        return self.travel.distances([(p, _room(r)) for p, r in sources], [(p, _room(r)) for p, r in targets])
+
+    def legs(self, sources: Sequence[tuple[Vec3, str]], targets: Sequence[tuple[Vec3, str]]) -> NDArray:
+        return self.travel.legs([(p, _room(r)) for p, r in sources], [(p, _room(r)) for p, r in targets])
+
+
+def merged(plan: Plan) -> Plan:
+    """A plan over ``split_rooms``' parts with each waypoint in its room; ``room_order`` each room once, in the
+    order its first part is entered."""
+    waypoints = tuple(replace(w, room=_room(w.room)) for w in plan.waypoints)
+    order = tuple(dict.fromkeys(_room(r) for r in plan.room_order))
+    unreachable = tuple(dict.fromkeys(_room(r) for r in plan.unreachable))
+    return replace(plan, waypoints=waypoints, room_order=order, unreachable=unreachable)
 
 
 @dataclass(frozen=True)
@@ -252,17 +308,26 @@ def candidate_plans(
     travel: Travel,
     time_budget_ms: float = TIME_BUDGET_MS,
     seed: int = 0,
+    split: float | None = None,
+    split_even: bool = False,
 ) -> dict[str, Plan]:
     """The plans of ``CHECKED`` from ``start`` in ``start_room``: the planner's on ``presence`` q_r ``[rooms]``
-    with the ``model`` beliefs (the model's in-room spots), the same with the ``even`` ones, and the
-    latency-ontology order on ``prior`` (Omega's room shares, the spots of ``even``)."""
-    return {
+    with the ``model`` beliefs (the model's in-room spots), the same with the ``even`` ones, the
+    latency-ontology order on ``prior`` (Omega's room shares, the spots of ``even``) and, where ``split`` is
+    given, the planner's on the ``model`` beliefs split (``split_rooms``, that share, ``split_even``) into
+    likely parts and the rest (each part's presence its share of q_r)."""
+    plans = {
         CHECKED[0]: plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
                                      time_budget_ms, seed),
         CHECKED[1]: plan_independent(start, start_room, with_presence(even, presence), travel, "optimal",
                                      time_budget_ms, seed),
         CHECKED[2]: plan_rooms(start, start_room, prior, travel, time_budget_ms),
     }  # fmt: skip
+    if split is not None:
+        parts = split_rooms(with_presence(model, presence), split, split_even)
+        plan = plan_independent(start, start_room, parts, _Parts(travel), "optimal", time_budget_ms, seed)
+        plans[CHECKED[3]] = merged(plan)
+    return plans
 
 
 def choose_plan(
@@ -295,13 +360,17 @@ def check_orders(
     time_budget_ms: float = TIME_BUDGET_MS,
     seed: int = 0,
 ) -> OrderCheck:
-    """The planner's plan checked against the other two of ``CHECKED`` (``candidate_plans``, ``choose_plan``;
-    arguments as there). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
+    """The planner's plan checked against the others of ``CHECKED`` (``candidate_plans``, ``choose_plan``;
+    arguments as there; the split rooms' plan where the shipped table has a ``check_split_share``, with
+    ``check_split_even``). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
     (null), the planner's plan, unchecked."""
-    weight = shipped_table().get("check_omega_weight") if omega_weight is None else omega_weight
+    table = shipped_table()
+    weight = table.get("check_omega_weight") if omega_weight is None else omega_weight
     if weight is None:
         plan = plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
                                 time_budget_ms, seed)  # fmt: skip
         return OrderCheck(plan, CHECKED[0], {}, None)
-    plans = candidate_plans(start, start_room, presence, model, even, prior, travel, time_budget_ms, seed)
+    split, split_even = table.get("check_split_share"), bool(table.get("check_split_even", False))
+    plans = candidate_plans(start, start_room, presence, model, even, prior, travel, time_budget_ms, seed,
+                            None if split is None else float(split), split_even)  # fmt: skip
     return choose_plan(plans, presence, even, prior, float(weight))
