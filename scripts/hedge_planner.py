@@ -14,8 +14,8 @@ with the paired 95 % bootstrap interval of the difference. ``--table`` writes th
 ``--grid check``: the planner's plan checked against ``planner-even`` and ``latency-ontology``
 (``hedging.check_orders``) with each Omega weight of ``CHECK_WEIGHTS``, and unchecked (``raw 0.0 0.0``);
 ``--split S ...``: besides, the planner on rooms split into their likely part of share S and the rest
-(``hedging.split_rooms``; ``split S`` alone, ``split-even S`` with even masses in the parts) and the check with
-it as a fourth candidate (``check W split S``). ``--only STEM ...``: a subset of the given buildings.
+(``hedging.split_rooms``, each of its ``SPLIT_MODES``: ``split S``, ``split-even S``, ``split-unlikely S``) and
+the check with it as a fourth candidate (``check W split S``). ``--only STEM ...``: a subset of the given buildings.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import numpy as np
 from beliefscene.core.scene import SceneGraph
 from beliefscene.lab.given import PROCEDURAL_SEED, given_buildings, load_given
 from beliefscene.navigation.beliefs import OntologyLike, SearchMapPredictor
+from beliefscene.navigation.hedging import SPLIT_MODES
 
 ROOM_MIX = (0.0, 0.25, 0.5, 0.75, 1.0)
 SPOT_MIX = (0.0, 0.5, 1.0)
@@ -41,6 +42,7 @@ TEMPER = (0.5, 1.0, 1.5, 2.5)
 PRIOR_MIX = (0.25, 0.5)
 CHECK_WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7)
 SPLIT_SHARES: tuple[float, ...] = ()
+SPLIT_RULES: tuple[str, ...] = ()
 GRID = "mix"
 ROOT = Path(__file__).resolve().parents[1]
 BASELINES = ("ontology", "nearest", "greedy", "latency-ontology")
@@ -119,9 +121,10 @@ def checked(
 
     plans = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed)
     checks = [(f"check {w}", choose_plan(plans, raw, even, prior, w).plan) for w in CHECK_WEIGHTS]
-    for share, spots in itertools.product(SPLIT_SHARES, ("split", "split-even")):
+    for share, mode in itertools.product(SPLIT_SHARES, SPLIT_RULES):
+        spots = "split" if mode == "model" else f"split-{mode}"
         split = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed, split=share,
-                                split_even=spots == "split-even")[CHECKED[3]]  # fmt: skip
+                                split_mode=mode)[CHECKED[3]]  # fmt: skip
         with_split = {**plans, CHECKED[3]: split}
         checks.append((f"{spots} {share}", split))
         checks.extend((f"check {w} {spots} {share}", choose_plan(with_split, raw, even, prior, w).plan)
@@ -157,11 +160,11 @@ def variants(raw: np.ndarray, cal: np.ndarray, omega: np.ndarray) -> dict[str, t
 def setting_table(name: str) -> dict[str, Any] | None:
     """The ``hedging`` table entries of a setting's name, or None for one it cannot express (``prior``)."""
     if name.startswith("check "):
-        words = name.split()
+        words = name.split()  # check W [split[-MODE] S]
+        mode = (words[2].partition("-")[2] or "model") if len(words) > 3 else "model"
         return {"calibrated": False, "temper": 1.0, "room_mix": 0.0, "spot_mix": 0.0,
                 "check_omega_weight": float(words[1]),
-                "check_split_share": float(words[3]) if len(words) > 3 else None,
-                "check_split_even": len(words) > 3 and words[2] == "split-even"}  # fmt: skip
+                "check_split_share": float(words[3]) if len(words) > 3 else None, "check_split_mode": mode}  # fmt: skip
     if name.startswith("split"):
         return None
     kind, value, beta = name.split()
@@ -196,11 +199,12 @@ def main(argv: list[str] | None = None) -> int:
         default=[],
         help="--grid check: also the planner on rooms split into likely parts of these shares",
     )
+    parser.add_argument("--split-modes", nargs="*", default=list(SPLIT_MODES), help="hedging.SPLIT_MODES to try")
     parser.add_argument("--only", nargs="*", default=None, help="only these buildings (file stems; iterating)")
     parser.add_argument("--table", type=Path, default=None, help="write the setting chosen on all buildings here")
     args = parser.parse_args(argv)
-    global GRID, SPLIT_SHARES
-    GRID, SPLIT_SHARES = args.grid, tuple(args.split)
+    global GRID, SPLIT_SHARES, SPLIT_RULES
+    GRID, SPLIT_SHARES, SPLIT_RULES = args.grid, tuple(args.split), tuple(args.split_modes)
     if args.raw is not None:
         data = json.loads(args.raw.read_text())["episodes"]
     else:

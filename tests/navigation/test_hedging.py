@@ -247,10 +247,12 @@ def test_split_rooms_parts_a_room_into_its_likely_spots_and_the_rest():
     assert (likely.room, likely.probability, likely.spots[:, 1].tolist()) == ("a", pytest.approx(0.3), [1.0])
     assert rest.room == "a" + hedging.PART and rest.probability == pytest.approx(0.2)
     assert sorted(rest.spots[:, 1].tolist()) == [0.0, 2.0, 3.0] and rest.spot_probability.sum() == pytest.approx(1)
-    likely, rest = split_rooms([room], 0.5, even=True)  # the model's ranking, even masses
+    likely, rest = split_rooms([room], 0.5, "even")  # the model's ranking, even masses
     assert (likely.probability, rest.probability) == (pytest.approx(0.125), pytest.approx(0.375))
+    unlikely = replace(room, room="u", probability=0.1)
+    assert [b.room for b in split_rooms([room, unlikely], 0.5, "unlikely")] == ["a", "u", "u" + hedging.PART]
     whole = _room("b", 0.0, 0.5)  # two spots: too few to split
-    assert split_rooms([whole], 0.5) == [whole]
+    assert [(b.room, b.probability, len(b.spots)) for b in split_rooms([whole], 0.5)] == [("b", 0.5, 2)]
 
 
 def test_the_split_plan_leaves_the_rest_of_a_room_for_later():

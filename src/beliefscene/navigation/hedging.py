@@ -215,23 +215,31 @@ PART = "\x1frest"
 """Suffix of the room id of a room's second part (``split_rooms``); ``merged`` drops it."""
 
 
-def split_rooms(model: Sequence[RoomBelief], share: float, even: bool = False) -> list[RoomBelief]:
+SPLIT_MODES = ("model", "even", "unlikely")
+"""How ``split_rooms`` splits: ``model`` every room, the parts' masses the model's; ``even`` every room, the
+parts as the model ranks its spots, the masses even over the room's spots; ``unlikely`` only the rooms of
+probability below the mean (the likely rooms stay whole), the model's masses."""
+
+
+def split_rooms(model: Sequence[RoomBelief], share: float, mode: str = "model") -> list[RoomBelief]:
     """Each room of ``model`` as two stops the planner may order apart: its likely part, the fewest spots that
     hold ``share`` of the model's in-room mass, and the rest (room id + ``PART``), each with its part of the
-    room's probability and its spots' masses renormalised (``even``: the parts as the model ranks them, the
-    masses even over the room's spots). Rooms of fewer than 3 spots, or whose likely part would hold all but
-    one spot, stay whole."""
+    room's probability and its spots' masses renormalised (``mode``: one of ``SPLIT_MODES``). Rooms of fewer
+    than 3 spots, or whose likely part would hold all but one spot, stay whole."""
+    if mode not in SPLIT_MODES:
+        raise ValueError(f"mode must be one of {SPLIT_MODES}, not {mode!r}")
+    mean = float(np.mean([b.probability for b in model])) if model else 0.0
     out: list[RoomBelief] = []
     for belief in model:
         mass = np.asarray(belief.spot_probability, np.float64)
         mass = mass / mass.sum() if mass.sum() > 0 else np.full(len(mass), 1.0 / len(mass))
         ranked = np.argsort(-mass, kind="stable")
         k = int(np.searchsorted(np.cumsum(mass[ranked]), share - EPS)) + 1
-        if len(mass) < 3 or k >= len(mass) - 1:
-            out.append(replace(belief, spot_probability=np.full(len(mass), 1.0 / len(mass))) if even else belief)
-            continue
-        if even:
+        if mode == "even":
             mass = np.full(len(mass), 1.0 / len(mass))
+        if len(mass) < 3 or k >= len(mass) - 1 or (mode == "unlikely" and belief.probability >= mean):
+            out.append(replace(belief, spot_probability=mass))
+            continue
         for part, room in ((ranked[:k], belief.room), (ranked[k:], belief.room + PART)):
             inside = float(mass[part].sum())
             out.append(RoomBelief(room, belief.probability * inside, np.asarray(belief.spots)[part],
@@ -309,12 +317,12 @@ def candidate_plans(
     time_budget_ms: float = TIME_BUDGET_MS,
     seed: int = 0,
     split: float | None = None,
-    split_even: bool = False,
+    split_mode: str = "model",
 ) -> dict[str, Plan]:
     """The plans of ``CHECKED`` from ``start`` in ``start_room``: the planner's on ``presence`` q_r ``[rooms]``
     with the ``model`` beliefs (the model's in-room spots), the same with the ``even`` ones, the
     latency-ontology order on ``prior`` (Omega's room shares, the spots of ``even``) and, where ``split`` is
-    given, the planner's on the ``model`` beliefs split (``split_rooms``, that share, ``split_even``) into
+    given, the planner's on the ``model`` beliefs split (``split_rooms``, that share, ``split_mode``) into
     likely parts and the rest (each part's presence its share of q_r)."""
     plans = {
         CHECKED[0]: plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
@@ -324,7 +332,7 @@ def candidate_plans(
         CHECKED[2]: plan_rooms(start, start_room, prior, travel, time_budget_ms),
     }  # fmt: skip
     if split is not None:
-        parts = split_rooms(with_presence(model, presence), split, split_even)
+        parts = split_rooms(with_presence(model, presence), split, split_mode)
         plan = plan_independent(start, start_room, parts, _Parts(travel), "optimal", time_budget_ms, seed)
         plans[CHECKED[3]] = merged(plan)
     return plans
@@ -362,7 +370,7 @@ def check_orders(
 ) -> OrderCheck:
     """The planner's plan checked against the others of ``CHECKED`` (``candidate_plans``, ``choose_plan``;
     arguments as there; the split rooms' plan where the shipped table has a ``check_split_share``, with
-    ``check_split_even``). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
+    ``check_split_mode``). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
     (null), the planner's plan, unchecked."""
     table = shipped_table()
     weight = table.get("check_omega_weight") if omega_weight is None else omega_weight
@@ -370,7 +378,7 @@ def check_orders(
         plan = plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
                                 time_budget_ms, seed)  # fmt: skip
         return OrderCheck(plan, CHECKED[0], {}, None)
-    split, split_even = table.get("check_split_share"), bool(table.get("check_split_even", False))
+    split, mode = table.get("check_split_share"), str(table.get("check_split_mode", "model"))
     plans = candidate_plans(start, start_room, presence, model, even, prior, travel, time_budget_ms, seed,
-                            None if split is None else float(split), split_even)  # fmt: skip
+                            None if split is None else float(split), mode)  # fmt: skip
     return choose_plan(plans, presence, even, prior, float(weight))
