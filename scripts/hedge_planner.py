@@ -117,15 +117,15 @@ def checked(
 ) -> list[tuple[str, Any]]:
     """(setting name, plan) of the planner unchecked (``raw 0.0 0.0``) and checked with each Omega weight of
     ``CHECK_WEIGHTS`` (``check W``, ``hedging.choose_plan``); the candidate plans are planned once."""
-    from beliefscene.navigation.hedging import CHECKED, candidate_plans, choose_plan
+    from beliefscene.navigation.hedging import CHECKED, SPLIT_CHECKED, candidate_plans, choose_plan
 
     plans = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed)
     checks = [(f"check {w}", choose_plan(plans, raw, even, prior, w).plan) for w in CHECK_WEIGHTS]
     for share, mode in itertools.product(SPLIT_SHARES, SPLIT_RULES):
         spots = "split" if mode == "model" else f"split-{mode}"
         split = candidate_plans(start, room, raw, model, even, prior, travel, seed=seed, split=share,
-                                split_mode=mode)[CHECKED[3]]  # fmt: skip
-        with_split = {**plans, CHECKED[3]: split}
+                                split_mode=mode)[SPLIT_CHECKED]  # fmt: skip
+        with_split = {**plans, SPLIT_CHECKED: split}
         checks.append((f"{spots} {share}", split))
         checks.extend((f"check {w} {spots} {share}", choose_plan(with_split, raw, even, prior, w).plan)
                       for w in CHECK_WEIGHTS)  # fmt: skip

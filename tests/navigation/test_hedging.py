@@ -215,13 +215,13 @@ def test_the_check_keeps_the_planner_unless_the_judge_prefers_another():
     prior = [replace(b, probability=p) for b, p in zip(even, (0.0, 0.9, 0.1), strict=True)]
     q = np.array([0.0, 0.05, 0.9])
     plans = candidate_plans(ORIGIN, "s", q, model, even, prior, _Line())
-    assert set(plans) == set(CHECKED[:3]) and plans["latency-ontology"].room_order[0] == "n"
+    assert set(plans) == set(CHECKED) and plans["latency-ontology"].room_order[0] == "n"
     assert plans["planner"].room_order[0] == "f"
     trusted = choose_plan(plans, q, even, prior, 0.0)
     assert trusted.chosen in CHECKED[:2] and trusted.omega_weight == 0.0
     assert trusted.expected_m[trusted.chosen] == min(trusted.expected_m.values())
     assert choose_plan(plans, q, even, prior, 1.0).chosen == "latency-ontology"  # Omega alone judges
-    same = {name: plans["planner"] for name in CHECKED[:3]}
+    same = {name: plans["planner"] for name in CHECKED}
     assert choose_plan(same, q, even, prior, 0.5).chosen == "planner"  # a tie goes to the planner
     checked = check_orders(ORIGIN, "s", q, model, even, prior, _Line(), omega_weight=1.0)
     assert checked.chosen == "latency-ontology" and checked.plan.room_order == plans["latency-ontology"].room_order
@@ -262,7 +262,7 @@ def test_the_split_plan_leaves_the_rest_of_a_room_for_later():
              _column("b", -1.0, (0, 1, 2), (1 / 3, 1 / 3, 1 / 3))]  # fmt: skip
     q = np.array([0.0, 0.5, 0.5])
     plans = candidate_plans(ORIGIN, "s", q, model, model, model, _Line(), split=0.5)
-    split = plans[CHECKED[3]]
+    split = plans[hedging.SPLIT_CHECKED]
     rooms = [w.room for w in split.waypoints]
     assert set(rooms) == {"s", "a", "b"} and len(rooms) == 8  # every spot once, in its own room
     assert rooms.index("b") < rooms.index("a", rooms.index("b"))  # a's rest after b
@@ -275,4 +275,4 @@ def test_a_table_with_a_split_share_checks_the_split_plan_too(monkeypatch: pytes
     monkeypatch.setattr(hedging, "shipped_table", lambda: table)
     model = [_column("s", 0.0, (0,), (1,)), _column("a", 1.0, (0, 30, 31, 32), (0.97, 0.01, 0.01, 0.01))]
     checked = check_orders(ORIGIN, "s", np.array([0.0, 0.5]), model, model, model, _Line())
-    assert set(checked.expected_m) == set(CHECKED)
+    assert set(checked.expected_m) == {*CHECKED, hedging.SPLIT_CHECKED}

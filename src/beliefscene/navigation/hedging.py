@@ -25,7 +25,8 @@ after ``beliefs.presence_probabilities`` and ``beliefs.search_maps``:
    the lowest wins. The weight is chosen on procedural buildings and by leave-one-building-out on the given
    ones (``scripts/hedge_planner.py --grid check``). A fourth candidate, where the table names a
    ``check_split_share``: the planner on rooms split into their likely spots and the rest (``split_rooms``),
-   two stops the sequencer may order apart (measured with ``--split``; not shipped, see ``docs/search.md``).
+   two stops the sequencer may order apart (``SPLIT_CHECKED``; measured with ``--split``; off in the shipped
+   table, see ``docs/search.md``).
 """
 
 from __future__ import annotations
@@ -207,9 +208,11 @@ def hedge(
     return Hedged(given, c, planning, spots)
 
 
-CHECKED = ("planner", "planner-even", "latency-ontology", "planner-split")
-"""The candidate orders of ``check_orders``, as ``evaluate-search`` names the methods that plan them; the last
-(``split_rooms``) only where a split share is given."""
+CHECKED = ("planner", "planner-even", "latency-ontology")
+"""The candidate orders of ``check_orders``, as ``evaluate-search`` names the methods that plan them."""
+
+SPLIT_CHECKED = "planner-split"
+"""The name of the fourth candidate (``split_rooms``), checked only where a split share is given."""
 
 PART = "\x1frest"
 """Suffix of the room id of a room's second part (``split_rooms``); ``merged`` drops it."""
@@ -322,8 +325,8 @@ def candidate_plans(
     """The plans of ``CHECKED`` from ``start`` in ``start_room``: the planner's on ``presence`` q_r ``[rooms]``
     with the ``model`` beliefs (the model's in-room spots), the same with the ``even`` ones, the
     latency-ontology order on ``prior`` (Omega's room shares, the spots of ``even``) and, where ``split`` is
-    given, the planner's on the ``model`` beliefs split (``split_rooms``, that share, ``split_mode``) into
-    likely parts and the rest (each part's presence its share of q_r)."""
+    given, ``SPLIT_CHECKED``: the planner's on the ``model`` beliefs split (``split_rooms``, that share,
+    ``split_mode``) into likely parts and the rest (each part's presence its share of q_r)."""
     plans = {
         CHECKED[0]: plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
                                      time_budget_ms, seed),
@@ -334,7 +337,7 @@ def candidate_plans(
     if split is not None:
         parts = split_rooms(with_presence(model, presence), split, split_mode)
         plan = plan_independent(start, start_room, parts, _Parts(travel), "optimal", time_budget_ms, seed)
-        plans[CHECKED[3]] = merged(plan)
+        plans[SPLIT_CHECKED] = merged(plan)
     return plans
 
 
@@ -352,7 +355,7 @@ def choose_plan(
     w = float(omega_weight)
     judge = with_shares(even, (1.0 - w) * shares(presence) + w * shares(omega))
     expected = {name: expected_walk(plan, judge) for name, plan in plans.items()}
-    chosen = min((name for name in CHECKED if name in plans), key=lambda name: expected[name])
+    chosen = min((name for name in (*CHECKED, SPLIT_CHECKED) if name in plans), key=lambda name: expected[name])
     return OrderCheck(plans[chosen], chosen, expected, w)
 
 
@@ -369,7 +372,7 @@ def check_orders(
     seed: int = 0,
 ) -> OrderCheck:
     """The planner's plan checked against the others of ``CHECKED`` (``candidate_plans``, ``choose_plan``;
-    arguments as there; the split rooms' plan where the shipped table has a ``check_split_share``, with
+    arguments as there; and ``SPLIT_CHECKED`` where the shipped table has a ``check_split_share``, with
     ``check_split_mode``). ``omega_weight`` None: the shipped table's ``check_omega_weight``; where it has none
     (null), the planner's plan, unchecked."""
     table = shipped_table()
