@@ -18,6 +18,8 @@ from beliefscene.core.errors import BeliefSceneError, BeliefSceneWarning, Issues
 from beliefscene.core.files import atomic_write_text, staged_outputs
 
 if TYPE_CHECKING:
+    from beliefscene.navigation.beliefs import OntologyLike, SearchMapPredictor
+    from beliefscene.navigation.evaluation import Building
     from beliefscene.navigation.search import SearchPlan
     from beliefscene.ontology.core import Ontology
 
@@ -364,6 +366,27 @@ def duration(seconds: float) -> str:
     return f"{seconds:.0f} s"
 
 
+def _online(
+    buildings: list[Building],
+    predictor: SearchMapPredictor,
+    ontology: OntologyLike,
+    seeds: list[int],
+    radius: float,
+    starts: int | None,
+    total: int,
+) -> dict[str, object]:
+    """The report's ``online`` section: every building's episodes in the closed loop (``navigation.online``)."""
+    from tqdm import tqdm
+
+    from beliefscene.navigation.online import evaluate_online, online_report
+
+    per_building = {}
+    with tqdm(total=total, desc="closed-loop episodes", unit="episode") as bar:
+        for b in buildings:
+            per_building[b.scene.id] = evaluate_online(b, predictor, ontology, seeds, radius, starts, bar.update)
+    return online_report(per_building)
+
+
 def cli_evaluate_search(args: argparse.Namespace) -> int:
     """``beliefscene evaluate-search --data BUILDING... [--connectivity F...] --out REPORT.json``."""
     from tqdm import tqdm
@@ -409,10 +432,16 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
                 building, predictor, ontology, seeds, radius, args.starts, progress=bar.update
             )
     result = report(per_building, radius, seeds)
+    if args.online:
+        result["online"] = _online(buildings, predictor, ontology, seeds, radius, args.starts, total)
     claims = RoomClaims.joined([room_claims(b.scene, ontology, seeds) for b in buildings])
     result["room_calibration"] = calibration_summary(claims)  # P(target in room) against the episodes' rooms
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
     print(format_report(result))
     print(calibration_line(result["room_calibration"]))
+    if args.online:
+        from beliefscene.navigation.online import format_online
+
+        print("\n" + format_online(result["online"], result["buildings"]))
     print(f"\nreport written to {args.out}")
     return 0

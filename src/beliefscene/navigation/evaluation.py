@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beliefscene.core.labels import CLASSES
-from beliefscene.core.scene import ObjectNode, SceneGraph, Vec3
+from beliefscene.core.scene import ObjectNode, Room, SceneGraph, Vec3
 from beliefscene.navigation.beliefs import (
     OntologyLike,
     SearchMapPredictor,
@@ -173,6 +173,16 @@ def episode_count(scene: SceneGraph, seeds: int, starts_per_target: int | None) 
     return len(target_classes(scene)) * seeds * starts
 
 
+def start_rooms(scene: SceneGraph, seed: int, target: str, starts_per_target: int | None) -> list[Room]:
+    """The start rooms of ``target``'s episodes under hiding seed ``seed``: every room (None), else a seeded
+    sample of ``starts_per_target`` of them, in scene order."""
+    rooms = list(scene.rooms)
+    if starts_per_target is None or starts_per_target >= len(rooms):
+        return rooms
+    picks = np.random.default_rng([seed, CLASSES.index(target), 1]).choice(len(rooms), starts_per_target, replace=False)
+    return [rooms[i] for i in sorted(picks)]
+
+
 def evaluate_building(
     building: Building,
     predictor: SearchMapPredictor,
@@ -201,13 +211,7 @@ def evaluate_building(
             belief_ms = (time.perf_counter() - began) * 1000.0
             even = room_beliefs(seen, evidence, None, sensing_radius, predictor.grid, half_size(target))
             prior = with_shares(even, ontology_probabilities(seen, target, ontology))
-            rooms = list(scene.rooms)
-            if starts_per_target is not None and starts_per_target < len(rooms):
-                picks = np.random.default_rng([seed, CLASSES.index(target), 1]).choice(
-                    len(rooms), starts_per_target, replace=False
-                )
-                rooms = [rooms[i] for i in sorted(picks)]
-            for room in rooms:
+            for room in start_rooms(scene, seed, target, starts_per_target):
                 start = _start(room)
                 oracle = _oracle(start, room.id, instances, travel, building.connectivity, sensing_radius)
                 episode = _episode_seed(seed, target, scene.rooms.index(room))
