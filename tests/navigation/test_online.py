@@ -3,15 +3,21 @@ within the sensing radius and never through a wall, replanning after a miss, the
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from beliefscene.cli.main import main
 from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import ObjectNode, Room, SceneGraph
+from beliefscene.io.scene_json import save_scene
+from beliefscene.learning import inference
 from beliefscene.navigation import online
 from beliefscene.navigation.evaluation import Building
 from beliefscene.navigation.online import (
@@ -75,7 +81,7 @@ def _world(building: Building, target: str) -> World:
 def test_a_walk_goes_through_the_door_and_sees_nothing_through_a_wall(star: Building):
     world = _world(star, "towel")
     pieces = walk_segments(world.travel, (3.5, 3.5, 0.0), "r0", (3.5, 5.0, 0.0), "r2")
-    assert [room for _, _, room in pieces] == ["r0", None, "r2"]
+    assert [piece[2] for piece in pieces] == ["r0", None, "r2"]
     assert pieces[0][1] == (2.0, 4.0, 0.0)  # via r0-r2's door
     walker = Walker((3.5, 3.5, 0.0), "r0")
     points, rooms, along = samples(pieces)
@@ -89,6 +95,9 @@ def test_a_walk_goes_through_the_door_and_sees_nothing_through_a_wall(star: Buil
     look(world, walker, np.array([[5.0, 2.0, 0.0]]), ["r1"])
     assert walker.seen["r1"] == {0}
     assert look(world, walker, np.array([[7.0, 3.0, 0.0]]), ["r1"]) == 0  # the towel, within 1 m
+    camera = Walker((3.5, 3.5, 0.0), "r0")  # the room view: all of a room entered, but the target needs 1 m
+    assert look(dataclasses.replace(world, view="room"), camera, points, rooms) is None
+    assert camera.seen == {"r0": set(), "r2": {0, 1}}
 
 
 def test_the_closed_loop_finds_the_target_and_reroutes_after_a_miss(star: Building):
@@ -131,3 +140,18 @@ def test_the_closed_loop_report_pairs_online_with_one_shot(star: Building, monke
     assert entry["buildings"] == 1 and entry["interval95"][0] <= entry["difference"] <= entry["interval95"][1]
     text = format_online(section, ["star"])
     assert "planner-once" in text and "mean of buildings" in text
+
+
+def test_evaluate_search_online_writes_and_prints_the_closed_loop(
+    star: Building, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+):
+    monkeypatch.setattr(inference, "load_run", lambda _run: EvenMaps())
+    scene, out = tmp_path / "star.json", tmp_path / "report.json"
+    save_scene(star.scene, scene)
+    args = ["evaluate-search", "--data", str(scene), "--seeds", "1", "--starts", "1", "--out", str(out)]
+    assert main([*args, "--online", "--online-view", "room"]) == 0  # warns: doors guessed from touching boxes
+    section = json.loads(out.read_text())["online"]
+    assert section["view"] == "room" and set(section["methods"]) == set(ONLINE_METHODS)
+    assert section["methods"]["planner"]["all"]["episodes"] == 6  # the offline episodes: 6 classes, 1 start
+    assert "closed loop" in capsys.readouterr().out
+    assert main(args) == 0 and "online" not in json.loads(out.read_text())

@@ -374,6 +374,7 @@ def _online(
     radius: float,
     starts: int | None,
     total: int,
+    view: str,
 ) -> dict[str, object]:
     """The report's ``online`` section: every building's episodes in the closed loop (``navigation.online``)."""
     from tqdm import tqdm
@@ -383,8 +384,8 @@ def _online(
     per_building = {}
     with tqdm(total=total, desc="closed-loop episodes", unit="episode") as bar:
         for b in buildings:
-            per_building[b.scene.id] = evaluate_online(b, predictor, ontology, seeds, radius, starts, bar.update)
-    return online_report(per_building)
+            per_building[b.scene.id] = evaluate_online(b, predictor, ontology, seeds, radius, starts, bar.update, view)
+    return online_report(per_building, view)
 
 
 def cli_evaluate_search(args: argparse.Namespace) -> int:
@@ -433,7 +434,7 @@ def cli_evaluate_search(args: argparse.Namespace) -> int:
             )
     result = report(per_building, radius, seeds)
     if args.online:
-        result["online"] = _online(buildings, predictor, ontology, seeds, radius, args.starts, total)
+        result["online"] = _online(buildings, predictor, ontology, seeds, radius, args.starts, total, args.online_view)
     claims = RoomClaims.joined([room_claims(b.scene, ontology, seeds) for b in buildings])
     result["room_calibration"] = calibration_summary(claims)  # P(target in room) against the episodes' rooms
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")

@@ -385,6 +385,8 @@ def _add_search(sub: Subcommands) -> None:
     es.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     es.add_argument("--online", action="store_true",
                     help="also the closed loop: walk, see, replan on entering each room")  # fmt: skip
+    registry_argument(es, "--online-view", registry=Registry("beliefscene.navigation.online:VIEWS"), default="path",
+                      help="with --online, what the robot sees of the objects besides the target")  # fmt: skip
     es.add_argument("--out", required=True, help="report JSON")
     es.add_argument("--force", action="store_true",
                     help="run even more episodes than the limit (the refusal states both)")  # fmt: skip

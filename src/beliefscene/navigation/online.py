@@ -64,26 +64,35 @@ lower, ``search.covered``: the walk can return to it without end.)"""
 MAX_REPLANS_PER_ROOM = 3
 """An episode replans at most this many times per room of the building (then walks its last plan out)."""
 
-Segment = tuple[Vec3, Vec3, str | None]
-"""A straight piece of a walk: from, to (metres) and the room it lies in (None: a portal's crossing)."""
+VIEWS = ("path", "room")
+"""``path``: the objects within the sensing radius of the walk (the target's sensing model); ``room``: every
+object of a room the walk enters (a camera seeing the furniture across the room; the target still needs
+the radius)."""
+
+Segment = tuple[Vec3, Vec3, str | None, float]
+"""A straight piece of a walk: from, to (metres), the room it lies in (None: a portal's crossing) and its metres
+along the travel model (the XY length; a portal's cost, at least that, for a crossing)."""
 
 
 @dataclass(frozen=True)
 class World:
     """One episode as the world holds it: the objects the robot can see (``episode_scene``), the target's
-    instances (object, room id), the travel model and the sensing radius (metres)."""
+    instances (object, room id), the travel model, the sensing radius (metres) and the view."""
 
     scene: SceneGraph
     target: str
     instances: tuple[tuple[ObjectNode, str], ...]
     travel: TravelModel
     radius: float
+    view: str = "path"
+    """What the robot sees of the objects other than the target (``VIEWS``)."""
 
 
 @dataclass
 class Walker:
     """The robot during an episode: where it is, the metres walked, the path walked ``[n, 3]`` (metres), the
-    objects it has seen (room id -> indices into the room's objects), the rooms it walked through."""
+    objects it has seen (room id -> indices into the room's objects), the rooms it walked through and those it
+    searched."""
 
     position: Vec3
     room: str
@@ -91,6 +100,8 @@ class Walker:
     path: list[Vec3] = field(default_factory=list)
     seen: dict[str, set[int]] = field(default_factory=dict)
     rooms: list[str] = field(default_factory=list)
+    searched: list[str] = field(default_factory=list)
+    """Rooms whose every spot the walk visited (in the order searched)."""
 
     def known(self, scene: SceneGraph) -> SceneGraph:
         """``scene`` with only the objects seen so far (every room, its type and box kept)."""
@@ -118,7 +129,7 @@ def walk_segments(travel: TravelModel, a: Vec3, room_a: str, b: Vec3, room_b: st
     """The shortest walk from ``a`` to ``b`` as straight pieces, each with its room (``TravelModel.crossings``);
     empty when ``b`` cannot be reached."""
     if room_a == room_b:
-        return [(a, b, room_a)]
+        return [(a, b, room_a, math.dist(a[:2], b[:2]))]
     steps = travel.crossings(a, room_a, b, room_b)
     if steps is None:
         return []
@@ -126,23 +137,24 @@ def walk_segments(travel: TravelModel, a: Vec3, room_a: str, b: Vec3, room_b: st
     here, room = a, room_a
     for portal, backward in steps:
         (near, far), (_, after) = (portal.ends[::-1], portal.rooms[::-1]) if backward else (portal.ends, portal.rooms)
-        pieces += [(here, near, room), (near, far, None)]
+        gap = math.dist(near[:2], far[:2])
+        pieces += [(here, near, room, math.dist(here[:2], near[:2])), (near, far, None, max(portal.cost, gap))]
         here, room = far, after
-    return [*pieces, (here, b, room)]
+    return [*pieces, (here, b, room, math.dist(here[:2], b[:2]))]
 
 
 def samples(segments: Sequence[Segment]) -> tuple[NDArray[np.float64], list[str | None], NDArray[np.float64]]:
     """Points every ``WALK_STEP_M`` along ``segments`` (their ends included) ``[n, 3]``, the room of each, and
-    the XY metres along the walk to each ``[n]``."""
+    the metres along the walk (travel model) to each ``[n]``."""
     points, rooms, along, walked = [], [], [], 0.0
-    for a, b, room in segments:
+    for a, b, room, metres in segments:
         start, end = np.asarray(a, np.float64), np.asarray(b, np.float64)
         length = float(np.linalg.norm(end[:2] - start[:2]))
         t = np.linspace(0.0, 1.0, max(2, math.ceil(length / WALK_STEP_M) + 1))
         points.append(start + (end - start) * t[:, None])
         rooms += [room] * len(t)
-        along.append(walked + length * t)
-        walked += length
+        along.append(walked + metres * t)
+        walked += metres
     if not points:
         return np.zeros((0, 3)), [], np.zeros(0)
     return np.concatenate(points), rooms, np.concatenate(along)
@@ -156,7 +168,7 @@ def look(world: World, walker: Walker, points: NDArray[np.float64], rooms: Seque
         here = points[room_of == room]
         seen = walker.seen.setdefault(room, set())
         for i, obj in enumerate(world.scene.room(room).objects):
-            if i not in seen and footprint_distances(here, obj).min() <= world.radius:
+            if i not in seen and (world.view == "room" or footprint_distances(here, obj).min() <= world.radius):
                 seen.add(i)
     hits = [
         np.flatnonzero((room_of == room) & (footprint_distances(points, obj) <= world.radius))
@@ -166,21 +178,20 @@ def look(world: World, walker: Walker, points: NDArray[np.float64], rooms: Seque
     return min(first) if first else None
 
 
-def _step(world: World, walker: Walker, to: Vec3, room: str, metres: float) -> bool:
-    """Walk from the walker's position to ``to`` in ``room`` (``metres`` along the travel model), looking;
-    True when the target was seen (the walker stops there)."""
+def _step(world: World, walker: Walker, to: Vec3, room: str) -> bool:
+    """Walk from the walker's position to ``to`` in ``room`` along the travel model, looking; True when the
+    target was seen (the walker stops there). An unreachable point is skipped."""
     pieces = walk_segments(world.travel, walker.position, walker.room, to, room)
     points, rooms, along = samples(pieces)
+    if not len(points):
+        return False
     hit = look(world, walker, points, rooms)
     end = len(points) if hit is None else hit + 1
-    total = float(along[-1]) if len(along) else 0.0
-    share = float(along[end - 1]) / total if total > 0 else 1.0
     walker.rooms.extend(r for r in rooms[:end] if r is not None and (not walker.rooms or walker.rooms[-1] != r))
-    walker.path.extend(tuple(float(v) for v in p) for p in points[:end][:: max(1, end // 64)])
-    walker.distance += metres * (share if hit is not None else 1.0)
+    walker.distance += float(along[end - 1])
     if hit is None:
         walker.position, walker.room = to, room
-        walker.path.append(to)
+        walker.path.extend(b for _, b, _, _ in pieces)  # the corners: the path is straight between them
     return hit is not None
 
 
@@ -211,12 +222,15 @@ def run_episode(world: World, start: Vec3, start_room: str, replanner: Replanner
 
 
 def _follow(world: World, walker: Walker, plan: Plan, stop_on_entry: bool) -> tuple[bool, bool]:
-    """Walk ``plan``'s waypoints from the walker's position: (target seen, stopped on entering a room)."""
-    previous, room = 0.0, walker.room
-    for waypoint in plan.waypoints:
-        if _step(world, walker, waypoint.position, waypoint.room, waypoint.distance - previous):
+    """Walk ``plan``'s waypoints from the walker's position: (target seen, stopped on entering a room). A room
+    whose waypoints were all walked (its tour: every spot of it) is searched."""
+    room, waypoints = walker.room, plan.waypoints
+    for k, waypoint in enumerate(waypoints):
+        if _step(world, walker, waypoint.position, waypoint.room):
             return True, False
-        previous = waypoint.distance
+        done = k + 1 == len(waypoints) or waypoints[k + 1].room != waypoint.room
+        if done and waypoint.room not in walker.searched:
+            walker.searched.append(waypoint.room)
         if waypoint.room != room and stop_on_entry:
             return False, True
         room = waypoint.room
@@ -233,7 +247,7 @@ def planner_replanner(
 
     def plan(walker: Walker) -> Plan:
         position = None if len(walker.path) <= 1 else walker.position
-        session.observe(walker.known(world.scene), position, walker.path[told[0] :])
+        session.observe(walker.known(world.scene), position, walker.path[told[0] :], walker.searched)
         told[0] = len(walker.path)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BeliefSceneWarning)
@@ -248,7 +262,7 @@ def baseline_replanner(world: World, name: str, prior: Sequence[RoomBelief], ome
     order = {"nearest": "nearest", "greedy": "greedy", "latency-ontology": "optimal"}[name]
 
     def plan(walker: Walker) -> Plan:
-        beliefs, seen = covered(prior, world.travel, (), walker.path, world.radius, DETECTION)
+        beliefs, seen = covered(prior, world.travel, walker.searched, walker.path, world.radius, DETECTION)
         q = missed(omega, seen)
         if name == "nearest":
             q = np.where(seen >= DETECTION * (1 - 1e-9), 0.0, 1.0)
@@ -267,9 +281,10 @@ def evaluate_online(
     sensing_radius: float = SENSING_RADIUS_M,
     starts_per_target: int | None = None,
     progress: Callable[[], None] | None = None,
+    view: str = "path",
 ) -> dict[str, list[Outcome]]:
     """Every method of ``ONLINE_METHODS`` on every episode of one building, in the closed loop (the offline
-    episodes: ``evaluation.evaluate_building``'s targets, seeds and start rooms)."""
+    episodes: ``evaluation.evaluate_building``'s targets, seeds and start rooms), seeing by ``view``."""
     scene = building.scene
     travel = TravelModel(scene, building.connectivity)
     outcomes: dict[str, list[Outcome]] = {name: [] for name in ONLINE_METHODS}
@@ -277,7 +292,7 @@ def evaluate_online(
         for target in target_classes(scene):
             seen = episode_scene(scene, target, np.random.default_rng([seed, CLASSES.index(target)]))
             instances = tuple((o, room.id) for room in scene.rooms for o in room.objects if o.class_name == target)
-            world = World(seen, target, instances, travel, sensing_radius)
+            world = World(seen, target, instances, travel, sensing_radius, view)
             omega = ontology_probabilities(seen, target, ontology)
             prior = room_beliefs(seen, omega, None, sensing_radius, predictor.grid)
             for room in start_rooms(scene, seed, target, starts_per_target):
@@ -321,10 +336,11 @@ def _mean_of_buildings(pairs: Sequence[tuple[Sequence[Outcome], Sequence[Outcome
     }
 
 
-def online_report(per_building: dict[str, dict[str, list[Outcome]]]) -> dict[str, Any]:
+def online_report(per_building: dict[str, dict[str, list[Outcome]]], view: str = "path") -> dict[str, Any]:
     """The report's ``online`` section: per method per building and over buildings (``mean_of_buildings``), the
     best replanning baseline, and the online planner paired against the one-shot planner and against that
-    baseline, per building and over buildings (the mean of the buildings' paired differences)."""
+    baseline, per building and over buildings (the mean of the buildings' paired differences); ``view`` as
+    evaluated (``VIEWS``)."""
     methods: dict[str, Any] = {}
     for name in ONLINE_METHODS:
         buildings = {b: summarise(outcomes[name]) for b, outcomes in per_building.items()}
@@ -347,6 +363,7 @@ def online_report(per_building: dict[str, dict[str, list[Outcome]]]) -> dict[str
             "buildings": {b: paired_difference(o["planner"], o[against]) for b, o in per_building.items()},
         }
     return {
+        "view": view,
         "methods": methods,
         "best_replanning_baseline": {"name": best, "distance": overall(best)},
         "planner_vs_once": versus["vs_once"],
