@@ -48,10 +48,12 @@ def _columns(target: str, classes: Sequence[str]) -> list[int]:
     return [list(classes).index(name) for name in names if name in classes]
 
 
-def presence_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:
+def presence_probabilities(
+    scene: SceneGraph, target: str, ontology: OntologyLike, unobserved: Sequence[str] = ()
+) -> NDArray[np.float64]:
     """q_r = P(at least one unseen ``target`` in room r | what the room shows) ``[rooms]``: its column of
-    ``room_presence`` (the mean of ``OTHER_CLASSES``' for ``other``)."""
-    return room_presence(scene, ontology, CLASSES)[:, _columns(target, CLASSES)].mean(axis=1)
+    ``room_presence`` (the mean of ``OTHER_CLASSES``' for ``other``; ``unobserved``: rooms not looked into)."""
+    return room_presence(scene, ontology, CLASSES, unobserved)[:, _columns(target, CLASSES)].mean(axis=1)
 
 
 def ontology_probabilities(scene: SceneGraph, target: str, ontology: OntologyLike) -> NDArray[np.float64]:

@@ -240,8 +240,9 @@ def _follow(world: World, walker: Walker, plan: Plan, stop_on_entry: bool) -> tu
 def planner_replanner(
     world: World, start_room: str, predictor: SearchMapPredictor, ontology: OntologyLike, building: Building
 ) -> Replanner:
-    """The planner through a ``SearchSession``: each call gives it the objects seen, the path walked since and
-    the rooms searched, and starts it from the walker's position, or from its room (the room's centre) where
+    """The planner through a ``SearchSession``: each call gives it the objects seen, the path walked since, the
+    rooms searched and those not entered yet (``unobserved``: showing no object says nothing of them), and
+    starts it from the walker's position, or from its room (the room's centre) where
     that point lies outside the room's box or in a smaller one (``TravelModel.room_at``)."""
     session = SearchSession(world.scene, world.target, start_room, world.radius, DETECTION,
                             predictor, ontology, building.connectivity)  # fmt: skip
@@ -249,6 +250,7 @@ def planner_replanner(
 
     def plan(walker: Walker) -> Plan:
         session.observe(walker.known(world.scene), None, walker.path[told[0] :], walker.searched)
+        session.unobserved = [r.id for r in world.scene.rooms if r.id not in walker.rooms]
         told[0] = len(walker.path)
         inside = len(walker.path) > 1 and world.travel.room_at(walker.position) == walker.room
         session.start = walker.position if inside else walker.room  # a point another room's box holds: its room

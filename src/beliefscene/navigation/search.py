@@ -281,6 +281,7 @@ def plan_search(
     searched: Sequence[str] = (),
     walked: Sequence[Vec3] = (),
     detection: float = DETECTION_PROBABILITY,
+    unobserved: Sequence[str] = (),
 ) -> SearchPlan:
     """Plan the search for ``target`` (any label) from ``start`` (a room id, a point in metres, or None:
     the first room). ``predictor`` None: the shipped model; ``ontology`` None: the shipped ontology;
@@ -289,7 +290,8 @@ def plan_search(
     ``time_budget_ms``: the order is exact where that fits, local search otherwise (``planner``).
     ``searched`` (room ids) and ``walked`` (``[n, 3]`` metres, a polyline) were covered without seeing the
     target: their rooms and spots are lowered by Bayes' rule with P(seen | covered) = ``detection``
-    (``covered``, ``missed``)."""
+    (``covered``, ``missed``). ``unobserved`` (room ids): rooms not looked into yet, whose objects the graph
+    cannot show; their evidence is the prior of their type and box (``presence.room_presence``)."""
     if not math.isfinite(sensing_radius) or sensing_radius <= 0:
         raise BeliefSceneError(f"sensing radius must be a positive number of metres, not {sensing_radius}")
     if not 0.0 <= detection <= 1.0:
@@ -333,7 +335,7 @@ def plan_search(
 
         def evidence(graph: SceneGraph) -> np.ndarray:
             outside = outside_presence(graph, target, ontology) if mapped == OTHER else None
-            return presence_probabilities(graph, mapped, ontology) if outside is None else outside
+            return presence_probabilities(graph, mapped, ontology, unobserved) if outside is None else outside
 
         hedged = hedge(scene, evidence, search_maps(scene, mapped, predictor), ontology)  # navigation.hedging
         size = half_size(mapped)

@@ -119,6 +119,9 @@ class SearchSession:
         """The walked path so far, ``[n, 3]`` metres (positions in walking order)."""
         self.searched: list[str] = []
         """Room ids searched without a detection, in the order given."""
+        self.unobserved: list[str] = []
+        """Room ids not looked into yet, whose objects the graph cannot show: their evidence is the prior of
+        their type (``search.plan_search``'s ``unobserved``); empty: the graph shows every room."""
         self.last: SearchPlan | None = None
         """The latest plan (``plan()``)."""
 
@@ -161,6 +164,7 @@ class SearchSession:
             searched=[r for r in self.searched if r in rooms],
             walked=self.walked,
             detection=self.detection,
+            unobserved=[r for r in self.unobserved if r in rooms],
         )
         self._connectivity = self.last.connectivity
         return self.last
