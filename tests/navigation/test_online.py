@@ -155,3 +155,16 @@ def test_evaluate_search_online_writes_and_prints_the_closed_loop(
     assert section["methods"]["planner"]["all"]["episodes"] == 6  # the offline episodes: 6 classes, 1 start
     assert "closed loop" in capsys.readouterr().out
     assert main(args) == 0 and "online" not in json.loads(out.read_text())
+
+
+def test_a_room_not_looked_into_claims_its_types_prior(star: Building):
+    """An empty bathroom the robot has not entered says nothing: its towel presence is the type's prior, above
+    the claim for a bathroom seen to show nothing (two thirds of its objects taken as seen)."""
+    from beliefscene.navigation.beliefs import presence_probabilities
+
+    scene = _world(star, "towel").scene
+    empty = SceneGraph(scene.id, tuple(dataclasses.replace(r, objects=()) for r in scene.rooms), scene.source)
+    ontology = default_ontology()
+    seen = presence_probabilities(empty, "towel", ontology)
+    blind = presence_probabilities(empty, "towel", ontology, unobserved=["r2"])
+    assert blind[2] > seen[2] and np.delete(blind, 2) == pytest.approx(np.delete(seen, 2))
