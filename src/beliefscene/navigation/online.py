@@ -9,7 +9,8 @@ footprint (walls block the view), and the target ends the episode there. On reac
 each room it enters, it replans from what it knows:
 
 - ``planner``: ``session.SearchSession`` given the newly seen objects (evidence, room types and in-room
-  maps follow from them) and the path walked (covered spots and rooms lowered by Bayes' rule);
+  maps follow from them), the path walked and the rooms searched (covered spots and rooms lowered by
+  Bayes' rule), and the rooms not entered yet (``unobserved``: their evidence is their type's prior);
 - ``planner-once``: the same planner, planned once from what the start room shows, its plan walked to the
   end (the one-shot search in the same partial knowledge);
 - ``nearest``: the nearest room not yet fully covered, even spots;
@@ -204,7 +205,9 @@ def run_episode(world: World, start: Vec3, start_room: str, replanner: Replanner
     )
     walker.rooms.append(start_room)
     found = look(world, walker, np.asarray([start], np.float64), [start_room]) is not None
-    times, first_room, budget = [], None, MAX_REPLANS_PER_ROOM * len(world.scene.rooms)
+    times: list[float] = []
+    first_room: str | None = None
+    budget = MAX_REPLANS_PER_ROOM * len(world.scene.rooms)
     while not found and budget > 0:
         began = time.perf_counter()
         plan = replanner(walker)
@@ -217,8 +220,8 @@ def run_episode(world: World, start: Vec3, start_room: str, replanner: Replanner
     rooms_with = {room for _, room in world.instances}
     distance = walker.distance if found else math.inf
     ms = float(np.mean(times)) if times else 0.0
-    entered = len(dict.fromkeys(walker.rooms))
-    return Outcome(world.scene.id, world.target, start_room, distance, 0.0, entered, first_room in rooms_with, ms)
+    rooms = len(dict.fromkeys(walker.rooms))
+    return Outcome(world.scene.id, world.target, start_room, distance, 0.0, rooms, first_room in rooms_with, ms)
 
 
 def _follow(world: World, walker: Walker, plan: Plan, stop_on_entry: bool) -> tuple[bool, bool]:
