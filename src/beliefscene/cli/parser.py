@@ -365,8 +365,8 @@ def _add_search(sub: Subcommands) -> None:
                     help="metres (default 1.0, search.SENSING_RADIUS_M)")  # fmt: skip
     se.add_argument("--run", default=None, help="run folder (default: the shipped model)")
     se.add_argument("--time-budget", type=non_negative_float, default=None, metavar="MS",
-                    help="planning budget in ms: the exact order where it fits, else local search "
-                    "(default planner.TIME_BUDGET_MS, 50)")  # fmt: skip
+                    help="planning budget in ms of each order planned (the search checks three): the exact "
+                    "order where it fits, else local search (default planner.TIME_BUDGET_MS, 50)")  # fmt: skip
     se.add_argument("--searched", default="", metavar="ROOM,ROOM",
                     help="rooms searched without seeing it (lowered by Bayes' rule, navigation.session)")  # fmt: skip
     se.add_argument("--walked", default=None, metavar="PATH.json",
