@@ -87,13 +87,7 @@ def episodes(
             spot_sets = {b: room_beliefs(seen, raw, mixed_maps(seen, maps, b), radius, predictor.grid, size)
                          for b in (*SPOT_MIX, 0.25)}  # fmt: skip
             prior = with_shares(spot_sets[1.0], ontology_probabilities(seen, target, ontology))
-            rooms = list(scene.rooms)
-            if starts < len(rooms):
-                picks = np.random.default_rng([seed, CLASSES.index(target), 1]).choice(
-                    len(rooms), starts, replace=False
-                )
-                rooms = [rooms[i] for i in sorted(picks)]
-            for room in rooms:
+            for room in ev.start_rooms(scene, seed, target, starts):
                 start = ev._start(room)
                 if not math.isfinite(ev._oracle(start, room.id, instances, travel, connectivity, radius)):
                     continue

@@ -328,17 +328,30 @@ def candidate_plans(
     given, ``SPLIT_CHECKED``: the planner's on the ``model`` beliefs split (``split_rooms``, that share,
     ``split_mode``) into likely parts and the rest (each part's presence its share of q_r)."""
     plans = {
-        CHECKED[0]: plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
-                                     time_budget_ms, seed),
-        CHECKED[1]: plan_independent(start, start_room, with_presence(even, presence), travel, "optimal",
-                                     time_budget_ms, seed),
+        CHECKED[0]: _planner(start, start_room, model, presence, travel, time_budget_ms, seed),
+        CHECKED[1]: _planner(start, start_room, even, presence, travel, time_budget_ms, seed),
         CHECKED[2]: plan_rooms(start, start_room, prior, travel, time_budget_ms),
-    }  # fmt: skip
+    }
     if split is not None:
         parts = split_rooms(with_presence(model, presence), split, split_mode)
         plan = plan_independent(start, start_room, parts, _Parts(travel), "optimal", time_budget_ms, seed)
         plans[SPLIT_CHECKED] = merged(plan)
     return plans
+
+
+def _planner(
+    start: Vec3,
+    start_room: str,
+    beliefs: Sequence[RoomBelief],
+    presence: NDArray[np.floating],
+    travel: Travel,
+    time_budget_ms: float,
+    seed: int,
+) -> Plan:
+    """The planner's plan on ``beliefs`` with room presences ``presence`` q_r ``[rooms]``."""
+    return plan_independent(
+        start, start_room, with_presence(beliefs, presence), travel, "optimal", time_budget_ms, seed
+    )
 
 
 def choose_plan(
@@ -378,8 +391,7 @@ def check_orders(
     table = shipped_table()
     weight = table.get("check_omega_weight") if omega_weight is None else omega_weight
     if weight is None:
-        plan = plan_independent(start, start_room, with_presence(model, presence), travel, "optimal",
-                                time_budget_ms, seed)  # fmt: skip
+        plan = _planner(start, start_room, model, presence, travel, time_budget_ms, seed)
         return OrderCheck(plan, CHECKED[0], {}, None)
     split, mode = table.get("check_split_share"), str(table.get("check_split_mode", "model"))
     plans = candidate_plans(start, start_room, presence, model, even, prior, travel, time_budget_ms, seed,
