@@ -89,13 +89,19 @@ class Outcome:
     planning_ms: float
 
 
-def _footprint_distance(point: Vec3, obj: ObjectNode) -> float:
-    """XY distance (metres) from a point to an object's oriented footprint (its position without a size)."""
+def footprint_distances(points: NDArray[np.float64], obj: ObjectNode) -> NDArray[np.float64]:
+    """XY distances ``[n]`` (metres) from ``points`` ``[n, >=2]`` to an object's oriented footprint (its
+    position without a size)."""
     half = (0.0, 0.0) if obj.size is None else (abs(obj.size[0]) / 2, abs(obj.size[1]) / 2)
     cos, sin = math.cos(obj.yaw), math.sin(obj.yaw)
-    x, y = point[0] - obj.position[0], point[1] - obj.position[1]
-    u, v = cos * x + sin * y, -sin * x + cos * y  # the point in the object's frame
-    return math.hypot(max(abs(u) - half[0], 0.0), max(abs(v) - half[1], 0.0))
+    x, y = points[:, 0] - obj.position[0], points[:, 1] - obj.position[1]
+    u, v = cos * x + sin * y, -sin * x + cos * y  # the points in the object's frame
+    return np.hypot(np.maximum(np.abs(u) - half[0], 0.0), np.maximum(np.abs(v) - half[1], 0.0))
+
+
+def _footprint_distance(point: Vec3, obj: ObjectNode) -> float:
+    """``footprint_distances`` of one point."""
+    return float(footprint_distances(np.asarray([point[:2]], np.float64), obj)[0])
 
 
 def episode_scene(scene: SceneGraph, target: str, rng: np.random.Generator) -> SceneGraph:

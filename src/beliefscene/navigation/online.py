@@ -45,6 +45,7 @@ from beliefscene.navigation.evaluation import (
     _start,
     _walked,
     episode_scene,
+    footprint_distances,
     paired_difference,
     start_rooms,
     summarise,
@@ -115,15 +116,6 @@ class Walker:
 
 Replanner = Callable[[Walker], Plan]
 """A method's plan from the walker's position and knowledge."""
-
-
-def footprint_distances(points: NDArray[np.float64], obj: ObjectNode) -> NDArray[np.float64]:
-    """XY distances ``[n]`` (metres) from ``points`` ``[n, >=2]`` to an object's oriented footprint."""
-    half = (0.0, 0.0) if obj.size is None else (abs(obj.size[0]) / 2, abs(obj.size[1]) / 2)
-    cos, sin = math.cos(obj.yaw), math.sin(obj.yaw)
-    x, y = points[:, 0] - obj.position[0], points[:, 1] - obj.position[1]
-    u, v = cos * x + sin * y, -sin * x + cos * y
-    return np.hypot(np.maximum(np.abs(u) - half[0], 0.0), np.maximum(np.abs(v) - half[1], 0.0))
 
 
 def walk_segments(travel: TravelModel, a: Vec3, room_a: str, b: Vec3, room_b: str) -> list[Segment]:
