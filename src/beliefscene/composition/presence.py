@@ -16,8 +16,8 @@ in the room (``docs/composition.md``, issue 20).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Collection, Iterable, Sequence
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
@@ -245,14 +245,19 @@ def completeness_presence(
     return hidden_presence(shown, nameable * frequency, miss_probability(repeats, seen_share), log_prior)
 
 
-def presence_table(scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES) -> NDArray[np.float64]:
+def presence_table(
+    scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str] = CLASSES, unobserved: Collection[str] = ()
+) -> NDArray[np.float64]:
     """P(at least one unseen instance of each class is in the room | what the room shows) ``[rooms, C]``,
     counting every instance, named by the scene's labeller or not (``unseen_presence`` with ``SEARCHED``:
     where a robot should look; the building search's room evidence). The labeller's vocabulary is judged
-    from the whole building's labels."""
+    from the whole building's labels. Rooms of ``unobserved`` (ids: not looked into yet, so showing nothing
+    says nothing) claim with ``seen_share`` 0."""
     omega = aligned_matrix(ontology, classes)
     coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
-    rows = [unseen_presence(room, ontology, classes, SEARCHED, omega, coco) for room in scene.rooms]
+    blind = replace(SEARCHED, seen_share=0.0)
+    rows = [unseen_presence(room, ontology, classes, blind if room.id in unobserved else SEARCHED, omega, coco)
+            for room in scene.rooms]  # fmt: skip
     return np.array(rows, np.float64).reshape(len(scene.rooms), len(classes))
 
 

@@ -10,20 +10,12 @@ annotation tables of the ontology layer, so it sits here, above ``composition`` 
 from __future__ import annotations
 
 from collections.abc import Collection, Sequence
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from beliefscene.composition.presence import (
-    SEARCHED,
-    OntologyLike,
-    aligned_matrix,
-    presence_table,
-    room_type_posterior,
-    unseen_presence,
-)
-from beliefscene.core.labels import CLASSES, coco_labelled_probability
+from beliefscene.composition.presence import OntologyLike, aligned_matrix, presence_table, room_type_posterior
+from beliefscene.core.labels import CLASSES
 from beliefscene.core.scene import SceneGraph
 from beliefscene.ontology.annotations import (
     match_object_type,
@@ -42,9 +34,7 @@ def room_presence(
     pooled with ProcTHOR's people-written room weights (``pooled``) for the classes they cover and the
     room does not show (a class it shows keeps the evidence's "another one" of ``presence.REPEATS``). Rooms of
     ``unobserved`` (ids: not looked into yet, so showing nothing says nothing) claim with ``seen_share`` 0."""
-    evidence = presence_table(scene, ontology, classes)
-    if unobserved:
-        evidence = _unobserved(scene, ontology, classes, evidence, set(unobserved))
+    evidence = presence_table(scene, ontology, classes, set(unobserved))
     names, weights = placement_table()
     covered = [j for j, name in enumerate(classes) if name in names]
     if not covered or not scene.rooms:
@@ -58,19 +48,6 @@ def room_presence(
         for j in covered:
             if classes[j] in shown:
                 out[i, j] = evidence[i, j]
-    return out
-
-
-def _unobserved(
-    scene: SceneGraph, ontology: OntologyLike, classes: Sequence[str], evidence: NDArray[np.float64], rooms: set[str]
-) -> NDArray[np.float64]:
-    """``evidence`` ``[rooms, C]`` with the rows of ``rooms`` claimed as if none of their objects were seen."""
-    blind, omega = replace(SEARCHED, seen_share=0.0), aligned_matrix(ontology, classes)
-    coco = coco_labelled_probability(o.raw_label or o.label for room in scene.rooms for o in room.objects)
-    out = evidence.copy()
-    for i, room in enumerate(scene.rooms):
-        if room.id in rooms:
-            out[i] = unseen_presence(room, ontology, classes, blind, omega, coco)
     return out
 
 
