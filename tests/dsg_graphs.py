@@ -5,6 +5,7 @@ graph, node and edge metadata."""
 from __future__ import annotations
 
 import json
+import socket
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,13 @@ import numpy as np
 import spark_dsg
 
 S, L = spark_dsg.NodeSymbol, spark_dsg.DsgLayers
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago (for a ZMQ socket to bind)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
 
 
 def _f32(*values: float) -> np.ndarray:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -24,18 +23,12 @@ zmq = pytest.importorskip("zmq")
 from spark_dsg.zmq import DsgReceiver, DsgSender  # noqa: E402
 
 from beliefscene.io.dsg_writer import predicted_nodes, scene_to_dsg  # noqa: E402
-from dsg_graphs import L, hydra_graph, room_boxes  # noqa: E402
+from dsg_graphs import L, free_port, hydra_graph, room_boxes  # noqa: E402
 
 START_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 20.0
 MAX_MESSAGE_BYTES = 1 << 20
 """live's ``--max-message-bytes`` here: above every graph of this module (the Matterport house: 71 kB)."""
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def _bound(bind: Callable[[], Any]) -> Any:
@@ -61,7 +54,7 @@ class Live:
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
-    sub_port, pub_port = _free_port(), _free_port()
+    sub_port, pub_port = free_port(), free_port()
     log = tmp_path_factory.mktemp("live") / "stdout.txt"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     command = [sys.executable, "-m", "beliefscene.cli.main", "live", "--sub", f"tcp://127.0.0.1:{sub_port}",

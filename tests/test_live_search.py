@@ -29,16 +29,10 @@ from beliefscene.pipeline.live import LiveOptions, run_live  # noqa: E402
 from beliefscene.pipeline.live_process import SearchProcess  # noqa: E402
 from beliefscene.pipeline.live_requests import MAX_REQUEST_BYTES, Control, Requests, answer  # noqa: E402
 from beliefscene.pipeline.live_search import LiveSearch, SearchOptions, robot_pose  # noqa: E402
-from dsg_graphs import L, S, hydra_graph  # noqa: E402
+from dsg_graphs import L, S, free_port, hydra_graph  # noqa: E402
 
 TIMEOUT_S = 30.0
 URL = "tcp://127.0.0.1:{}"
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +101,7 @@ class Robot:
 def _drive(predictor: Any, target: str | None, scenario: Callable[[Robot], None], process: bool = False) -> None:
     """Run live with search in this thread and ``scenario`` in another, which stops live with SIGTERM; the search
     plans in a thread (``LiveSearch``) or, with ``process``, in a process of its own as the CLI runs it."""
-    ports = {name: _free_port() for name in ("sub", "pub", "plan", "requests")}
+    ports = {name: free_port() for name in ("sub", "pub", "plan", "requests")}
     options = LiveOptions(URL.format(ports["sub"]), URL.format(ports["pub"]), max_message_bytes=1 << 20)
     wanted = SearchOptions(target, URL.format(ports["plan"]), URL.format(ports["requests"]), 1 << 20)
     search = SearchProcess(wanted, threads=1) if process else LiveSearch(wanted, predictor)
@@ -212,7 +206,7 @@ def test_hostile_requests_get_one_error_reply_each_and_change_nothing() -> None:
     assert control.refused == control.requests == len(HOSTILE)
 
     context = zmq.Context()
-    url = URL.format(_free_port())
+    url = URL.format(free_port())
 
     def bind() -> Any:
         rep = context.socket(zmq.ROUTER)
