@@ -200,11 +200,6 @@ def _class_words(name: str) -> str:
     return class_words(name)
 
 
-def _one_word(text: str) -> str | None:
-    words = text.lower().split()
-    return words[0] if len(words) == 1 else None
-
-
 def parse_label(label: str, classes: Sequence[str] = CLASSES, lexicon: frozenset[str] = frozenset()) -> ParsedLabel:
     """``label`` read as a compound (module docstring). ``lexicon`` is the sentence model's word list:
     a one-word label outside it may be split in two of its words, one of them a class or prototype word."""
